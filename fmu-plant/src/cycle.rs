@@ -175,6 +175,26 @@ impl Evaluation {
     }
 }
 
+impl Evaluation {
+    /// Gradient of the charge with respect to the state, from the mass rows of Z (each row
+    /// is the chain rule of a zone mass over its columns). Used to project the state back onto
+    /// the charge after integration, as the integrator conserves only linear invariants.
+    pub fn charge_gradient(&self) -> StateVector {
+        let mut g = StateVector::zeros();
+        let evap_row = if self.mode.evap_flooded { 1 } else { 2 };
+        for (j, &c) in [ix::E_L1, ix::E_P, ix::E_H, ix::C_H].iter().enumerate() {
+            g[c] += self.evap.z[evap_row][j];
+        }
+        for (j, &c) in [ix::C_L1, ix::C_L2, ix::C_P, ix::C_H, ix::H_DL]
+            .iter()
+            .enumerate()
+        {
+            g[c] += self.cond.z[3][j];
+        }
+        g
+    }
+}
+
 fn evap_state(x: &StateVector) -> EvapState {
     EvapState {
         l1: x[ix::E_L1],
@@ -466,5 +486,43 @@ pub fn outputs(e: &Evaluation) -> Outputs {
         evap_lengths: e.evap.lengths,
         cond_lengths: e.cond.lengths,
         t_dis: e.comp.t_dis_adiabatic,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::Plant;
+
+    #[test]
+    fn charge_gradient_matches_finite_differences_of_the_charge() {
+        let mut plant = Plant::new(Params::nominal(), Inputs::nominal());
+        plant.initialize().unwrap();
+        // Off the steady state too: a moved boundary, pressure and outlet enthalpies.
+        let mut x0 = plant.state();
+        x0[ix::E_L1] *= 0.97;
+        x0[ix::C_P] *= 1.01;
+        x0[ix::C_H] += 800.0;
+        x0[ix::H_DL] -= 500.0;
+        let u = plant.inputs;
+        let p = plant.params;
+        let e = evaluate(&p, &u, &x0, Mode::default()).unwrap();
+        let g = e.charge_gradient();
+        let scale = state_scale(&p);
+        for c in 0..NX {
+            let d = 1e-6 * scale[c];
+            let (mut xp, mut xm) = (x0, x0);
+            xp[c] += d;
+            xm[c] -= d;
+            let mp = evaluate(&p, &u, &xp, Mode::default()).unwrap().charge();
+            let mm = evaluate(&p, &u, &xm, Mode::default()).unwrap().charge();
+            let fd = (mp - mm) / (2.0 * d);
+            let tol = 1e-6 * (fd.abs() + g[c].abs()) + 1e-12 / scale[c];
+            assert!(
+                (fd - g[c]).abs() <= tol,
+                "column {c}: fd {fd:e}, analytic {:e}",
+                g[c]
+            );
+        }
     }
 }
