@@ -56,7 +56,7 @@ def value_at(names, data, col, t):
     return w0 * data[i][j] + (1 - w0) * data[i + 1][j]
 
 
-def trial(plant_path: Path, ctl_path: Path, scenario: Path, sets: dict[str, float]) -> tuple[float, int]:
+def trial(plant_path: Path, ctl_path: Path, scenario: Path, sets: dict[str, float]) -> tuple[float, int, float]:
     p, pv, pdir = open_slave(plant_path, "plant")
     c, cv, cdir = open_slave(ctl_path, "controller")
     try:
@@ -82,17 +82,23 @@ def trial(plant_path: Path, ctl_path: Path, scenario: Path, sets: dict[str, floa
         y = y0
         start = time.perf_counter()
         steps = 0
+        in_step = 0.0  # time inside the two fmi2DoStep calls
+        clock = time.perf_counter
         for k in range(1200):
             t = k * 1.0
             c.setReal([cv["Tsec_evap_out"], cv["TSH"]], y)
             c.setReal(refs, [value_at(names, data, "Tsec_evap_out_ref", t) + y0[0],
                              value_at(names, data, "TSH_ref", t) + y0[1]])
+            t0 = clock()
             c.doStep(t, 1.0)
+            in_step += clock() - t0
             u = c.getReal(u_vr)
             p.setReal([pv["Av"], pv["N"]], u)
             p.setReal(dist, [value_at(names, data, "Tc_sec_in", t), value_at(names, data, "Te_sec_in", t)])
             try:
+                t0 = clock()
                 p.doStep(t, 1.0)
+                in_step += clock() - t0
             except FMICallException:
                 break  # the plant ended the trial (Discard); time what was done
             y = p.getReal(y_vr)
@@ -101,7 +107,7 @@ def trial(plant_path: Path, ctl_path: Path, scenario: Path, sets: dict[str, floa
         for f in (p, c):
             f.terminate()
             f.freeInstance()
-        return elapsed, steps
+        return elapsed, steps, in_step
     finally:
         shutil.rmtree(pdir, ignore_errors=True)
         shutil.rmtree(cdir, ignore_errors=True)
@@ -120,9 +126,15 @@ def main() -> None:
     runs = [trial(Path(a.plant), Path(a.controller), Path(a.scenario), sets) for _ in range(a.repeat)]
     times = [r[0] for r in runs]
     steps = runs[0][1]
+    best = min(runs, key=lambda r: r[0])
     print(f"fmpy loop, one closed-loop trial (C1, {steps} of 1200 steps, h = 1 s, {a.repeat} runs): "
           f"best {min(times):.4f} s, mean {sum(times) / len(times):.4f} s, "
           f"{1e6 * min(times) / max(steps, 1):.1f} us per step")
+    # Where the loop's time goes: the FMUs' doStep against Python and fmpy's ctypes wrappers
+    # (set/get, scenario lookup), which no faster FMU removes.
+    outside = best[0] - best[2]
+    print(f"fmpy loop, best trial: {best[2]:.4f} s inside the two doStep calls, {outside:.4f} s outside "
+          f"them ({1e6 * outside / max(steps, 1):.1f} us per step of Python loop, set/get through fmpy)")
 
 
 if __name__ == "__main__":
