@@ -11,6 +11,7 @@
 
 use crate::abi::{self, *};
 use crate::model_description::ModelDescription;
+use std::collections::VecDeque;
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::fmt;
 use std::io::Read;
@@ -519,6 +520,7 @@ impl Fmu {
         let ctx = Box::new(LogContext {
             sink: log_sink,
             messages: Mutex::new(Vec::new()),
+            pending: AtomicBool::new(false),
         });
         // Boxed and kept in the Instance: the standard lets an FMU use the struct only during
         // fmi2Instantiate, but some FMUs keep the pointer, and it must not dangle for them.
@@ -556,7 +558,8 @@ impl Fmu {
             _callbacks: callbacks,
             name: name.to_string(),
             states: Vec::new(),
-            history: Vec::new(),
+            history: VecDeque::new(),
+            warnings: VecDeque::new(),
         })
     }
 }
@@ -625,10 +628,18 @@ struct LogContext {
         message: *const c_char,
     ),
     messages: Mutex<Vec<LogMessage>>,
+    /// Set after each push: every call checks for messages, and most have none, so they skip
+    /// the lock.
+    pending: AtomicBool,
 }
 
 impl LogContext {
     fn take(&self) -> Vec<LogMessage> {
+        if !self.pending.load(Ordering::Relaxed) {
+            return Vec::new();
+        }
+        // cleared before taking: a message pushed meanwhile is taken now or flagged again
+        self.pending.swap(false, Ordering::Acquire);
         std::mem::take(&mut *self.messages.lock().unwrap_or_else(|p| p.into_inner()))
     }
 }
@@ -656,6 +667,7 @@ unsafe extern "C" fn log_sink(
             .lock()
             .unwrap_or_else(|p| p.into_inner())
             .push(msg);
+        ctx.pending.store(true, Ordering::Release);
     });
 }
 
@@ -668,6 +680,16 @@ pub struct FmuState {
 
 /// Messages kept from OK calls, oldest dropped first.
 const HISTORY_LIMIT: usize = 10_000;
+/// Warnings kept until taken, oldest dropped first.
+const WARNINGS_LIMIT: usize = 10_000;
+
+/// A warning from a successful call: the call returned fmi2Warning, or the FMU logged the
+/// message with status fmi2Warning.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Warning {
+    pub function: &'static str,
+    pub message: String,
+}
 
 /// One co-simulation instance. Freed (fmi2FreeInstance) on drop unless fmi2Fatal occurred.
 pub struct Instance {
@@ -677,7 +699,8 @@ pub struct Instance {
     _callbacks: Box<Fmi2CallbackFunctions>,
     name: String,
     states: Vec<Fmi2FmuState>,
-    history: Vec<LogMessage>,
+    history: VecDeque<LogMessage>,
+    warnings: VecDeque<Warning>,
 }
 
 // SAFETY: FMI allows calling an instance from any thread as long as calls do not overlap, which
@@ -704,9 +727,20 @@ impl Instance {
     /// Log messages of successful calls since the last take (failed calls put theirs in the
     /// error instead).
     pub fn take_log(&mut self) -> Vec<LogMessage> {
-        let mut h = std::mem::take(&mut self.history);
+        let mut h = Vec::from(std::mem::take(&mut self.history));
         h.extend(self.ctx.take());
         h
+    }
+
+    /// Whether [`Instance::take_warnings`] has anything (cheap; a master asks every step).
+    pub fn has_warnings(&self) -> bool {
+        !self.warnings.is_empty()
+    }
+
+    /// Warnings of successful calls since the last take, oldest first. The messages stay in
+    /// [`Instance::take_log`] too.
+    pub fn take_warnings(&mut self) -> Vec<Warning> {
+        Vec::from(std::mem::take(&mut self.warnings))
     }
 
     fn fns(&self) -> Result<&Functions> {
@@ -727,10 +761,12 @@ impl Instance {
         let status = Status::try_from(raw);
         match status {
             Ok(s @ (Status::Ok | Status::Warning)) => {
+                self.note_warnings(function, s, &messages);
                 self.keep(messages);
                 Ok(s)
             }
             Ok(Status::Discard) if discard_ok => {
+                self.note_warnings(function, Status::Discard, &messages);
                 self.keep(messages);
                 Ok(Status::Discard)
             }
@@ -748,11 +784,39 @@ impl Instance {
     }
 
     fn keep(&mut self, messages: Vec<LogMessage>) {
-        self.history.extend(messages);
-        if self.history.len() > HISTORY_LIMIT {
-            let excess = self.history.len() - HISTORY_LIMIT;
-            self.history.drain(..excess);
+        if messages.is_empty() {
+            return;
         }
+        self.history.extend(messages);
+        // a deque: dropping the oldest is O(1), not a shift of the whole history per call
+        let excess = self.history.len().saturating_sub(HISTORY_LIMIT);
+        self.history.drain(..excess);
+    }
+
+    /// A call that returned fmi2Warning warns with all its messages (or says it gave none);
+    /// any other successful call with the messages it logged as fmi2Warning.
+    fn note_warnings(&mut self, function: &'static str, status: Status, messages: &[LogMessage]) {
+        let returned = status == Status::Warning;
+        if messages.is_empty() && !returned {
+            return;
+        }
+        let before = self.warnings.len();
+        for m in messages {
+            if returned || m.status == Ok(Status::Warning) {
+                self.warnings.push_back(Warning {
+                    function,
+                    message: m.message.clone(),
+                });
+            }
+        }
+        if returned && self.warnings.len() == before {
+            self.warnings.push_back(Warning {
+                function,
+                message: "returned fmi2Warning without a message".into(),
+            });
+        }
+        let excess = self.warnings.len().saturating_sub(WARNINGS_LIMIT);
+        self.warnings.drain(..excess);
     }
 
     pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[&str]) -> Result<()> {

@@ -20,6 +20,10 @@
 //! atomically; an early stop logs a warning and writes nothing. The memory is part of the FMU
 //! state, so Get/Set/Serialize FMUstate carry it.
 //!
+//! A master may save the state before every step, so a copy must be cheap: the memory (read-only
+//! during a trial) is shared behind an `Arc`, and the trial's record is a `Record`, whose copies
+//! share one append-only buffer. The serialized state is the same as with plain values.
+//!
 //! Units: temperatures cross the boundary in degC (`TSH` in K) and are held in K inside.
 
 use crate::bspline::BSplineNetwork;
@@ -31,8 +35,9 @@ use crate::operating_point::{AV, InputLimits, N, NOMINAL_INPUTS, TSEC, TSH, ZERO
 use crate::pid::PidGains;
 use crate::tuning::{IDENTIFIED_MODELS, default_tuning};
 use fmi2::{InstanceContext, Level, Log, Model, StepOutcome};
-use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, MutexGuard};
 
 /// Value references generated from the XML at build time.
 #[allow(dead_code)]
@@ -122,7 +127,8 @@ pub struct Parameters {
     pub bsn_dilation: i32,
     pub ts: f64,
     pub trial_length: f64,
-    pub memory_file: String,
+    /// Shared, not copied, with each saved state.
+    pub memory_file: Arc<str>,
     pub learn: bool,
     pub nominal: [f64; 2],
     /// `[C1, C2, PI*][loop TSEC, loop TSH]`.
@@ -146,7 +152,7 @@ impl Default for Parameters {
             bsn_dilation: 2,
             ts: 1.0,
             trial_length: 1200.0,
-            memory_file: String::new(),
+            memory_file: Arc::from(""),
             learn: true,
             nominal: NOMINAL_INPUTS,
             gains: [t.c1, t.c2, t.pi_star],
@@ -214,20 +220,110 @@ struct Sample {
     feedforward: [f64; 2],
 }
 
+/// The applied feedback `u_C` `[Av, N]` of the samples taken, append-only during a trial.
+///
+/// Copies share one buffer (a saved FMU state costs a reference count, not the samples): each
+/// holder sees the first `len` samples, which never change. A holder appending where the buffer
+/// already goes further (a state restored after the step it saved was taken) continues on a copy
+/// of its own samples. Serialized as `[Vec<f64>; 2]`.
+#[derive(Clone)]
+struct Record {
+    shared: Arc<Mutex<[Vec<f64>; 2]>>,
+    len: usize,
+}
+
+impl Record {
+    fn with_capacity(n: usize) -> Self {
+        Self::from_vecs([Vec::with_capacity(n), Vec::with_capacity(n)])
+    }
+
+    fn from_vecs(v: [Vec<f64>; 2]) -> Self {
+        let len = v[0].len();
+        Record {
+            shared: Arc::new(Mutex::new(v)),
+            len,
+        }
+    }
+
+    fn buffer(&self) -> MutexGuard<'_, [Vec<f64>; 2]> {
+        self.shared.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn push(&mut self, v: [f64; 2]) {
+        let mut buf = self.buffer();
+        if buf[0].len() == self.len {
+            buf[0].push(v[0]);
+            buf[1].push(v[1]);
+            drop(buf);
+            self.len += 1;
+            return;
+        }
+        let cap = buf[0].capacity().max(self.len + 1);
+        let own = [0, 1].map(|ch| {
+            let mut c = Vec::with_capacity(cap);
+            c.extend_from_slice(&buf[ch][..self.len]);
+            c.push(v[ch]);
+            c
+        });
+        drop(buf);
+        *self = Self::from_vecs(own);
+    }
+
+    fn to_vecs(&self) -> [Vec<f64>; 2] {
+        let buf = self.buffer();
+        [buf[0][..self.len].to_vec(), buf[1][..self.len].to_vec()]
+    }
+}
+
+impl PartialEq for Record {
+    fn eq(&self, other: &Self) -> bool {
+        if Arc::ptr_eq(&self.shared, &other.shared) {
+            return self.len == other.len;
+        }
+        let (a, b) = (self.buffer(), other.buffer());
+        self.len == other.len && (0..2).all(|ch| a[ch][..self.len] == b[ch][..other.len])
+    }
+}
+
+impl std::fmt::Debug for Record {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.to_vecs().fmt(f)
+    }
+}
+
+impl Serialize for Record {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let buf = self.buffer();
+        [&buf[0][..self.len], &buf[1][..self.len]].serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Record {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = <[Vec<f64>; 2]>::deserialize(d)?;
+        if v[0].len() != v[1].len() {
+            return Err(serde::de::Error::custom(
+                "the record's two channels differ in length",
+            ));
+        }
+        Ok(Self::from_vecs(v))
+    }
+}
+
 /// A prepared run: the controller, the memory in use and the record of this trial.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct Run {
     feedback: Feedback,
-    /// Present when learning feedforward is on (`lffc > 0`).
-    memory: Option<LearningMemory>,
-    memory_path: Option<PathBuf>,
+    /// Present when learning feedforward is on (`lffc > 0`); read-only during the trial.
+    memory: Option<Arc<LearningMemory>>,
+    memory_path: Option<Arc<Path>>,
     /// Applied feedback `u_C` per sample taken (learning runs only).
-    record: [Vec<f64>; 2],
+    record: Record,
     /// Index of the next sample.
     k: u64,
     last: Option<Sample>,
     /// The memory after this trial, once learned at terminate.
-    learned: Option<LearningMemory>,
+    learned: Option<Arc<LearningMemory>>,
     /// Messages of the preparation, sent at ExitInitializationMode (a Get may prepare earlier).
     pending_log: Vec<String>,
 }
@@ -280,7 +376,7 @@ impl PidLffcController {
         let kind = p.kind()?;
         let feedback = Feedback::new(kind, p.active_gains()?, p.decoupler, p.ts, limits)?;
         let law = p.law()?;
-        let path = (!p.memory_file.is_empty()).then(|| PathBuf::from(&p.memory_file));
+        let path = (!p.memory_file.is_empty()).then(|| PathBuf::from(&*p.memory_file));
         let mut messages = Vec::new();
         let (memory, memory_path) = if law.is_active() {
             let samples = p.samples()?;
@@ -317,7 +413,7 @@ impl PidLffcController {
                 },
                 None => LearningMemory::first(setup),
             };
-            (Some(mem), path)
+            (Some(Arc::new(mem)), path.map(Arc::from))
         } else {
             if path.is_some() {
                 messages.push("memory_file is ignored because lffc = 0 (no learning)".into());
@@ -329,7 +425,7 @@ impl PidLffcController {
             feedback,
             memory,
             memory_path,
-            record: [Vec::with_capacity(n), Vec::with_capacity(n)],
+            record: Record::with_capacity(n),
             k: 0,
             last: None,
             learned: None,
@@ -364,8 +460,7 @@ impl PidLffcController {
             .feedback
             .step(r, y, [nominal[AV] + ff[AV], nominal[N] + ff[N]]);
         if run.memory.is_some() {
-            run.record[AV].push(s.feedback[AV]);
-            run.record[N].push(s.feedback[N]);
+            run.record.push(s.feedback);
         }
         run.last = Some(Sample {
             command: s.command,
@@ -575,14 +670,14 @@ impl Model for PidLffcController {
 
     fn get_string(&mut self, vr: u32) -> Result<String, String> {
         match vr {
-            vr::MEMORY_FILE => Ok(self.params.memory_file.clone()),
+            vr::MEMORY_FILE => Ok(self.params.memory_file.to_string()),
             _ => Err(format!("no String variable with value reference {vr}")),
         }
     }
 
     fn set_string(&mut self, vr: u32, value: &str) -> Result<(), String> {
         match vr {
-            vr::MEMORY_FILE => self.params.memory_file = value.to_string(),
+            vr::MEMORY_FILE => self.params.memory_file = Arc::from(value),
             _ => return Err(format!("String value reference {vr} cannot be set")),
         }
         self.changed();
@@ -655,7 +750,7 @@ impl Model for PidLffcController {
             );
             return Ok(());
         }
-        let next = mem.learn(run.record.clone(), &InputLimits::default())?;
+        let next = mem.learn(run.record.to_vecs(), &InputLimits::default())?;
         if let Some(path) = &run.memory_path {
             memory::store(path, &next)?;
             log.log(
@@ -668,7 +763,7 @@ impl Model for PidLffcController {
                 ),
             );
         }
-        run.learned = Some(next);
+        run.learned = Some(Arc::new(next));
         Ok(())
     }
 }
@@ -1036,6 +1131,63 @@ mod tests {
             "{:?}",
             log.0
         );
+    }
+
+    #[test]
+    fn record_copies_share_their_samples_and_diverge_on_their_own() {
+        let mut a = Record::with_capacity(4);
+        a.push([1.0, 10.0]);
+        let b = a.clone();
+        assert!(Arc::ptr_eq(&a.shared, &b.shared), "a copy takes no samples");
+        a.push([2.0, 20.0]);
+        assert_eq!(
+            b.to_vecs(),
+            [vec![1.0], vec![10.0]],
+            "a copy keeps its own length"
+        );
+        // b appends where a already went further: b continues on its own copy
+        let mut b = b;
+        b.push([3.0, 30.0]);
+        assert_eq!(a.to_vecs(), [vec![1.0, 2.0], vec![10.0, 20.0]]);
+        assert_eq!(b.to_vecs(), [vec![1.0, 3.0], vec![10.0, 30.0]]);
+        assert_ne!(a, b);
+        let mut c = a.clone();
+        c.push([4.0, 40.0]);
+        assert!(
+            Arc::ptr_eq(&a.shared, &c.shared),
+            "appending at the end shares"
+        );
+        assert_eq!(a.to_vecs()[0], [1.0, 2.0]);
+    }
+
+    #[test]
+    fn a_saved_state_shares_memory_and_record_and_serializes_as_plain_values() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("memory.bin");
+        let mut m = ready(200.0, learning(&path, 2)).unwrap();
+        drive(&mut m, 0, 50);
+        let saved = m.clone();
+        let (run, copy) = (m.run.as_ref().unwrap(), saved.run.as_ref().unwrap());
+        let (mem, mem_copy) = (run.memory.as_ref().unwrap(), copy.memory.as_ref().unwrap());
+        assert!(Arc::ptr_eq(mem, mem_copy));
+        assert!(Arc::ptr_eq(&run.record.shared, &copy.record.shared));
+        assert_eq!(run.record.len, 50);
+        // The layout of the serialized FMU state is that of plain values: states saved by
+        // earlier builds (same GUID) still load.
+        let plain = postcard::to_allocvec(&run.record.to_vecs()).unwrap();
+        assert_eq!(postcard::to_allocvec(&run.record).unwrap(), plain);
+        let mem_plain = postcard::to_allocvec(&Some(LearningMemory::clone(mem))).unwrap();
+        assert_eq!(postcard::to_allocvec(&run.memory).unwrap(), mem_plain);
+        let path_plain = postcard::to_allocvec(&Some(path.clone())).unwrap();
+        assert_eq!(postcard::to_allocvec(&run.memory_path).unwrap(), path_plain);
+        let file_plain = postcard::to_allocvec(&path.to_str().unwrap().to_string()).unwrap();
+        assert_eq!(
+            postcard::to_allocvec(&m.params.memory_file).unwrap(),
+            file_plain
+        );
+        let back: PidLffcController =
+            postcard::from_bytes(&postcard::to_allocvec(&m).unwrap()).unwrap();
+        assert_eq!(back, m);
     }
 
     #[test]

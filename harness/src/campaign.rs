@@ -647,6 +647,12 @@ pub fn cli_bench(
         inside.push(r.fmu_time.as_secs_f64());
         steps = r.table.time.len() - 1;
     }
+    // the least time outside FMU calls of any run: the master's own cost, least disturbed
+    let outside = walls
+        .iter()
+        .zip(&inside)
+        .map(|(w, i)| w - i)
+        .fold(f64::INFINITY, f64::min);
     let best = walls.iter().cloned().fold(f64::INFINITY, f64::min);
     let mean = walls.iter().sum::<f64>() / walls.len() as f64;
     let share: f64 = walls
@@ -663,8 +669,9 @@ pub fn cli_bench(
         1e6 * best / steps.max(1) as f64
     );
     println!(
-        "master overhead (time outside FMU calls, incl. recording): {:.2} % of the trial",
-        share * 100.0
+        "master overhead (time outside FMU calls, incl. recording): {:.2} % of the trial, {:.2} us per step (least of the runs)",
+        share * 100.0,
+        1e6 * outside / steps.max(1) as f64
     );
     let quick = Options {
         rollback: false,
@@ -678,6 +685,30 @@ pub fn cli_bench(
         "the same trial without saving states for Discard retries: best {no_rb:.4} s ({:+.1} %)",
         100.0 * (no_rb - best) / best
     );
+    // a learning trial (LPF, C4's law) carries the memory and the record in the controller state
+    let mut m = lp.master("-bench-lpf", Some(sc.clone()))?;
+    for (n, v) in common {
+        m.set_text(&format!("{}.{n}", pid2018::CONTROLLER), v)?;
+    }
+    m.set_text("controller.lffc", "2")?;
+    m.set_text("controller.learn", "false")?;
+    let (mut with_rb, mut without_rb) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..repeat.max(1) {
+        with_rb = with_rb.min(m.run(&opts)?.wall_time.as_secs_f64());
+        without_rb = without_rb.min(m.run(&quick)?.wall_time.as_secs_f64());
+    }
+    println!(
+        "an LPF learning trial: best {with_rb:.4} s, without saving states {without_rb:.4} s ({:+.1} %)",
+        100.0 * (without_rb - with_rb) / with_rb
+    );
+    match controller_state_cost(&lp.controller) {
+        Ok((get, set, bytes)) => println!(
+            "controller state mid-trial (LPF learning, 600 of 1200 samples, {bytes} bytes serialized): fmi2GetFMUstate {:.3} us, fmi2SetFMUstate {:.3} us",
+            get * 1e6,
+            set * 1e6
+        ),
+        Err(e) => println!("(the controller state could not be timed: {e})"),
+    }
     // without profiling, to see the cost of the timers themselves
     let t = Instant::now();
     let mut c1 = Arm::fixed("C1", 1);
@@ -751,6 +782,43 @@ pub fn cli_bench(
         println!("(fmpy comparison: run scripts/bench-fmpy.py with the project's .venv)");
     }
     Ok(())
+}
+
+/// Seconds per fmi2GetFMUstate (into the saved slot, as the master does every step) and per
+/// fmi2SetFMUstate of the controller half-way through an LPF learning trial, and the size of
+/// the serialized state.
+fn controller_state_cost(fmu: &fmi2::import::Fmu) -> anyhow::Result<(f64, f64, usize)> {
+    let md = fmu.model_description();
+    let vr = |n: &str| {
+        md.variable(n)
+            .map(|v| v.value_reference)
+            .ok_or_else(|| anyhow::anyhow!("the controller has no `{n}`"))
+    };
+    let mut c = fmu.instantiate("bench-state", false)?;
+    c.setup_experiment(None, 0.0, Some(pid2018::DURATION))?;
+    c.set_integer(&[vr("lffc")?], &[2])?;
+    c.enter_initialization_mode()?;
+    c.exit_initialization_mode()?;
+    let tsh = vr("TSH")?;
+    for k in 0..600 {
+        c.set_real(&[tsh], &[14.7 + 0.5 * (k as f64 / 9.0).sin()])?;
+        c.do_step(k as f64 * pid2018::TS, pid2018::TS, true)?;
+    }
+    let mut s = c.get_fmu_state()?;
+    let bytes = c.serialize_fmu_state(&s)?.len();
+    let n = 20_000;
+    let t = Instant::now();
+    for _ in 0..n {
+        c.update_fmu_state(&mut s)?;
+    }
+    let get = t.elapsed().as_secs_f64() / n as f64;
+    let t = Instant::now();
+    for _ in 0..n {
+        c.set_fmu_state(&s)?;
+    }
+    let set = t.elapsed().as_secs_f64() / n as f64;
+    c.free_fmu_state(s)?;
+    Ok((get, set, bytes))
 }
 
 /// The `best X s` figure of bench-fmpy.py's report line.

@@ -5,7 +5,8 @@
 //! modelDescription, the connections and the external inputs (a [`Scenario`]).
 //!
 //! - Communication points are `t_k = t0 + k h` (multiplied, never accumulated), recorded at every
-//!   point; a last partial step reaches `stop` only when every unit accepts variable steps.
+//!   point; a last partial step reaches `stop` when every unit accepts variable steps, and a run
+//!   that would need one otherwise is refused before any FMU call.
 //! - Gauss-Seidel (default): a unit whose connected outputs depend directly on inputs that other
 //!   units drive (per `ModelStructure/Outputs` dependencies) steps before the units it feeds,
 //!   which then see its new outputs; connections out of units without feedthrough carry the value at `t_k`, which is
@@ -20,6 +21,9 @@
 //!   restored and the step is retried as two halves, down to `min_step`; a Discard with
 //!   `terminated` ends the run early and keeps the results so far. Any error stops the run with
 //!   the unit's name, the time and the FMU's message (which carries its log).
+//! - Warnings (a call returning fmi2Warning, or a message logged with status Warning) go to
+//!   stderr as `warning: `unit` at t = ...`, each distinct one once per run and at most a few per
+//!   unit, and all of them into [`RunResult::warnings`].
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -69,6 +73,29 @@ pub trait Slave: Send {
     fn take_messages(&mut self) -> Vec<String> {
         Vec::new()
     }
+    /// Warnings since the last call: calls that returned fmi2Warning and messages logged with
+    /// status Warning. Polled every step: return an empty `Vec` (no allocation) when none.
+    fn take_warnings(&mut self) -> Vec<SlaveWarning> {
+        Vec::new()
+    }
+}
+
+/// One warning a slave reports: the FMI function and what the FMU said.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlaveWarning {
+    pub call: &'static str,
+    pub message: String,
+}
+
+/// A warning of a run: the first time a unit gave it, and how often.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Warning {
+    pub unit: String,
+    /// Communication point (start of the step) of the first occurrence.
+    pub time: f64,
+    pub call: &'static str,
+    pub message: String,
+    pub count: usize,
 }
 
 /// One FMU instance in the system.
@@ -99,6 +126,9 @@ pub struct Options {
     /// Save every unit's state before each step, so that a Discard can be retried (when all
     /// units can save state). Costs a state copy per unit and step.
     pub rollback: bool,
+    /// Show the FMUs' warnings on stderr as they come (rate-limited); they are in the result
+    /// either way.
+    pub print_warnings: bool,
 }
 
 impl Default for Options {
@@ -112,6 +142,7 @@ impl Default for Options {
             tolerance: None,
             profile: false,
             rollback: true,
+            print_warnings: true,
         }
     }
 }
@@ -240,6 +271,8 @@ struct Setting {
     unit: usize,
     vr: u32,
     value: Value,
+    /// An input's start value: settable from Initialization Mode on only.
+    input: bool,
 }
 
 /// A configured co-simulation.
@@ -255,8 +288,10 @@ pub struct Master {
     used: bool,
     can_rollback: bool,
     variable_step: bool,
-    fmu_time: Duration,
-    profile: bool,
+    prof: Prof,
+    /// `values` at the start of the step being tried, for a Discard retry.
+    saved_values: Vec<f64>,
+    warnings: Warnings,
 }
 
 /// A connection between `unit.variable` names.
@@ -300,6 +335,8 @@ pub struct RunResult {
     pub terminated_early: Option<(String, f64)>,
     /// What that unit logged about it.
     pub end_messages: Vec<String>,
+    /// The units' warnings, each distinct one once with its count.
+    pub warnings: Vec<Warning>,
     /// Wall time spent inside FMU calls (when profiling).
     pub fmu_time: Duration,
     pub wall_time: Duration,
@@ -513,8 +550,9 @@ impl Master {
             used: false,
             can_rollback,
             variable_step,
-            fmu_time: Duration::ZERO,
-            profile: false,
+            prof: Prof::default(),
+            saved_values: vec![0.0; n_slots],
+            warnings: Warnings::default(),
         };
         m.order = m.step_order()?;
         Ok(m)
@@ -610,6 +648,7 @@ impl Master {
             }
         };
         let vr = v.value_reference;
+        let input = v.causality() == Causality::Input;
         // Value references are unique per base type only: the type is part of the key.
         let kind = std::mem::discriminant(&value);
         self.settings
@@ -618,6 +657,7 @@ impl Master {
             unit: ui,
             vr,
             value,
+            input,
         });
         Ok(())
     }
@@ -762,100 +802,53 @@ impl Master {
         }
     }
 
-    fn time_call<T>(&mut self, f: impl FnOnce(&mut Self) -> T) -> T {
-        if self.profile {
-            let t0 = Instant::now();
-            let r = f(self);
-            self.fmu_time += t0.elapsed();
-            r
-        } else {
-            f(self)
-        }
-    }
-
-    fn fmu_err(
-        &self,
+    /// One FMU call on unit `ui`, timed when profiling; a failure names the unit, the time and
+    /// the call (the error is built only then).
+    fn call<T>(
+        &mut self,
         ui: usize,
-        time: f64,
+        t: f64,
         call: &'static str,
-    ) -> impl Fn(String) -> MasterError + use<> {
-        let unit = self.units[ui].name.clone();
-        move |message| MasterError::Fmu {
-            unit: unit.clone(),
-            time,
-            call,
-            message,
-        }
-    }
-
-    fn source_value(&self, src: Source, t: f64, after_event: bool) -> f64 {
-        match src {
-            Source::Slot {
-                slot,
-                factor,
-                offset,
-            } => factor * self.values[slot] + offset,
-            Source::External {
-                column,
-                discrete,
-                factor,
-                offset,
-            } => {
-                let sc = self
-                    .scenario
-                    .as_ref()
-                    .expect("external input without scenario");
-                factor * sc.value(column, t, discrete, after_event) + offset
-            }
-        }
+        f: impl FnOnce(&mut dyn Slave) -> Result<T, String>,
+    ) -> Result<T, MasterError> {
+        let unit = &mut self.units[ui];
+        let slave = unit.slave.as_mut();
+        self.prof
+            .time(|| f(slave))
+            .map_err(|m| fmu_error(unit, t, call, m))
     }
 
     fn set_port(&mut self, ui: usize, port: &Port, v: f64, t: f64) -> Result<(), MasterError> {
-        let e = self.fmu_err(ui, t, "fmi2Set");
-        let s = &mut self.units[ui].slave;
-        match port.ty {
-            BaseType::Real => s.set_real(&[port.vr], &[v]),
-            // a CSV holds reals: take the nearest integer, not the truncation
-            BaseType::Integer => s.set_integer(&[port.vr], &[v.round() as i32]),
-            BaseType::Boolean => s.set_boolean(&[port.vr], &[v != 0.0]),
-            BaseType::String => Ok(()),
-        }
-        .map_err(e)
+        set_port(&mut self.prof, &mut self.units[ui], port, v, t)
     }
 
     fn get_port(&mut self, ui: usize, port: &Port, t: f64) -> Result<f64, MasterError> {
-        let e = self.fmu_err(ui, t, "fmi2Get");
-        let s = &mut self.units[ui].slave;
-        match port.ty {
-            BaseType::Real => {
-                let mut v = [0.0];
-                s.get_real(&[port.vr], &mut v).map(|_| v[0])
-            }
-            BaseType::Integer => {
-                let mut v = [0];
-                s.get_integer(&[port.vr], &mut v).map(|_| v[0] as f64)
-            }
-            BaseType::Boolean => {
-                let mut v = [false];
-                s.get_boolean(&[port.vr], &mut v)
-                    .map(|_| if v[0] { 1.0 } else { 0.0 })
-            }
-            BaseType::String => Ok(f64::NAN),
-        }
-        .map_err(e)
+        get_port(&mut self.prof, &mut self.units[ui], port, t)
     }
 
-    fn apply_settings(&mut self, t: f64) -> Result<(), MasterError> {
-        for s in self.settings.clone() {
-            let e = self.fmu_err(s.unit, t, "fmi2Set (parameter)");
-            let sl = &mut self.units[s.unit].slave;
-            match &s.value {
+    /// The settings of inputs (`inputs`) or of everything else.
+    fn apply_settings(&mut self, t: f64, inputs: bool) -> Result<(), MasterError> {
+        let Master {
+            settings,
+            units,
+            prof,
+            ..
+        } = self;
+        let call = if inputs {
+            "fmi2Set (start value)"
+        } else {
+            "fmi2Set (parameter)"
+        };
+        for s in settings.iter().filter(|s| s.input == inputs) {
+            let unit = &mut units[s.unit];
+            let sl = &mut unit.slave;
+            prof.time(|| match &s.value {
                 Value::Real(v) => sl.set_real(&[s.vr], &[*v]),
                 Value::Integer(v) => sl.set_integer(&[s.vr], &[*v as i32]),
                 Value::Boolean(v) => sl.set_boolean(&[s.vr], &[*v]),
                 Value::String(v) => sl.set_string(&[s.vr], &[v.as_str()]),
-            }
-            .map_err(e)?;
+            })
+            .map_err(|m| fmu_error(unit, t, call, m))?;
         }
         Ok(())
     }
@@ -865,39 +858,39 @@ impl Master {
         let t0 = opts.start;
         if self.used {
             for ui in 0..self.units.len() {
-                let e = self.fmu_err(ui, t0, "fmi2Reset");
-                self.units[ui].slave.reset().map_err(e)?;
+                self.call(ui, t0, "fmi2Reset", |s| s.reset())?;
             }
         }
         self.used = true;
         for ui in 0..self.units.len() {
-            let e = self.fmu_err(ui, t0, "fmi2SetupExperiment");
-            self.units[ui]
-                .slave
-                .setup_experiment(opts.tolerance, t0, Some(opts.stop))
-                .map_err(e)?;
+            self.call(ui, t0, "fmi2SetupExperiment", |s| {
+                s.setup_experiment(opts.tolerance, t0, Some(opts.stop))
+            })?;
         }
-        self.apply_settings(t0)?;
-        // external inputs before initialization, as fmpy does (value before any event at t0)
+        // FMI 2.0 lets Instantiated take only variables with initial exact or approx; inputs
+        // are settable from Initialization Mode on (state machine of 4.2.4, footnotes 1 and 3).
+        self.apply_settings(t0, false)?;
         for ui in 0..self.units.len() {
-            for (p, src) in self.wiring[ui].in_ports.clone() {
+            self.call(ui, t0, "fmi2EnterInitializationMode", |s| {
+                s.enter_initialization_mode()
+            })?;
+        }
+        self.apply_settings(t0, true)?;
+        // external inputs before any output is read, as fmpy does (value before any event at t0)
+        for ui in 0..self.units.len() {
+            for k in 0..self.wiring[ui].in_ports.len() {
+                let (p, src) = self.wiring[ui].in_ports[k].clone();
                 if let Source::External { .. } = src {
-                    let v = self.source_value(src, t0, false);
+                    let v = source_value(&self.values, self.scenario.as_ref(), src, t0, false);
                     self.set_port(ui, &p, v, t0)?;
                 }
             }
         }
-        for ui in 0..self.units.len() {
-            let e = self.fmu_err(ui, t0, "fmi2EnterInitializationMode");
-            self.units[ui]
-                .slave
-                .enter_initialization_mode()
-                .map_err(e)?;
-        }
         self.propagate_initial(t0)?;
         for ui in 0..self.units.len() {
-            let e = self.fmu_err(ui, t0, "fmi2ExitInitializationMode");
-            self.units[ui].slave.exit_initialization_mode().map_err(e)?;
+            self.call(ui, t0, "fmi2ExitInitializationMode", |s| {
+                s.exit_initialization_mode()
+            })?;
         }
         // outputs after initialization, for the record at t0
         for ui in 0..self.units.len() {
@@ -959,7 +952,7 @@ impl Master {
             match nodes[ni] {
                 Node::In(ui, k) => {
                     let (p, src) = self.wiring[ui].in_ports[k].clone();
-                    let v = self.source_value(src, t0, false);
+                    let v = source_value(&self.values, self.scenario.as_ref(), src, t0, false);
                     self.set_port(ui, &p, v, t0)?;
                 }
                 Node::Out(ui, k) => {
@@ -1000,7 +993,7 @@ impl Master {
             match *n {
                 Node::In(ui, k) => {
                     let (p, src) = self.wiring[ui].in_ports[k].clone();
-                    let v = self.source_value(src, t0, false);
+                    let v = source_value(&self.values, self.scenario.as_ref(), src, t0, false);
                     self.set_port(ui, &p, v, t0)?;
                 }
                 Node::Out(ui, k) => {
@@ -1012,63 +1005,81 @@ impl Master {
         Ok(())
     }
 
+    // The stepping path below runs every communication step: it borrows the master's fields
+    // apart instead of cloning or taking them, and allocates nothing.
+
     fn write_inputs(&mut self, ui: usize, t: f64) -> Result<(), MasterError> {
-        let mut w = std::mem::take(&mut self.wiring[ui]);
+        let Master {
+            units,
+            wiring,
+            values,
+            scenario,
+            prof,
+            ..
+        } = self;
+        let (w, unit) = (&mut wiring[ui], &mut units[ui]);
+        let sc = scenario.as_ref();
         for (b, src) in w.in_real_buf.iter_mut().zip(&w.in_real_src) {
-            *b = self.source_value(*src, t, true);
+            *b = source_value(values, sc, *src, t, true);
         }
-        let r = (|| {
-            if !w.in_real_vr.is_empty() {
-                let e = self.fmu_err(ui, t, "fmi2SetReal");
-                self.time_call(|m| m.units[ui].slave.set_real(&w.in_real_vr, &w.in_real_buf))
-                    .map_err(e)?;
-            }
-            for (p, src) in &w.in_other {
-                let v = self.source_value(*src, t, true);
-                self.set_port(ui, p, v, t)?;
-            }
-            Ok(())
-        })();
-        self.wiring[ui] = w;
-        r
+        if !w.in_real_vr.is_empty() {
+            let s = &mut unit.slave;
+            prof.time(|| s.set_real(&w.in_real_vr, &w.in_real_buf))
+                .map_err(|m| fmu_error(unit, t, "fmi2SetReal", m))?;
+        }
+        for (p, src) in &w.in_other {
+            let v = source_value(values, sc, *src, t, true);
+            set_port(prof, unit, p, v, t)?;
+        }
+        Ok(())
     }
 
     fn read_outputs(&mut self, ui: usize, t: f64) -> Result<(), MasterError> {
-        let mut w = std::mem::take(&mut self.wiring[ui]);
-        let r = (|| {
-            if !w.out_real_vr.is_empty() {
-                let e = self.fmu_err(ui, t, "fmi2GetReal");
-                self.time_call(|m| {
-                    m.units[ui]
-                        .slave
-                        .get_real(&w.out_real_vr, &mut w.out_real_buf)
-                })
-                .map_err(e)?;
-                for (s, v) in w.out_real_slot.iter().zip(&w.out_real_buf) {
-                    if !v.is_finite() {
-                        return Err(MasterError::Fmu {
-                            unit: self.units[ui].name.clone(),
-                            time: t,
-                            call: "fmi2GetReal",
-                            message: format!("`{}` is {v}", self.slot_names[*s]),
-                        });
-                    }
-                    self.values[*s] = *v;
+        let Master {
+            units,
+            wiring,
+            values,
+            prof,
+            slot_names,
+            ..
+        } = self;
+        let (w, unit) = (&mut wiring[ui], &mut units[ui]);
+        if !w.out_real_vr.is_empty() {
+            let s = &mut unit.slave;
+            let (vr, buf) = (&w.out_real_vr, &mut w.out_real_buf);
+            prof.time(|| s.get_real(vr, buf))
+                .map_err(|m| fmu_error(unit, t, "fmi2GetReal", m))?;
+            for (s, v) in w.out_real_slot.iter().zip(&w.out_real_buf) {
+                if !v.is_finite() {
+                    return Err(fmu_error(
+                        unit,
+                        t,
+                        "fmi2GetReal",
+                        format!("`{}` is {v}", slot_names[*s]),
+                    ));
                 }
+                values[*s] = *v;
             }
-            for (p, s) in &w.out_other {
-                self.values[*s] = self.get_port(ui, p, t)?;
-            }
-            Ok(())
-        })();
-        self.wiring[ui] = w;
-        r
+        }
+        for (p, s) in &w.out_other {
+            values[*s] = get_port(prof, unit, p, t)?;
+        }
+        Ok(())
     }
 
     fn do_step(&mut self, ui: usize, t: f64, h: f64) -> Result<StepStatus, MasterError> {
-        let e = self.fmu_err(ui, t, "fmi2DoStep");
-        self.time_call(|m| m.units[ui].slave.do_step(t, h))
-            .map_err(e)
+        self.call(ui, t, "fmi2DoStep", |s| s.do_step(t, h))
+    }
+
+    /// Pass on what unit `ui` warned about since the last look (none: no allocation).
+    fn poll_warnings(&mut self, ui: usize, t: f64) {
+        for w in self.units[ui].slave.take_warnings() {
+            if let Some(line) = self.warnings.note(ui, t, w)
+                && self.warnings.print
+            {
+                eprintln!("{line}");
+            }
+        }
     }
 
     /// One communication step from `t` to `t + h` with the chosen algorithm. Returns the first
@@ -1079,30 +1090,36 @@ impl Master {
         h: f64,
         alg: Algorithm,
     ) -> Result<Option<(usize, StepStatus)>, MasterError> {
-        let order = self.order.clone();
         match alg {
             Algorithm::GaussSeidel => {
-                for ui in order {
+                for k in 0..self.order.len() {
+                    let ui = self.order[k];
                     self.write_inputs(ui, t)?;
                     let st = self.do_step(ui, t, h)?;
                     if st != StepStatus::Ok {
+                        self.poll_warnings(ui, t);
                         return Ok(Some((ui, st)));
                     }
                     self.read_outputs(ui, t + h)?;
+                    self.poll_warnings(ui, t);
                 }
             }
             Algorithm::Jacobi => {
-                for &ui in &order {
-                    self.write_inputs(ui, t)?;
+                for k in 0..self.order.len() {
+                    self.write_inputs(self.order[k], t)?;
                 }
-                for &ui in &order {
+                for k in 0..self.order.len() {
+                    let ui = self.order[k];
                     let st = self.do_step(ui, t, h)?;
                     if st != StepStatus::Ok {
+                        self.poll_warnings(ui, t);
                         return Ok(Some((ui, st)));
                     }
                 }
-                for &ui in &order {
+                for k in 0..self.order.len() {
+                    let ui = self.order[k];
                     self.read_outputs(ui, t + h)?;
+                    self.poll_warnings(ui, t);
                 }
             }
         }
@@ -1116,16 +1133,15 @@ impl Master {
         h: f64,
         opts: &Options,
     ) -> Result<Option<(usize, f64)>, MasterError> {
-        let saved = if self.can_rollback && opts.rollback {
+        let saved = self.can_rollback && opts.rollback;
+        if saved {
             for ui in 0..self.units.len() {
-                let e = self.fmu_err(ui, t, "fmi2GetFMUstate");
-                self.time_call(|m| m.units[ui].slave.save_state())
-                    .map_err(e)?;
+                self.call(ui, t, "fmi2GetFMUstate", |s| s.save_state())?;
             }
-            Some(self.values.clone())
-        } else {
-            None
-        };
+            // one buffer serves every level of halving: a level is done with it once it has
+            // restored from it
+            self.saved_values.copy_from_slice(&self.values);
+        }
         match self.try_step(t, h, opts.algorithm)? {
             None => Ok(None),
             Some((
@@ -1143,7 +1159,7 @@ impl Master {
                 } else {
                     format!(" (it said: {said})")
                 };
-                let Some(values) = saved else {
+                if !saved {
                     return Err(MasterError::Discard {
                         unit,
                         time: t,
@@ -1151,7 +1167,7 @@ impl Master {
                             "the units cannot save their state, so the step cannot be retried{said}"
                         ),
                     });
-                };
+                }
                 let half = h / 2.0;
                 if !self.variable_step || half < opts.min_step {
                     return Err(MasterError::Discard {
@@ -1168,16 +1184,49 @@ impl Master {
                     });
                 }
                 for uj in 0..self.units.len() {
-                    let e = self.fmu_err(uj, t, "fmi2SetFMUstate");
-                    self.units[uj].slave.restore_state().map_err(e)?;
+                    self.call(uj, t, "fmi2SetFMUstate", |s| s.restore_state())?;
                 }
-                self.values = values;
+                self.values.copy_from_slice(&self.saved_values);
                 if let Some(done) = self.advance(t, half, opts)? {
                     return Ok(Some(done));
                 }
                 self.advance(t + half, half, opts)
             }
         }
+    }
+
+    /// Full steps from `opts.start` and whether a last, shorter step reaches `opts.stop`.
+    /// A last step that some unit cannot take is refused here, before any FMU call.
+    fn plan(&self, opts: &Options) -> Result<(u64, bool), MasterError> {
+        let ratio = (opts.stop - opts.start) / opts.step;
+        let close = (ratio - ratio.round()).abs() <= 1e-9 * ratio.abs().max(1.0);
+        if close {
+            return Ok((ratio.round() as u64, false));
+        }
+        let n_full = (ratio + 1e-9).floor() as u64;
+        let fixed: Vec<String> = self
+            .units
+            .iter()
+            .filter(|u| !u.md.can_handle_variable_communication_step_size())
+            .map(|u| format!("`{}`", u.name))
+            .collect();
+        if fixed.is_empty() {
+            return Ok((n_full, true));
+        }
+        let at = |k: u64| opts.start + k as f64 * opts.step;
+        Err(MasterError::Config(format!(
+            "stop time {} s is not a whole number of communication steps of {} s from {} s: the \
+             last step would be {} s, and {} {} not declare canHandleVariableCommunicationStepSize; \
+             stop at {} s or {} s",
+            secs(opts.stop),
+            secs(opts.step),
+            secs(opts.start),
+            secs(opts.stop - at(n_full)),
+            fixed.join(", "),
+            if fixed.len() == 1 { "does" } else { "do" },
+            secs(at(n_full)),
+            secs(at(n_full + 1)),
+        )))
     }
 
     /// Run from `opts.start` to `opts.stop`: initialize (resetting first when this master ran
@@ -1196,58 +1245,272 @@ impl Master {
                 opts.stop, opts.start
             )));
         }
-        self.profile = opts.profile;
-        self.fmu_time = Duration::ZERO;
-        self.initialize(opts)?;
-        let span = opts.stop - opts.start;
-        let ratio = span / opts.step;
-        let mut n_full = (ratio + 1e-9).floor() as u64;
-        let close = (ratio - ratio.round()).abs() <= 1e-9 * ratio.abs().max(1.0);
-        if close {
-            n_full = ratio.round() as u64;
+        let (n_full, partial) = self.plan(opts)?;
+        self.prof = Prof {
+            on: opts.profile,
+            inside: Duration::ZERO,
+        };
+        let names = self.units.iter().map(|u| u.name.clone()).collect();
+        self.warnings = Warnings::new(names, opts.print_warnings);
+        // a Discard's reasons are the messages since the last look: not an earlier run's
+        for u in &mut self.units {
+            u.slave.take_messages();
         }
-        let partial = !close && self.variable_step;
         let n_points = n_full as usize + 1 + partial as usize;
         let mut table = Table {
             names: self.slot_names.clone(),
             time: Vec::with_capacity(n_points),
             columns: vec![Vec::with_capacity(n_points); self.slot_names.len()],
         };
+        let mut t = opts.start;
+        let outcome = self.simulate(opts, n_full, partial, &mut t, &mut table);
+        // warnings of the calls before a failure are shown too
+        for ui in 0..self.units.len() {
+            self.poll_warnings(ui, t);
+        }
+        let warnings = std::mem::take(&mut self.warnings);
+        if warnings.print {
+            for line in warnings.summary() {
+                eprintln!("{line}");
+            }
+        }
+        let (terminated_early, end_messages) = outcome?;
+        Ok(RunResult {
+            table,
+            terminated_early,
+            end_messages,
+            warnings: warnings.into_list(),
+            fmu_time: self.prof.inside,
+            wall_time: wall.elapsed(),
+        })
+    }
+
+    /// Initialize, take `n_full` steps and the `partial` one to `opts.stop`, recording each
+    /// point, terminate. `t` follows the communication point reached.
+    #[allow(clippy::type_complexity)]
+    fn simulate(
+        &mut self,
+        opts: &Options,
+        n_full: u64,
+        partial: bool,
+        t: &mut f64,
+        table: &mut Table,
+    ) -> Result<(Option<(String, f64)>, Vec<String>), MasterError> {
         let record = |table: &mut Table, t: f64, values: &[f64]| {
             table.time.push(t);
             for (c, v) in table.columns.iter_mut().zip(values) {
                 c.push(*v);
             }
         };
-        record(&mut table, opts.start, &self.values);
+        self.initialize(opts)?;
+        for ui in 0..self.units.len() {
+            self.poll_warnings(ui, opts.start);
+        }
+        record(table, opts.start, &self.values);
         let mut terminated_early = None;
         let mut end_messages = Vec::new();
-        let mut t = opts.start;
         for k in 0..n_full + partial as u64 {
             let next = if k < n_full {
                 opts.start + (k + 1) as f64 * opts.step
             } else {
                 opts.stop
             };
-            let h = next - t;
-            if let Some((ui, t_end)) = self.advance(t, h, opts)? {
+            let h = next - *t;
+            if let Some((ui, t_end)) = self.advance(*t, h, opts)? {
                 terminated_early = Some((self.units[ui].name.clone(), t_end));
                 end_messages = self.units[ui].slave.take_messages();
                 break;
             }
-            t = next;
-            record(&mut table, t, &self.values);
+            *t = next;
+            record(table, *t, &self.values);
         }
         for ui in 0..self.units.len() {
-            let e = self.fmu_err(ui, t, "fmi2Terminate");
-            self.units[ui].slave.terminate().map_err(e)?;
+            self.call(ui, *t, "fmi2Terminate", |s| s.terminate())?;
         }
-        Ok(RunResult {
-            table,
-            terminated_early,
-            end_messages,
-            fmu_time: self.fmu_time,
-            wall_time: wall.elapsed(),
-        })
+        Ok((terminated_early, end_messages))
+    }
+}
+
+/// Seconds for a message: a few significant decimals, without float noise.
+fn secs(x: f64) -> String {
+    let s = format!("{x:.9}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
+/// Wall time inside FMU calls, when profiling.
+#[derive(Debug, Default)]
+struct Prof {
+    on: bool,
+    inside: Duration,
+}
+
+impl Prof {
+    #[inline]
+    fn time<T>(&mut self, f: impl FnOnce() -> T) -> T {
+        if self.on {
+            let t0 = Instant::now();
+            let r = f();
+            self.inside += t0.elapsed();
+            r
+        } else {
+            f()
+        }
+    }
+}
+
+fn fmu_error(unit: &Unit, time: f64, call: &'static str, message: String) -> MasterError {
+    MasterError::Fmu {
+        unit: unit.name.clone(),
+        time,
+        call,
+        message,
+    }
+}
+
+fn source_value(
+    values: &[f64],
+    scenario: Option<&Scenario>,
+    src: Source,
+    t: f64,
+    after_event: bool,
+) -> f64 {
+    match src {
+        Source::Slot {
+            slot,
+            factor,
+            offset,
+        } => factor * values[slot] + offset,
+        Source::External {
+            column,
+            discrete,
+            factor,
+            offset,
+        } => {
+            let sc = scenario.expect("external input without scenario");
+            factor * sc.value(column, t, discrete, after_event) + offset
+        }
+    }
+}
+
+fn set_port(
+    prof: &mut Prof,
+    unit: &mut Unit,
+    port: &Port,
+    v: f64,
+    t: f64,
+) -> Result<(), MasterError> {
+    let s = &mut unit.slave;
+    prof.time(|| match port.ty {
+        BaseType::Real => s.set_real(&[port.vr], &[v]),
+        // a CSV holds reals: take the nearest integer, not the truncation
+        BaseType::Integer => s.set_integer(&[port.vr], &[v.round() as i32]),
+        BaseType::Boolean => s.set_boolean(&[port.vr], &[v != 0.0]),
+        BaseType::String => Ok(()),
+    })
+    .map_err(|m| fmu_error(unit, t, "fmi2Set", m))
+}
+
+fn get_port(prof: &mut Prof, unit: &mut Unit, port: &Port, t: f64) -> Result<f64, MasterError> {
+    let s = &mut unit.slave;
+    prof.time(|| match port.ty {
+        BaseType::Real => {
+            let mut v = [0.0];
+            s.get_real(&[port.vr], &mut v).map(|_| v[0])
+        }
+        BaseType::Integer => {
+            let mut v = [0];
+            s.get_integer(&[port.vr], &mut v).map(|_| v[0] as f64)
+        }
+        BaseType::Boolean => {
+            let mut v = [false];
+            s.get_boolean(&[port.vr], &mut v)
+                .map(|_| if v[0] { 1.0 } else { 0.0 })
+        }
+        BaseType::String => Ok(f64::NAN),
+    })
+    .map_err(|m| fmu_error(unit, t, "fmi2Get", m))
+}
+
+/// Distinct warnings shown on stderr per unit and run; the rest are counted and kept.
+const WARNINGS_SHOWN: usize = 5;
+/// Distinct warnings kept per run (a unit that warns with a new text every step stays bounded).
+const WARNINGS_KEPT: usize = 1000;
+
+/// The warnings of one run: each distinct (unit, call, message) once, with a count.
+#[derive(Debug, Default)]
+pub(crate) struct Warnings {
+    print: bool,
+    list: Vec<Warning>,
+    index: HashMap<(usize, &'static str, String), usize>,
+    names: Vec<String>,
+    /// Per unit: (warnings, distinct, shown).
+    per_unit: Vec<(usize, usize, usize)>,
+}
+
+impl Warnings {
+    pub(crate) fn new(names: Vec<String>, print: bool) -> Warnings {
+        Warnings {
+            print,
+            per_unit: vec![(0, 0, 0); names.len()],
+            names,
+            ..Default::default()
+        }
+    }
+
+    /// Record one; the line to show now, if any.
+    pub(crate) fn note(&mut self, ui: usize, time: f64, w: SlaveWarning) -> Option<String> {
+        let unit = &self.names[ui];
+        let (total, distinct, shown) = &mut self.per_unit[ui];
+        *total += 1;
+        let key = (ui, w.call, w.message);
+        if let Some(&i) = self.index.get(&key) {
+            self.list[i].count += 1;
+            return None;
+        }
+        *distinct += 1;
+        let (_, call, message) = key;
+        let line = if *shown < WARNINGS_SHOWN {
+            *shown += 1;
+            Some(format!(
+                "warning: `{unit}` at t = {time} s ({call}): {message}"
+            ))
+        } else if *distinct == WARNINGS_SHOWN + 1 {
+            Some(format!(
+                "warning: `{unit}` warns more; further warnings are not shown (the run result keeps them)"
+            ))
+        } else {
+            None
+        };
+        if self.list.len() < WARNINGS_KEPT {
+            self.index
+                .insert((ui, call, message.clone()), self.list.len());
+            self.list.push(Warning {
+                unit: unit.clone(),
+                time,
+                call,
+                message,
+                count: 1,
+            });
+        }
+        line
+    }
+
+    /// A line per unit whose warnings were not all shown (repeats or beyond the limit).
+    pub(crate) fn summary(&self) -> Vec<String> {
+        self.per_unit
+            .iter()
+            .zip(&self.names)
+            .filter(|((total, _, shown), _)| total > shown)
+            .map(|((total, distinct, shown), name)| {
+                format!(
+                    "warning: `{name}` warned {total} times in this run ({distinct} distinct, {shown} shown)"
+                )
+            })
+            .collect()
+    }
+
+    pub(crate) fn into_list(self) -> Vec<Warning> {
+        self.list
     }
 }

@@ -56,6 +56,11 @@ struct Mock {
     max_h: f64,
     terminate_at: Option<f64>,
     fail_at: Option<f64>,
+    /// From this time on every step warns (fmi2Warning), with the time in the text when
+    /// `warn_distinct`.
+    warn_from: Option<f64>,
+    warn_distinct: bool,
+    warnings: Vec<SlaveWarning>,
     trace: Arc<Mutex<Vec<String>>>,
     name: &'static str,
 }
@@ -73,6 +78,9 @@ impl Mock {
             max_h: f64::INFINITY,
             terminate_at: None,
             fail_at: None,
+            warn_from: None,
+            warn_distinct: false,
+            warnings: Vec::new(),
             trace: trace.clone(),
             name,
         }
@@ -171,6 +179,16 @@ impl Slave for Mock {
                 last_successful_time: t,
             });
         }
+        if self.warn_from.is_some_and(|w| t >= w) {
+            self.warnings.push(SlaveWarning {
+                call: "fmi2DoStep",
+                message: if self.warn_distinct {
+                    format!("input clipped at t = {t}")
+                } else {
+                    "input clipped".into()
+                },
+            });
+        }
         match self.kind {
             Kind::Lag => {
                 let a = (-h / self.p).exp();
@@ -198,10 +216,15 @@ impl Slave for Mock {
     fn reset(&mut self) -> Result<(), String> {
         let (kind, name, trace) = (self.kind, self.name, self.trace.clone());
         let (max_h, term, fail) = (self.max_h, self.terminate_at, self.fail_at);
+        let (warn_from, warn_distinct) = (self.warn_from, self.warn_distinct);
         *self = Mock::new(kind, name, &trace);
         (self.max_h, self.terminate_at, self.fail_at) = (max_h, term, fail);
+        (self.warn_from, self.warn_distinct) = (warn_from, warn_distinct);
         self.log("reset".into());
         Ok(())
+    }
+    fn take_warnings(&mut self) -> Vec<SlaveWarning> {
+        std::mem::take(&mut self.warnings)
     }
 }
 
@@ -220,6 +243,17 @@ fn unit(name: &'static str, m: Mock) -> Unit {
         md: md(xml),
         slave: Box::new(m),
     }
+}
+
+/// A unit whose modelDescription does not declare canHandleVariableCommunicationStepSize.
+fn fixed_step_unit(name: &'static str, m: Mock) -> Unit {
+    let mut u = unit(name, m);
+    let xml = LAG_XML.replace(
+        r#"canHandleVariableCommunicationStepSize="true""#,
+        r#"canHandleVariableCommunicationStepSize="false""#,
+    );
+    u.md = md(&xml);
+    u
 }
 
 fn trace() -> Arc<Mutex<Vec<String>>> {
@@ -646,6 +680,7 @@ impl Slave for Recorder {
         Ok(())
     }
     fn enter_initialization_mode(&mut self) -> Result<(), String> {
+        self.0.lock().unwrap().push("enter".into());
         Ok(())
     }
     fn exit_initialization_mode(&mut self) -> Result<(), String> {
@@ -791,4 +826,258 @@ fn scenarios_drive_inputs_and_tunable_parameters_only() {
         .err()
         .expect("a tunable local is refused");
     assert!(e.to_string().contains("`z` is not an input"), "{e}");
+}
+
+/// FMI 2.0 (state machine of 4.2.4): in Instantiated only variables with initial exact or
+/// approx may be set; inputs (which have no initial) only from Initialization Mode on.
+#[test]
+fn inputs_are_set_in_initialization_mode_and_parameters_before() {
+    const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Ins" guid="{ins}">
+  <CoSimulation modelIdentifier="Ins"/>
+  <ModelVariables>
+    <ScalarVariable name="u" valueReference="1" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="w" valueReference="2" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="k" valueReference="3" causality="parameter" variability="fixed"><Real start="1"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="4" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="4" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="4" dependencies=""/></InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>"#;
+    let tr = trace();
+    let u = Unit {
+        name: "s".to_string(),
+        md: md(XML),
+        slave: Box::new(Recorder(tr.clone())),
+    };
+    let route = InputRoute {
+        column: "u".into(),
+        to: crate::ssp::Endpoint::parse("u"),
+        factor: 1.0,
+        offset: 0.0,
+    };
+    let sc = Scenario::parse("time,u\n0,5\n1,5\n").unwrap();
+    let mut m = Master::new(vec![u], &[], &[route], Some(sc)).unwrap();
+    m.set("s.k", Value::Real(2.0)).unwrap();
+    m.set("s.w", Value::Real(7.0)).unwrap();
+    m.run(&Options {
+        stop: 1.0,
+        step: 1.0,
+        ..Default::default()
+    })
+    .unwrap();
+    let seen = tr.lock().unwrap().clone();
+    let at = |s: &str| {
+        seen.iter()
+            .position(|x| x == s)
+            .unwrap_or_else(|| panic!("{s}: {seen:?}"))
+    };
+    let enter = at("enter");
+    assert!(at("Real 3 2") < enter, "parameter before: {seen:?}");
+    let inputs: Vec<usize> = seen
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.starts_with("Real 1 ") || s.starts_with("Real 2 "))
+        .map(|(i, _)| i)
+        .collect();
+    assert!(
+        !inputs.is_empty() && inputs.iter().all(|&i| i > enter),
+        "{seen:?}"
+    );
+    // the --set start value of the undriven input and the scenario's value both arrive
+    assert!(at("Real 2 7") > enter && at("Real 1 5") > enter);
+}
+
+#[test]
+fn a_last_partial_step_is_taken_when_every_unit_accepts_variable_steps() {
+    let tr = trace();
+    let mut m = feedback_loop(
+        &tr,
+        Mock::new(Kind::Lag, "a", &tr),
+        Mock::new(Kind::Lag, "b", &tr),
+    );
+    let r = m
+        .run(&Options {
+            stop: 0.25,
+            step: 0.1,
+            ..Default::default()
+        })
+        .unwrap();
+    assert_eq!(r.table.time, [0.0, 0.1, 0.2, 0.25]);
+    let steps: Vec<String> = tr
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|s| s.starts_with("a:step"))
+        .cloned()
+        .collect();
+    assert_eq!(steps.len(), 3);
+    assert_eq!(steps[2], format!("a:step 0.2 {}", 0.25 - 0.2));
+}
+
+#[test]
+fn a_last_partial_step_a_unit_cannot_take_is_refused_before_anything_runs() {
+    let tr = trace();
+    let mut back = Link::new("b.y", "a.u");
+    back.factor = -1.0;
+    back.offset = 1.0;
+    let mut m = Master::new(
+        vec![
+            unit("a", Mock::new(Kind::Lag, "a", &tr)),
+            fixed_step_unit("b", Mock::new(Kind::Lag, "b", &tr)),
+        ],
+        &[back, Link::new("a.y", "b.u")],
+        &[],
+        None,
+    )
+    .unwrap();
+    let e = m
+        .run(&Options {
+            stop: 0.25,
+            step: 0.1,
+            ..Default::default()
+        })
+        .unwrap_err();
+    let s = e.to_string();
+    assert!(matches!(e, MasterError::Config(_)), "{s}");
+    assert!(
+        s.contains("`b`")
+            && !s.contains("`a`")
+            && s.contains("canHandleVariableCommunicationStepSize")
+            && s.contains("0.05 s")
+            && s.contains("0.1 s")
+            && s.contains("stop at 0.2 s or 0.3 s"),
+        "{s}"
+    );
+    assert!(
+        tr.lock().unwrap().is_empty(),
+        "no FMU call: {:?}",
+        tr.lock().unwrap()
+    );
+    // a whole number of steps still runs
+    let r = m
+        .run(&Options {
+            stop: 0.3,
+            step: 0.1,
+            ..Default::default()
+        })
+        .unwrap();
+    assert_eq!(r.table.time.len(), 4);
+}
+
+#[test]
+fn warnings_reach_the_result_once_each_with_their_count() {
+    let tr = trace();
+    let mut a = Mock::new(Kind::Lag, "a", &tr);
+    a.warn_from = Some(0.5);
+    let mut m = feedback_loop(&tr, a, Mock::new(Kind::Lag, "b", &tr));
+    let opts = Options {
+        stop: 1.0,
+        step: 0.1,
+        print_warnings: false,
+        ..Default::default()
+    };
+    let r = m.run(&opts).unwrap();
+    assert_eq!(
+        r.warnings,
+        [Warning {
+            unit: "a".into(),
+            time: 0.5,
+            call: "fmi2DoStep",
+            message: "input clipped".into(),
+            count: 5,
+        }]
+    );
+    // per run: a second run starts counting again
+    assert_eq!(m.run(&opts).unwrap().warnings[0].count, 5);
+}
+
+#[test]
+fn warnings_on_stderr_are_rate_limited_and_all_are_kept() {
+    let mut w = Warnings::new(vec!["plant".into(), "controller".into()], true);
+    let mut lines = Vec::new();
+    for k in 0..1200 {
+        let sw = SlaveWarning {
+            call: "fmi2DoStep",
+            message: format!("zone vanished at step {k}"),
+        };
+        lines.extend(w.note(0, k as f64, sw));
+        let same = SlaveWarning {
+            call: "fmi2GetReal",
+            message: "same every step".into(),
+        };
+        lines.extend(w.note(1, k as f64, same));
+    }
+    lines.extend(w.summary());
+    assert!(lines.len() <= 10, "{lines:#?}");
+    assert!(lines[0].starts_with("warning: `plant` at t = 0 s (fmi2DoStep): zone vanished"));
+    assert!(lines.iter().any(|l| l.contains("not shown")));
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("`plant` warned 1200 times"))
+    );
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("`controller` warned 1200 times in this run (1 distinct"))
+    );
+    let kept = w.into_list();
+    assert_eq!(kept.iter().filter(|k| k.unit == "controller").count(), 1);
+    assert_eq!(
+        kept.iter().find(|k| k.unit == "controller").unwrap().count,
+        1200
+    );
+    assert!(kept.len() > 1000 - 2 && kept.len() <= 1000);
+}
+
+fn packaged(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../target/fmu/{name}.fmu"))
+}
+
+/// The controller logs "trial stopped after k of n samples" (status Warning) at fmi2Terminate
+/// when a learning trial ends early; before, the master dropped it.
+#[test]
+fn the_controllers_early_stop_warning_reaches_the_run_result() {
+    let mut loaded = crate::system::load_fmu(&packaged("PidLffcController"), None).unwrap();
+    loaded.master.set_text("lffc", "2").unwrap();
+    loaded.master.set_text("trial_length", "200").unwrap();
+    let r = loaded
+        .master
+        .run(&Options {
+            stop: 100.0,
+            step: 1.0,
+            print_warnings: false,
+            ..Default::default()
+        })
+        .unwrap();
+    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+    let w = &r.warnings[0];
+    assert_eq!(
+        (w.unit.as_str(), w.call, w.time),
+        ("PidLffcController", "fmi2Terminate", 100.0)
+    );
+    assert!(
+        w.message.contains("stopped after 100 of 200 samples"),
+        "{}",
+        w.message
+    );
+}
+
+/// A call that returns fmi2Warning (FirstOrderLag's SetDebugLogging of an undeclared category)
+/// is a warning of the slave, with the FMU's message.
+#[test]
+fn a_call_returning_fmi2_warning_is_a_slave_warning() {
+    let fmu = fmi2::import::Fmu::open(packaged("FirstOrderLag")).unwrap();
+    let mut inst = fmu.instantiate("lag", false).unwrap();
+    inst.set_debug_logging(true, &["noSuchCategory", "logStatusWarning"])
+        .unwrap();
+    let mut s = crate::system::FmuSlave::new(inst);
+    let w = s.take_warnings();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert_eq!(w[0].call, "fmi2SetDebugLogging");
+    assert!(w[0].message.contains("noSuchCategory"), "{}", w[0].message);
+    assert!(s.take_warnings().is_empty(), "taken once");
 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use fmi2::import::{Fmu, FmuState, Instance};
 use fmi2::model_description::{Causality, ModelDescription, Variability};
 
-use crate::master::{InputRoute, Link, Master, MasterError, Slave, StepStatus, Unit};
+use crate::master::{InputRoute, Link, Master, MasterError, Slave, SlaveWarning, StepStatus, Unit};
 use crate::scenario::Scenario;
 use crate::ssp::{Endpoint, Ssp};
 
@@ -120,6 +120,19 @@ impl Slave for FmuSlave {
         v.drain(..keep);
         v
     }
+    fn take_warnings(&mut self) -> Vec<SlaveWarning> {
+        if !self.inst.has_warnings() {
+            return Vec::new();
+        }
+        self.inst
+            .take_warnings()
+            .into_iter()
+            .map(|w| SlaveWarning {
+                call: w.function,
+                message: w.message,
+            })
+            .collect()
+    }
 }
 
 /// Log categories for status messages only (Discard reasons, warnings, errors), when declared.
@@ -143,8 +156,11 @@ pub fn unit(fmu: &Fmu, name: &str) -> Result<Unit, MasterError> {
         .instantiate(name, !cats.is_empty())
         .map_err(|e| MasterError::Config(format!("cannot instantiate `{name}`: {e}")))?;
     if !cats.is_empty() {
-        inst.set_debug_logging(true, &cats)
-            .map_err(|e| MasterError::Config(format!("`{name}`: {e}")))?;
+        // All off first: an FMU may take loggingOn = true as every category on, and tracing
+        // every call (logFMICalls) costs more than some FMU calls do.
+        let cfg = |e: fmi2::import::Error| MasterError::Config(format!("`{name}`: {e}"));
+        inst.set_debug_logging(false, &[]).map_err(cfg)?;
+        inst.set_debug_logging(true, &cats).map_err(cfg)?;
     }
     Ok(Unit {
         name: name.to_string(),
