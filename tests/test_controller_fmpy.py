@@ -238,13 +238,30 @@ def test_steps_of_two_samples_equal_single_samples_and_complete_the_trial(fmu, t
     assert memory.read_bytes() == (tmp_path / "a.bin").read_bytes()
 
 
-def test_step_that_is_not_a_multiple_of_ts_is_refused(fmu, tmp_path):
+def test_half_steps_sample_once_per_ts_and_hold_between(fmu, tmp_path):
+    """Steps of Ts/2 (a master halving a discarded step): one sample per instant, with the output
+    held in between. The step [k, k + 1/2) takes the sample at k, the row at k + 1/2 shows
+    Av(k) = min(100, 48.79 + (125/6)(1 + k/25)) (module doc), and [k + 1/2, k + 1) changes
+    nothing."""
+    out = tmp_path / "half.csv"
     r = fmpy_cli(
-        "simulate", fmu, "--input-file", str(INPUT), "--output-interval", "1.5",
-        "--output-file", str(tmp_path / "x.csv"),
+        "simulate", fmu, "--input-file", str(INPUT), "--output-interval", "0.5",
+        "--start-values", *GAINS, "--output-file", str(out),
     )
-    assert r.returncode != 0
-    assert "not a multiple of the sample time" in r.stdout + r.stderr
+    assert r.returncode == 0, r.stdout + r.stderr
+    from fmpy.util import read_csv
+
+    res = read_csv(str(out))
+    t, av = res["time"], res["Av"]
+    checked = 0
+    for i in range(1, len(t) - 1, 2):
+        k = t[i] - 0.5
+        assert k == pytest.approx(round(k))
+        expected = min(100.0, AV_NOM + (125.0 / 6.0) * (1.0 + round(k) / 25.0))
+        assert av[i] == pytest.approx(expected, abs=TOL), (t[i], av[i], expected)
+        assert av[i + 1] == av[i], "the output holds between sample instants"
+        checked += 1
+    assert checked >= 20
 
 
 def test_bsn_learning_from_fmpy_runs(fmu, tmp_path):

@@ -696,30 +696,37 @@ impl Model for PidLffcController {
             Ok(run) => run,
             Err(e) => return StepOutcome::Error(e),
         };
-        let q = h / ts;
-        let samples = q.round();
-        if !(samples >= 1.0 && (q - samples).abs() <= TIME_RTOL * samples) {
+        // A sampled controller: one sample at each instant start + k Ts in [t, t + h), with the
+        // inputs held over the step as FMI's co-simulation assumes; between instants the
+        // outputs hold. Steps need not be multiples of Ts (a master halving a discarded step,
+        // a last partial step), but none may skip an instant.
+        if !(h.is_finite() && h > 0.0) {
+            return StepOutcome::Error(format!("communicationStepSize {h} s must be > 0"));
+        }
+        let tol = |x: f64| TIME_RTOL * x.abs().max(1.0);
+        let next = start + run.k as f64 * ts;
+        if t > next + tol(next) {
             return StepOutcome::Error(format!(
-                "communicationStepSize {h} s is not a multiple of the sample time Ts = {ts} s"
+                "currentCommunicationPoint {t} s is past the next sample instant {next} s (a \
+                 sample would be skipped)"
             ));
         }
-        let expected = start + run.k as f64 * ts;
-        if (t - expected).abs() > TIME_RTOL * t.abs().max(expected.abs()).max(1.0) {
-            return StepOutcome::Error(format!(
-                "currentCommunicationPoint {t} s is not the next sample instant {expected} s"
-            ));
+        let end = t + h;
+        let mut samples: u64 = 0;
+        while start + (run.k + samples) as f64 * ts < end - tol(end) {
+            samples += 1;
         }
         // Refuse a step that would run past the trial before taking any of its samples.
         if let Some(m) = &run.memory
-            && run.k + samples as u64 > m.setup.samples as u64
+            && run.k + samples > m.setup.samples as u64
         {
             return StepOutcome::Error(format!(
-                "the step to {} s runs past the end of the learning trial ({} samples of Ts = {ts} s);                  set stopTime <= startTime + trial_length",
-                t + h,
+                "the step to {end} s runs past the end of the learning trial ({} samples of Ts = \
+                 {ts} s); set stopTime <= startTime + trial_length",
                 m.setup.samples
             ));
         }
-        for _ in 0..samples as u64 {
+        for _ in 0..samples {
             if let Err(e) = Self::sample_once(run, nominal, r, y) {
                 return StepOutcome::Error(e);
             }
@@ -915,12 +922,15 @@ mod tests {
     }
 
     #[test]
-    fn multi_sample_steps_equal_single_steps_and_other_steps_are_refused() {
+    fn steps_of_any_length_sample_at_the_instants_they_cover_and_none_is_skipped() {
         let mut a = ready(10.0, |_| {}).unwrap();
         let mut b = a.clone();
-        for m in [&mut a, &mut b] {
+        let mut c = a.clone();
+        for m in [&mut a, &mut b, &mut c] {
             m.set_real(vr::TSH, 15.2).unwrap();
         }
+        // One step over four samples, four unit steps, and half steps (a master halving a
+        // discarded step): the same samples with the inputs held, so the same controller.
         assert_eq!(
             a.do_step(0.0, 4.0, &mut Captured::default()),
             StepOutcome::Ok
@@ -928,10 +938,35 @@ mod tests {
         for k in 0..4 {
             b.do_step(k as f64, 1.0, &mut Captured::default());
         }
+        let mut outputs_between = Vec::new();
+        for k in 0..8 {
+            assert_eq!(
+                c.do_step(0.5 * k as f64, 0.5, &mut Captured::default()),
+                StepOutcome::Ok
+            );
+            outputs_between.push(c.get_real(vr::AV).unwrap());
+        }
         assert_eq!(a.get_real(vr::AV).unwrap(), b.get_real(vr::AV).unwrap());
         assert_eq!(a, b);
-        match a.do_step(4.0, 1.5, &mut Captured::default()) {
-            StepOutcome::Error(e) => assert!(e.contains("multiple"), "{e}"),
+        assert_eq!(a, c);
+        // Between instants the output holds: the half step ending on an instant changes nothing.
+        for k in 0..4 {
+            assert_eq!(outputs_between[2 * k], outputs_between[2 * k + 1]);
+        }
+        // A step of 1.5 s from 4 s takes the samples at 4 and 5 s; the next one is at 6 s, so a
+        // step from 6.5 s would skip it.
+        assert_eq!(
+            a.do_step(4.0, 1.5, &mut Captured::default()),
+            StepOutcome::Ok
+        );
+        let mut d = a.clone();
+        assert_eq!(
+            d.do_step(5.5, 0.5, &mut Captured::default()),
+            StepOutcome::Ok
+        );
+        assert_eq!(d, a, "no instant in [5.5, 6): nothing changes");
+        match a.do_step(6.5, 1.0, &mut Captured::default()) {
+            StepOutcome::Error(e) => assert!(e.contains("skipped"), "{e}"),
             other => panic!("{other:?}"),
         }
     }
