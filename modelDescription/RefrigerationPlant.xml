@@ -2,7 +2,8 @@
 <!-- RefrigerationPlant: R404A one-stage vapour-compression cycle of the rebuilt PID2018 benchmark
 (a reconstruction, not the original plant): moving-boundary evaporator (two-phase, superheated) and
 condenser (superheated, two-phase, subcooled), lumped walls, counter-flow secondary fluxes, static
-compressor and valve; a stiff Rosenbrock integrator with error control inside each communication step.
+compressor and valve; a stiff Rosenbrock-W integrator (ROS34PW2) with error control inside each
+communication step.
 
 Initialization: at fmi2ExitInitializationMode (or on the first output read in Initialization Mode)
 the plant starts at the steady state for the inputs and parameters set then (damped Newton with the
@@ -20,7 +21,7 @@ only fmi2SetupExperiment gives a tolerance. -->
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="RefrigerationPlant"
-  guid="{2ed8ccee-b1f3-4ea5-bddc-744b21b985f2}"
+  guid="{f743daef-ec7c-4e3a-9e57-506ee2f3ad69}"
   description="R404A refrigeration cycle, moving-boundary heat exchangers (PID2018 benchmark reconstruction)"
   generationTool="pid2018-lffc fmu-plant 0.1.0"
   variableNamingConvention="flat"

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use fmi2::export::{InstanceContext, Level, Log, Model, StepOutcome};
 
 use crate::compressor::CompressorError;
-use crate::cycle::{CycleError, Outputs};
+use crate::cycle::{CycleError, Mode, NX, Outputs};
 use crate::fluid;
 use crate::params::{Inputs, Params, T_ZERO_CELSIUS};
 use crate::plant::Plant;
@@ -36,6 +36,19 @@ pub struct RefrigerationPlant {
     tol_set: bool,
     /// Initialisation has ended: input changes no longer move the initial state.
     started: bool,
+    /// The outputs last evaluated and what they came from: a master reads the outputs one by
+    /// one, and each read would otherwise evaluate the cycle again. Not part of the FMU state.
+    #[serde(skip)]
+    cache: Option<OutputCache>,
+}
+
+#[derive(Debug, Clone)]
+struct OutputCache {
+    x: [f64; NX],
+    inputs: Inputs,
+    params: Params,
+    mode: Mode,
+    outputs: Outputs,
 }
 
 impl RefrigerationPlant {
@@ -52,9 +65,26 @@ impl RefrigerationPlant {
 
     fn outputs(&mut self) -> Result<Outputs, String> {
         self.ensure_initialized()?;
-        self.plant
+        let p = &self.plant;
+        if let Some(c) = &self.cache
+            && c.x == p.x
+            && c.inputs == p.inputs
+            && c.params == p.params
+            && c.mode == p.mode
+        {
+            return Ok(c.outputs);
+        }
+        let outputs = p
             .outputs()
-            .map_err(|e| format!("outputs at t = {} s: {e}", self.plant.time))
+            .map_err(|e| format!("outputs at t = {} s: {e}", p.time))?;
+        self.cache = Some(OutputCache {
+            x: p.x,
+            inputs: p.inputs,
+            params: p.params,
+            mode: p.mode,
+            outputs,
+        });
+        Ok(outputs)
     }
 }
 
@@ -104,6 +134,7 @@ impl Model for RefrigerationPlant {
             setup_tolerance: None,
             tol_set: false,
             started: false,
+            cache: None,
         })
     }
 
@@ -338,6 +369,26 @@ mod tests {
     }
 
     #[test]
+    fn cached_outputs_follow_inputs_and_state() {
+        let mut m = initialised();
+        let before = m.get_real(vr::M_VALVE).unwrap();
+        assert_eq!(m.get_real(vr::M_VALVE).unwrap(), before);
+        // An input acts on the valve flow at once, a step on the state.
+        m.set_real(vr::AV, 60.0).unwrap();
+        let opened = m.get_real(vr::M_VALVE).unwrap();
+        assert!(opened > before * 1.1, "{before} -> {opened}");
+        assert_eq!(opened, m.plant.outputs().unwrap().m_valve * 1e3);
+        let tsh = m.get_real(vr::TSH).unwrap();
+        assert_eq!(
+            m.do_step(0.0, 1.0, &mut Messages::default()),
+            StepOutcome::Ok
+        );
+        let later = m.get_real(vr::TSH).unwrap();
+        assert_ne!(later, tsh);
+        assert_eq!(later, m.plant.outputs().unwrap().tsh);
+    }
+
+    #[test]
     fn outputs_in_fmi_units() {
         let mut m = initialised();
         let o = m.plant.outputs().unwrap();
@@ -414,6 +465,56 @@ mod tests {
         // More conductance, more cooling: a colder secondary outlet.
         let t = m.get_real(vr::TSEC_EVAP_OUT).unwrap();
         assert!(t < t_nominal - 0.01, "{t} vs {t_nominal}");
+    }
+
+    /// Closed-loop-like inputs: Av and N move at every communication point.
+    fn drive(m: &mut RefrigerationPlant, k: usize) {
+        let s = (k as f64 / 7.0).sin();
+        m.set_real(vr::AV, 48.79 + 1.5 * s).unwrap();
+        m.set_real(vr::N, 36.45 - 1.0 * s).unwrap();
+    }
+
+    fn state_bits(m: &RefrigerationPlant) -> (Vec<u64>, u64, u64, Option<Vec<u64>>) {
+        let p = &m.plant;
+        (
+            p.x.iter().map(|v| v.to_bits()).collect(),
+            p.solver.h.to_bits(),
+            p.solver.h_first.to_bits(),
+            p.solver
+                .jac
+                .map(|j| j.iter().map(|v| v.to_bits()).collect()),
+        )
+    }
+
+    #[test]
+    fn a_serialized_and_restored_state_continues_bit_identically() {
+        // The integrator's memory (step sizes, the kept Jacobian) is part of the FMU state:
+        // k steps, a copy through postcard (what fmi2SerializeFMUstate stores), then both go on.
+        let mut a = initialised();
+        let mut log = Messages::default();
+        for k in 0..8 {
+            drive(&mut a, k);
+            assert_eq!(a.do_step(k as f64, 1.0, &mut log), StepOutcome::Ok);
+        }
+        let blob = postcard::to_allocvec(&a).unwrap();
+        let mut b: RefrigerationPlant = postcard::from_bytes(&blob).unwrap();
+        assert_eq!(state_bits(&a), state_bits(&b));
+        assert!(a.plant.solver.jac.is_some());
+        // Without the kept Jacobian the continuation differs: the memory matters.
+        let mut c = a.clone();
+        c.plant.solver.forget_jacobian();
+        for k in 8..30 {
+            for m in [&mut a, &mut b, &mut c] {
+                drive(m, k);
+                assert_eq!(m.do_step(k as f64, 1.0, &mut log), StepOutcome::Ok);
+            }
+        }
+        assert_eq!(state_bits(&a), state_bits(&b));
+        assert_eq!(
+            a.get_real(vr::TSH).unwrap().to_bits(),
+            b.get_real(vr::TSH).unwrap().to_bits()
+        );
+        assert_ne!(state_bits(&a).0, state_bits(&c).0);
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! The plant as a stepping object: parameters, inputs, state, time and the integrator's
-//! step-size guess, all serialisable, so that a restored copy continues bit-identically.
+//! memory (step-size guess, Jacobian approximation), all serialisable, so that a restored copy
+//! continues bit-identically.
 
 use serde::{Deserialize, Serialize};
 
@@ -14,8 +15,9 @@ pub struct Plant {
     pub inputs: Inputs,
     pub x: [f64; NX],
     pub time: f64,
-    /// Last accepted internal step size, the guess for the next communication step.
-    pub h: f64,
+    /// The integrator's memory across communication steps: step-size guesses and the Jacobian
+    /// approximation (see `solver::Memory`).
+    pub solver: solver::Memory<NX>,
     /// Which zones exist.
     pub mode: Mode,
     /// Number of zone switches so far.
@@ -91,7 +93,7 @@ impl Plant {
             inputs,
             x: [0.0; NX],
             time: 0.0,
-            h: 0.1,
+            solver: solver::Memory::new(0.1),
             mode: Mode::default(),
             switches: 0,
             stats: Stats::default(),
@@ -144,7 +146,7 @@ impl Plant {
             }
         };
         self.x.copy_from_slice(x.as_slice());
-        self.h = 0.1;
+        self.solver = solver::Memory::new(0.1);
         self.mode = Mode::default();
         Ok(())
     }
@@ -158,25 +160,33 @@ impl Plant {
         }
     }
 
-    /// Advances by `dt` seconds with the current inputs, switching evaporator zones on the way.
+    /// Advances by `dt` seconds with the current inputs, switching evaporator zones on the way,
+    /// and projects the state back onto the charge at the end (see `project_charge`).
     pub fn step(&mut self, dt: f64) -> Result<(), StepFailure> {
         let p = self.params;
         let u = self.inputs;
         let tol = self.tolerance();
         let scale = cycle::state_scale(&p);
         let mut x = self.state();
-        let mut h = self.h;
         let mut done = 0.0;
         let mut switches_here = 0;
         let t0 = self.time;
         loop {
             let mode = self.mode;
-            let r = solver::rosenbrock23(
-                |x: &StateVector| cycle::derivatives(&p, &u, x, mode),
+            // Charge and its gradient at the last state f was evaluated at: the solver's last
+            // evaluation is at the state it returns, which the projection then needs.
+            let mut last_eval: Option<(StateVector, f64, StateVector)> = None;
+            let r = solver::ros34pw2(
+                |x: &StateVector| {
+                    let e = cycle::evaluate(&p, &u, x, mode)?;
+                    let d = cycle::derivatives_of(&p, x, &e)?;
+                    last_eval = Some((*x, e.charge(), e.charge_gradient()));
+                    Ok(d)
+                },
                 |x: &StateVector| switch_due(&p, x, mode),
                 &mut x,
                 dt - done,
-                &mut h,
+                &mut self.solver,
                 &tol,
                 &scale,
                 &mut self.stats,
@@ -185,7 +195,6 @@ impl Plant {
             match r {
                 Ok(t) => {
                     done = if t >= dt - done { dt } else { done + t };
-                    self.h = h;
                     self.time = t0 + done;
                 }
                 Err(f) => {
@@ -202,6 +211,10 @@ impl Plant {
                     });
                 }
             }
+            let mut known = last_eval
+                .filter(|(xe, _, _)| xe == &x)
+                .map(|(_, c, g)| (c, g));
+            let mut switched = false;
             if switch_due(&p, &x, self.mode) {
                 match switch_zones(&p, &u, &x, self.mode) {
                     Ok(Some((xn, mode))) => {
@@ -217,11 +230,15 @@ impl Plant {
                         }
                         x = xn;
                         self.x.copy_from_slice(x.as_slice());
+                        known = None;
+                        switched = true;
                         self.mode = mode;
                         self.switches += 1;
-                        // A new zone layout: restart the step-size search small.
-                        h = h.min(0.05);
-                        self.h = h;
+                        // A new zone layout: other equations, so a new Jacobian, and restart the
+                        // step-size search small.
+                        self.solver.forget_jacobian();
+                        self.solver.h = self.solver.h.min(0.05);
+                        self.solver.h_first = self.solver.h;
                     }
                     Ok(None) => {}
                     Err(message) => {
@@ -232,6 +249,14 @@ impl Plant {
                         });
                     }
                 }
+            }
+            if done >= dt || switched {
+                project_charge(&p, &u, &mut x, self.mode, known).map_err(|e| StepFailure {
+                    time: self.time,
+                    message: format!("{e} (projecting onto the charge)"),
+                    cause: Some(e),
+                })?;
+                self.x.copy_from_slice(x.as_slice());
             }
             if done >= dt {
                 return Ok(());
@@ -262,6 +287,50 @@ fn blend(a: &Inputs, b: &Inputs, l: f64) -> Inputs {
         pe_sec_in: m(a.pe_sec_in, b.pe_sec_in),
         t_surr: m(a.t_surr, b.t_surr),
     }
+}
+
+/// Projects x onto the charge manifold {charge(x) = params.charge}: with c = charge(x) - charge,
+/// g its gradient and W = diag(state_scale²) (the scales of the error weights),
+/// x -= c W g / (gᵀ W g), one Newton step of the scalar condition along the weighted
+/// least-squares direction. The integrator conserves only linear invariants, and the charge to
+/// its tolerance (≈ 3e-8 of it per communication step, 1.4e-6 while the condenser outlet
+/// flashes). The step is repeated once, after evaluating again, when |c| was above
+/// `RECHECK` of the charge: the residual after one step measured ≤ 0.1 c² (relative), so below
+/// that it is under 1e-15, far inside the 1e-12 aimed at. `known` is the charge and its
+/// gradient at x if already evaluated.
+pub fn project_charge(
+    p: &Params,
+    u: &Inputs,
+    x: &mut StateVector,
+    mode: Mode,
+    known: Option<(f64, StateVector)>,
+) -> Result<(), CycleError> {
+    const RECHECK: f64 = 1e-7;
+    let w = cycle::state_scale(p).map(|s| s * s);
+    let mut known = known;
+    for _ in 0..2 {
+        let (charge, g) = match known.take() {
+            Some(k) => k,
+            None => {
+                let e = cycle::evaluate(p, u, x, mode)?;
+                (e.charge(), e.charge_gradient())
+            }
+        };
+        let c = charge - p.charge;
+        if c.abs() <= 1e-12 * p.charge {
+            return Ok(());
+        }
+        let wg = w.component_mul(&g);
+        let gwg = g.dot(&wg);
+        if !(gwg > 0.0 && gwg.is_finite()) {
+            return Err(CycleError::NonFinite("charge gradient"));
+        }
+        *x -= wg * (c / gwg);
+        if c.abs() <= RECHECK * p.charge {
+            return Ok(());
+        }
+    }
+    Ok(())
 }
 
 /// Whether the state has reached a zone-switching surface of its mode.

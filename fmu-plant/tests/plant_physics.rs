@@ -280,13 +280,15 @@ fn raising_n_lowers_tsec_and_raises_tsh_opening_av_lowers_tsh() {
 #[test]
 fn charge_is_conserved_and_halving_the_tolerance_changes_little() {
     let a = scenario(1e-6);
-    let q0 = a[0].2;
+    // Against the parameter (the steady state meets it to Newton's tolerance, and every step
+    // ends with the projection onto it).
+    let q0 = Params::nominal().charge;
     let drift = a
         .iter()
         .map(|s| ((s.2 - q0) / q0).abs())
         .fold(0.0, f64::max);
     println!("largest relative charge drift: {drift:e}");
-    assert!(drift < 1e-6);
+    assert!(drift < 1e-9);
     let b = scenario(0.5e-6);
     let mut worst: f64 = 0.0;
     for (sa, sb) in a.iter().zip(&b) {
@@ -388,13 +390,26 @@ fn restored_copy_continues_bit_identically() {
         b.step(1.0).unwrap();
     }
     assert_eq!(a.x.map(f64::to_bits), b.x.map(f64::to_bits));
-    assert_eq!(a.h.to_bits(), b.h.to_bits());
+    assert_eq!(a.solver.h.to_bits(), b.solver.h.to_bits());
+    assert_eq!(a.solver.h_first.to_bits(), b.solver.h_first.to_bits());
+    let bits = |p: &Plant| p.solver.jac.map(|j| j.map(f64::to_bits));
+    assert_eq!(bits(&a), bits(&b));
+    let pending = |p: &Plant| {
+        p.solver.pending.map(|q| {
+            (
+                q.h.to_bits(),
+                q.dx.map(f64::to_bits),
+                q.residual.map(f64::to_bits),
+            )
+        })
+    };
+    assert_eq!(pending(&a), pending(&b));
 }
 
 #[test]
 fn wide_open_valve_at_low_speed_floods_the_evaporator_and_never_gives_nan() {
     let mut plant = nominal_plant();
-    let q0 = plant.outputs().unwrap().charge;
+    let q0 = plant.params.charge;
     plant.inputs.av = 100.0;
     plant.inputs.n = 30.0;
     let mut failure = None;
@@ -403,7 +418,7 @@ fn wide_open_valve_at_low_speed_floods_the_evaporator_and_never_gives_nan() {
             Ok(()) => {
                 let o = plant.outputs().unwrap();
                 assert!(o.tsh.is_finite() && o.tsec_evap_out.is_finite());
-                assert!(((o.charge - q0) / q0).abs() < 1e-6, "charge {}", o.charge);
+                assert!(((o.charge - q0) / q0).abs() < 1e-9, "charge {}", o.charge);
             }
             Err(f) => {
                 failure = Some(f);
@@ -435,6 +450,7 @@ fn evaporator_floods_and_recovers_conserving_charge() {
     // inputs the superheated zone reappears and the plant returns to its steady state.
     let mut plant = nominal_plant();
     let o0 = plant.outputs().unwrap();
+    let q0 = plant.params.charge;
     plant.inputs.av = 70.0;
     let mut flooded_seen = false;
     let mut worst_charge: f64 = 0.0;
@@ -445,7 +461,7 @@ fn evaporator_floods_and_recovers_conserving_charge() {
         }
         plant.step(1.0).unwrap();
         let o = plant.outputs().unwrap();
-        worst_charge = worst_charge.max(((o.charge - o0.charge) / o0.charge).abs());
+        worst_charge = worst_charge.max(((o.charge - q0) / q0).abs());
         if plant.mode.evap_flooded {
             flooded_seen = true;
             // In flooded mode the outlet is at most slightly superheated.
@@ -461,7 +477,7 @@ fn evaporator_floods_and_recovers_conserving_charge() {
         plant.outputs().unwrap().tsh
     );
     assert!(flooded_seen && !plant.mode.evap_flooded && plant.switches >= 2);
-    assert!(worst_charge < 1e-6);
+    assert!(worst_charge < 1e-9);
     let o = plant.outputs().unwrap();
     assert!((o.tsh - o0.tsh).abs() < 0.1, "TSH {} vs {}", o.tsh, o0.tsh);
     assert!((o.tsec_evap_out - o0.tsec_evap_out).abs() < 0.01);
@@ -526,7 +542,7 @@ fn small_valve_steps_give_monotone_near_symmetric_superheat_responses() {
 #[test]
 fn condenser_outlet_flashes_and_recovers_on_a_cold_water_step() {
     let mut plant = nominal_plant();
-    let q0 = plant.outputs().unwrap().charge;
+    let q0 = plant.params.charge;
     let m0 = plant.outputs().unwrap().m_valve;
     plant.inputs.tc_sec_in = 20.0 + T_ZERO_CELSIUS;
     let mut x_max: f64 = 0.0;
@@ -539,8 +555,9 @@ fn condenser_outlet_flashes_and_recovers_on_a_cold_water_step() {
         let o = cycle::outputs(&e);
         assert!(o.tsh.is_finite() && o.pc.is_finite());
         // Flashing liquid's density is steep in h_out (about 4e-6 kg per J/kg over the zone),
-        // so the integrator's enthalpy tolerance (0.25 J/kg at tol 1e-6) shows in the charge:
-        // about 7e-6 at tol 1e-6, scaling with the tolerance (1.3e-6 at 1e-7).
+        // so the integrator's enthalpy tolerance (0.25 J/kg at tol 1e-6) shows in the charge
+        // (up to 1.4e-6 of it within one communication step); the projection at the end of
+        // each step puts it back.
         worst = worst.max(((o.charge - q0) / q0).abs());
         x_max = x_max.max(e.cond.x_out);
         m_min = m_min.min(o.m_valve);
@@ -566,7 +583,7 @@ fn condenser_outlet_flashes_and_recovers_on_a_cold_water_step() {
         "largest outlet quality {x_max:.4}, smallest valve flow {m_min:e} kg/s, largest \
          relative charge drift {worst:e}"
     );
-    assert!(worst < 1.5e-5, "charge drift {worst}");
+    assert!(worst < 1e-9, "charge drift {worst}");
     assert!(
         checked && x_max > 0.02,
         "the outlet did not flash ({x_max})"
