@@ -24,28 +24,38 @@ pub const PAPER: [(&str, &str, f64); 4] = [
 /// Learning iterations of C5 (the paper does not say; as many as C4).
 pub const C5_ITERATIONS: usize = 20;
 
+/// C5's LPF settings. The paper tuned gamma and tau "by trial and error in the direction that
+/// reduces the overall index" and does not give them; ours is the same search, J against C2 at
+/// iteration 20 over gamma {0.05, 0.1, 0.2} x tau {0, 5, 10, 20, 50, 100} s, then gamma {0.07,
+/// 0.1, 0.15} x tau {7, 10, 14} s (`harness learn --base 3 --lffc 2 --reference 2 -n 20`,
+/// 2026-12-13): gamma 0.1, tau 10 s gives 0.817 and falls at every iteration. With C4's
+/// tau = 0 the learned valve input gathers the fast PI* TSH loop's motion trial after trial
+/// (RIAVU1 2.0 -> 6.2, J 1.045 -> 1.219): the low-pass is the paper's guard against that.
+pub const C5_GAMMA: f64 = 0.1;
+pub const C5_TAU: f64 = 10.0;
+
 /// C1..C5; C5 uses the tuned PI* gains when given, the controller's defaults otherwise;
 /// `common` controller settings go to every arm first.
 pub fn arms(pistar: Option<&TuneResult>, common: &[(String, String)]) -> Vec<Arm> {
-    let learner = |label: &str, controller, lffc, tau, iterations| Arm {
+    let learner = |label: &str, controller, lffc, gamma, tau, iterations| Arm {
         label: label.into(),
         controller,
         lffc,
-        gamma: 0.1,
+        gamma,
         tau,
         bsn_m: 9,
         iterations,
         extra: Vec::new(),
     };
-    let mut c5 = learner("C5", 3, 2, 0.0, C5_ITERATIONS);
+    let mut c5 = learner("C5", 3, 2, C5_GAMMA, C5_TAU, C5_ITERATIONS);
     if let Some(t) = pistar {
         c5.extra = t.extra();
     }
     let mut all = vec![
         Arm::fixed("C1", 1),
         Arm::fixed("C2", 2),
-        learner("C3", 1, 1, 0.0, 10),
-        learner("C4", 1, 2, 0.0, 20),
+        learner("C3", 1, 1, 0.1, 0.0, 10),
+        learner("C4", 1, 2, 0.1, 0.0, 20),
         c5,
     ];
     for a in &mut all {
@@ -430,9 +440,11 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
     )?;
     writeln!(s, "|---|---|---|---|---|")?;
     let desc = |l: &str| match l {
-        "C3" => "C3 = C1 + BSN LFFC (m 9, gamma 0.1), iteration 10",
-        "C4" => "C4 = C1 + LPF LFFC (gamma 0.1, tau 0), iteration 20",
-        _ => "C5 = PI* + LPF LFFC, last iteration",
+        "C3" => "C3 = C1 + BSN LFFC (m 9, gamma 0.1), iteration 10".to_string(),
+        "C4" => "C4 = C1 + LPF LFFC (gamma 0.1, tau 0), iteration 20".to_string(),
+        _ => format!(
+            "C5 = PI* + LPF LFFC (gamma {C5_GAMMA}, tau {C5_TAU} s, our search), last iteration"
+        ),
     };
     for (ctl, r, pj) in PAPER {
         let it = c
@@ -482,21 +494,22 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
         }
     }
     writeln!(s, "\n## The shape of the paper's results\n")?;
-    let r1 = c.reference("C1");
-    for l in ["C3", "C4", "C5"] {
+    // C5 is the paper's comparison with C2 (its table 3 and convergence figure), and with C1.
+    for (l, reference) in [("C3", "C1"), ("C4", "C1"), ("C5", "C2"), ("C5", "C1")] {
         let t = c.by_label(l);
         if t.is_empty() {
             writeln!(s, "- {l}: no completed trial")?;
             continue;
         }
+        let rf = c.reference(reference);
         let js = t
             .iter()
-            .map(|t| t.j(&r1, &c.weights))
+            .map(|t| t.j(&rf, &c.weights))
             .collect::<Result<Vec<_>, _>>()?;
         let falls = js.windows(2).all(|w| w[1] <= w[0] + 1e-9);
         writeln!(
             s,
-            "- {l}: J vs C1 from {:.4} (iteration 1) to {:.4} (iteration {}); falls at every iteration: {}",
+            "- {l}: J vs {reference} from {:.4} (iteration 1) to {:.4} (iteration {}); falls at every iteration: {}",
             js[0],
             js[js.len() - 1],
             t[t.len() - 1].iteration,
@@ -529,7 +542,7 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
             f.ff_norm[1],
             l.ff_norm[1]
         )?;
-        let rel = l.relative(&r1)?;
+        let rel = l.relative(&c.reference("C1"))?;
         writeln!(
             s,
             "- RIAVU of {name} (last): RIAVU1 {:.4}, RIAVU2 {:.4}\n",
