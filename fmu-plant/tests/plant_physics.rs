@@ -354,9 +354,13 @@ fn dominant_time_constants_are_between_10_and_400_s() {
             yt.push(o.tsh);
         }
         let tau_s = dominant_time_constant(&ys, o0.tsec_evap_out, o_inf.tsec_evap_out, 1.0);
-        // TSH <- N is a fast response (the superheat follows the dew temperature at the
-        // evaporator pressure's time constant: 1.1 L of vapour against 0.64 L/s of suction, a
-        // few seconds) that reaches 98 % before a tail can be fitted; its 63 % time is judged.
+        // TSH <- N is a fast response that reaches 98 % before a tail can be fitted, so its
+        // 63 % time is judged, and in 1-30 s, not the 10-400 s: the superheat follows
+        // the dew temperature, and the evaporating pressure is held to the two-phase wall by the
+        // boiling conductance (about 300 W/K, nine times the compressor's own pressure
+        // sensitivity), so it settles with the wall in about 5 s. Tried and measured: a 4 L
+        // suction volume (5.0 s) and half the boiling coefficient (5 s) leave it there; a
+        // larger wall capacity slows Tsec_evap_out <- Av past 400 s first (STATUS.md).
         let fast = name.starts_with('N');
         let tau_t = if fast {
             rise_time_63(&yt, o0.tsh, o_inf.tsh, 1.0)
