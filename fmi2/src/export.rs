@@ -265,6 +265,9 @@ struct Logger {
     /// Positions of logAll and logFMICalls, looked up once (they are checked on every call).
     all_idx: Option<usize>,
     calls_idx: Option<usize>,
+    /// Warnings the model logged, sent or not: a call during which the model warned returns
+    /// fmi2Warning even when the importer has logging off.
+    warnings: std::cell::Cell<u64>,
 }
 
 impl Logger {
@@ -284,6 +287,7 @@ impl Logger {
             instance_name: CString::new(instance_name.replace('\0', " ")).unwrap_or_default(),
             categories,
             enabled,
+            warnings: std::cell::Cell::new(0),
         }
     }
 
@@ -321,6 +325,9 @@ impl Logger {
     }
 
     fn send(&self, level: Level, category: &str, message: &str) {
+        if level == Level::Warning {
+            self.warnings.set(self.warnings.get() + 1);
+        }
         let Some(cb) = self.callback else { return };
         let category = self.resolve(level, category);
         if level != Level::Error && !self.is_enabled(category) {
@@ -916,9 +923,14 @@ pub mod ffi {
     pub unsafe fn terminate<M: Model>(c: Fmi2Component) -> Fmi2Status {
         unsafe {
             with_instance::<M>(c, "fmi2Terminate", mask::TERMINATE, |inst| {
+                let warned = inst.logger.warnings.get();
                 inst.model.terminate(&mut inst.logger)?;
                 inst.clock.state = FmuState::Terminated;
-                Ok(Status::Ok)
+                Ok(if inst.logger.warnings.get() > warned {
+                    Status::Warning
+                } else {
+                    Status::Ok
+                })
             })
         }
     }

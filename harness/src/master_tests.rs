@@ -1066,6 +1066,29 @@ fn the_controllers_early_stop_warning_reaches_the_run_result() {
     );
 }
 
+/// With logging off the early-stop message is not sent, but fmi2Terminate still returns
+/// fmi2Warning, so the importer still sees a warning.
+#[test]
+fn a_warning_at_terminate_is_the_calls_status_even_with_logging_off() {
+    let fmu = fmi2::import::Fmu::open(packaged("PidLffcController")).unwrap();
+    let mut inst = fmu.instantiate("ctl", false).unwrap();
+    let vr = |n: &str| fmu.model_description().variable(n).unwrap().value_reference;
+    inst.set_integer(&[vr("lffc")], &[2]).unwrap();
+    inst.set_real(&[vr("trial_length")], &[200.0]).unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    for k in 0..10 {
+        inst.do_step(k as f64, 1.0, true).unwrap();
+    }
+    assert!(inst.take_warnings().is_empty());
+    inst.terminate().unwrap();
+    let w = inst.take_warnings();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert_eq!(w[0].function, "fmi2Terminate");
+    assert_eq!(w[0].message, "returned fmi2Warning without a message");
+}
+
 /// A call that returns fmi2Warning (FirstOrderLag's SetDebugLogging of an undeclared category)
 /// is a warning of the slave, with the FMU's message.
 #[test]
