@@ -48,16 +48,21 @@ fn read_replay(path: &str) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The inputs of communication step k: the scenario's disturbances, and the replayed Av, N.
+fn set_inputs(plant: &mut Plant, k: usize, replay: Option<&[(f64, f64)]>) {
+    let t = k as f64;
+    plant.inputs.tc_sec_in = if t >= 450.0 { 28.0 } else { 30.0 } + T_ZERO_CELSIUS;
+    plant.inputs.te_sec_in = if t >= 750.0 { -20.5 } else { -20.0 } + T_ZERO_CELSIUS;
+    if let Some(r) = replay {
+        (plant.inputs.av, plant.inputs.n) = r[k];
+    }
+}
+
 /// 1200 communication steps from `plant`; how many took 0, 1, ..., 7+ internal steps.
 fn run(plant: &mut Plant, replay: Option<&[(f64, f64)]>) -> [u32; 8] {
     let mut per_step = [0u32; 8];
     for k in 0..1200 {
-        let t = k as f64;
-        plant.inputs.tc_sec_in = if t >= 450.0 { 28.0 } else { 30.0 } + T_ZERO_CELSIUS;
-        plant.inputs.te_sec_in = if t >= 750.0 { -20.5 } else { -20.0 } + T_ZERO_CELSIUS;
-        if let Some(r) = replay {
-            (plant.inputs.av, plant.inputs.n) = r[k];
-        }
+        set_inputs(plant, k, replay);
         let steps = plant.stats.steps;
         plant.step(1.0).expect("scenario step");
         per_step[((plant.stats.steps - steps) as usize).min(7)] += 1;
@@ -69,12 +74,7 @@ fn run(plant: &mut Plant, replay: Option<&[(f64, f64)]>) -> [u32; 8] {
 fn run_recorded(plant: &mut Plant, replay: Option<&[(f64, f64)]>) -> Vec<(f64, f64)> {
     let mut out = Vec::with_capacity(1200);
     for k in 0..1200 {
-        let t = k as f64;
-        plant.inputs.tc_sec_in = if t >= 450.0 { 28.0 } else { 30.0 } + T_ZERO_CELSIUS;
-        plant.inputs.te_sec_in = if t >= 750.0 { -20.5 } else { -20.0 } + T_ZERO_CELSIUS;
-        if let Some(r) = replay {
-            (plant.inputs.av, plant.inputs.n) = r[k];
-        }
+        set_inputs(plant, k, replay);
         plant.step(1.0).expect("scenario step");
         let o = plant.outputs().expect("outputs");
         out.push((o.tsec_evap_out, o.tsh));

@@ -260,6 +260,15 @@ fn trace() -> Arc<Mutex<Vec<String>>> {
     Arc::new(Mutex::new(Vec::new()))
 }
 
+/// A unit `s` of the given model description whose calls are written to `tr`.
+fn recorded(xml: &str, tr: &Arc<Mutex<Vec<String>>>) -> Unit {
+    Unit {
+        name: "s".to_string(),
+        md: md(xml),
+        slave: Box::new(Recorder(tr.clone())),
+    }
+}
+
 /// a.u = 1 - b.y, b.u = a.y: two unit lags in negative feedback.
 fn feedback_loop(_tr: &Arc<Mutex<Vec<String>>>, a: Mock, b: Mock) -> Master {
     let mut back = Link::new("b.y", "a.u");
@@ -747,11 +756,7 @@ fn settings_of_different_types_sharing_a_value_reference_all_apply() {
   </ModelStructure>
 </fmiModelDescription>"#;
     let tr = trace();
-    let u = Unit {
-        name: "s".to_string(),
-        md: md(XML),
-        slave: Box::new(Recorder(tr.clone())),
-    };
+    let u = recorded(XML, &tr);
     let mut m = Master::new(vec![u], &[], &[], None).unwrap();
     m.set("s.file", Value::String("memory.bin".into())).unwrap();
     m.set("s.flag", Value::Boolean(false)).unwrap();
@@ -805,13 +810,14 @@ fn scenarios_drive_inputs_and_tunable_parameters_only() {
         offset: 0.0,
     };
     let tr = trace();
-    let unit = |tr: &Arc<Mutex<Vec<String>>>| Unit {
-        name: "s".to_string(),
-        md: md(XML),
-        slave: Box::new(Recorder(tr.clone())),
-    };
     let sc = Scenario::parse("time,n,k\n0,2.9999999,3\n1,2.9999999,3\n").unwrap();
-    let mut m = Master::new(vec![unit(&tr)], &[], &[route("n"), route("k")], Some(sc)).unwrap();
+    let mut m = Master::new(
+        vec![recorded(XML, &tr)],
+        &[],
+        &[route("n"), route("k")],
+        Some(sc),
+    )
+    .unwrap();
     m.run(&Options {
         stop: 1.0,
         step: 1.0,
@@ -822,7 +828,7 @@ fn scenarios_drive_inputs_and_tunable_parameters_only() {
     assert!(seen.iter().any(|s| s == "Integer 1 3"), "{seen:?}");
     assert!(seen.iter().any(|s| s == "Real 2 3"), "{seen:?}");
     let sc = Scenario::parse("time,z\n0,1\n1,1\n").unwrap();
-    let e = Master::new(vec![unit(&trace())], &[], &[route("z")], Some(sc))
+    let e = Master::new(vec![recorded(XML, &trace())], &[], &[route("z")], Some(sc))
         .err()
         .expect("a tunable local is refused");
     assert!(e.to_string().contains("`z` is not an input"), "{e}");
@@ -847,11 +853,7 @@ fn inputs_are_set_in_initialization_mode_and_parameters_before() {
   </ModelStructure>
 </fmiModelDescription>"#;
     let tr = trace();
-    let u = Unit {
-        name: "s".to_string(),
-        md: md(XML),
-        slave: Box::new(Recorder(tr.clone())),
-    };
+    let u = recorded(XML, &tr);
     let route = InputRoute {
         column: "u".into(),
         to: crate::ssp::Endpoint::parse("u"),
