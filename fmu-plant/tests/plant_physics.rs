@@ -300,6 +300,54 @@ fn charge_is_conserved_and_halving_the_tolerance_changes_little() {
     assert!(a[1200].0 < a[749].0);
 }
 
+/// 600 s under a discrete PI pair (TSH by Av, Tsec_evap_out by N, Ts = 1 s) with reference
+/// steps: the inputs change at every communication point, as in the benchmark's loops, where
+/// the integrator keeps its Jacobian across steps. Returns (Tsec_evap_out, TSH) per second.
+fn closed_loop(tol: f64) -> Vec<(f64, f64)> {
+    let mut params = Params::nominal();
+    params.numerics.tol = tol;
+    let mut plant = Plant::new(params, Inputs::nominal());
+    plant.initialize().unwrap();
+    let o0 = plant.outputs().unwrap();
+    let (u0, y0) = (
+        (plant.inputs.av, plant.inputs.n),
+        (o0.tsec_evap_out, o0.tsh),
+    );
+    let (mut i_av, mut i_n) = (0.0, 0.0);
+    let mut out = Vec::new();
+    for k in 0..600 {
+        let t = k as f64;
+        let o = plant.outputs().unwrap();
+        out.push((o.tsec_evap_out, o.tsh));
+        let r_tsec = y0.0 - if t >= 100.0 { 0.3 } else { 0.0 };
+        let r_tsh = y0.1 - if t >= 300.0 { 2.5 } else { 0.0 };
+        let (e_tsec, e_tsh) = (r_tsec - o.tsec_evap_out, r_tsh - o.tsh);
+        i_av += e_tsh / 30.0;
+        i_n += e_tsec / 300.0;
+        plant.inputs.av = (u0.0 - 1.5 * (e_tsh + i_av)).clamp(10.0, 100.0);
+        plant.inputs.n = (u0.1 - 15.0 * (e_tsec + i_n)).clamp(30.0, 50.0);
+        plant.step(1.0).unwrap();
+    }
+    out
+}
+
+#[test]
+fn in_closed_loop_the_outputs_hold_to_a_tight_reference_and_to_a_halved_tolerance() {
+    let a = closed_loop(1e-6);
+    let worst = |b: &[(f64, f64)]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (p.0 - q.0).abs().max((p.1 - q.1).abs()))
+            .fold(0.0, f64::max)
+    };
+    let halved = worst(&closed_loop(0.5e-6));
+    let tight = worst(&closed_loop(1e-9));
+    println!("closed loop: halving the tolerance {halved:e} K, against tol 1e-9 {tight:e} K");
+    assert!(halved < 1e-3 && tight < 1e-3);
+    // The loops act: TSH follows its reference down.
+    assert!((a[599].1 - (a[0].1 - 2.5)).abs() < 0.3, "{}", a[599].1);
+}
+
 /// Dominant time constant of a step response, from its tail: the remaining fraction
 /// r(t) = (y∞ - y(t)) / (y∞ - y0) decays as e^(-t/τ) once the faster modes (including the
 /// inverse responses to N) have died out; τ = -1/slope of a least-squares line through ln r
