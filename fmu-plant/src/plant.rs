@@ -421,3 +421,27 @@ fn switch_zones(
     }
     Ok(Some((xn, target)))
 }
+
+/// Eigenvalues (re, im) of the Jacobian of dx/dt at the plant's state and inputs, by central
+/// differences, slowest first.
+pub fn open_loop_poles(plant: &Plant) -> Result<Vec<(f64, f64)>, CycleError> {
+    let (p, u, x0) = (plant.params, plant.inputs, plant.state());
+    let scale = cycle::state_scale(&p);
+    let mut j = nalgebra::SMatrix::<f64, NX, NX>::zeros();
+    for c in 0..NX {
+        let d = 1e-6 * scale[c];
+        let (mut xp, mut xm) = (x0, x0);
+        xp[c] += d;
+        xm[c] -= d;
+        let fp = cycle::derivatives(&p, &u, &xp, plant.mode)?;
+        let fm = cycle::derivatives(&p, &u, &xm, plant.mode)?;
+        j.set_column(c, &((fp - fm) / (2.0 * d)));
+    }
+    let mut poles: Vec<(f64, f64)> = j
+        .complex_eigenvalues()
+        .iter()
+        .map(|e| (e.re, e.im))
+        .collect();
+    poles.sort_by(|a, b| b.0.total_cmp(&a.0));
+    Ok(poles)
+}

@@ -2,7 +2,7 @@
 
 use fmu_plant::cycle::{self, Mode, StateVector};
 use fmu_plant::params::{Inputs, Params, T_ZERO_CELSIUS};
-use fmu_plant::plant::{Plant, design_guess, steady_state};
+use fmu_plant::plant::{Plant, design_guess, open_loop_poles, steady_state};
 
 fn nominal_plant() -> Plant {
     let mut p = Plant::new(Params::nominal(), Inputs::nominal());
@@ -424,6 +424,23 @@ fn dominant_time_constants_are_between_10_and_400_s() {
         assert!((ys[2999] - o_inf.tsec_evap_out).abs() < 2e-3);
         assert!((yt[2999] - o_inf.tsh).abs() < 2e-3);
         assert!((10.0..=400.0).contains(&tau_s), "{name}: τ = {tau_s}");
+        if !fast {
+            // Two methods, one answer: the slow tail of Tsec_evap_out <- Av is the slowest pole
+            // of the linearised plant. One pole is zero (the charge invariant), the rest stable.
+            let poles = open_loop_poles(&nominal_plant()).unwrap();
+            assert_eq!(
+                poles.iter().filter(|p| p.0.abs() < 1e-6).count(),
+                1,
+                "{poles:?}"
+            );
+            let slowest = poles.iter().filter(|p| p.0 < -1e-6).map(|p| -1.0 / p.0);
+            let slowest = slowest.fold(0.0, f64::max);
+            assert!(poles.iter().all(|p| p.0 < 1e-6));
+            assert!(
+                (slowest - tau_s).abs() < 0.05 * tau_s,
+                "pole {slowest} s, tail {tau_s} s"
+            );
+        }
         let range = if fast { 1.0..=30.0 } else { 10.0..=400.0 };
         assert!(range.contains(&tau_t), "{name}: TSH τ = {tau_t}");
     }
