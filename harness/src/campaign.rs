@@ -784,6 +784,20 @@ pub fn cli_bench(
                 "ratio fmpy loop / harness (best trial): {:.2}x (target 20x)",
                 fmpy_best / best
             );
+            // The fmpy loop costs its Python side plus the same FMUs, so the ratio is bounded by
+            // what the Python side alone costs against the harness's whole step.
+            if let Some(py) = python_side_seconds(&text) {
+                let n = steps.max(1) as f64;
+                let fmus = best - outside;
+                println!(
+                    "  the Python side alone: {:.1} us a step; 20x needs the harness step (now {:.1} \
+                     us, {:.1} us of it in the FMUs) below {:.2} us",
+                    1e6 * py / n,
+                    1e6 * best / n,
+                    1e6 * fmus / n,
+                    1e6 * py / 19.0 / n
+                );
+            }
         }
         if !out.status.success() {
             eprintln!(
@@ -834,6 +848,13 @@ fn controller_state_cost(fmu: &fmi2::import::Fmu) -> anyhow::Result<(f64, f64, u
     Ok((get, set, bytes))
 }
 
+/// Seconds of the best fmpy trial spent outside the FMUs' doStep (bench-fmpy.py's second line).
+fn python_side_seconds(report: &str) -> Option<f64> {
+    let at = report.find(" s outside")?;
+    let head = &report[..at];
+    head[head.rfind(", ")? + 2..].trim().parse().ok()
+}
+
 /// The `best X s` figure of bench-fmpy.py's report line.
 fn best_seconds(report: &str) -> Option<f64> {
     let rest = &report[report.find("best ")? + 5..];
@@ -847,6 +868,9 @@ mod tests {
         let line = "fmpy loop, one closed-loop trial (C1, 1200 of 1200 steps, h = 1 s, 3 runs): best 0.1343 s, mean 0.1346 s";
         assert_eq!(super::best_seconds(line), Some(0.1343));
         assert_eq!(super::best_seconds("no figure here"), None);
+        let split = "fmpy loop, best trial: 0.0158 s inside the two doStep calls, 0.0189 s outside them (15.8 us per step)";
+        assert_eq!(super::python_side_seconds(split), Some(0.0189));
+        assert_eq!(super::python_side_seconds(line), None);
     }
 
     use super::*;
