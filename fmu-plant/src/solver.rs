@@ -523,7 +523,8 @@ where
                     let fx = f(&xn);
                     stats.rhs += 1;
                     match fx {
-                        Ok(fx) => Ok((xn, norm, fx)),
+                        Ok(fx) if fx.iter().all(|v| v.is_finite()) => Ok((xn, norm, fx)),
+                        Ok(_) => Err(f64::NAN),
                         Err(e) => {
                             last_error = Some(e);
                             Err(f64::NAN)
@@ -539,7 +540,11 @@ where
             }
         };
         let (xn, norm, fx) = match trial {
-            Ok(accepted) => accepted,
+            Ok(accepted) => {
+                // A failure blames only an error met since the last accepted step.
+                last_error = None;
+                accepted
+            }
             Err(norm) => {
                 stats.rejected += 1;
                 hh = hs
@@ -644,6 +649,11 @@ fn refresh_columns<const N: usize, E>(
         let col = jacobian_column(f, x, f0, scale, c);
         stats.rhs += 1;
         let col = col?;
+        // A non-finite column (f crossing a boundary under the nudge) would poison every
+        // later try: keep the old column, not fresh.
+        if !col.iter().all(|v| v.is_finite()) {
+            continue;
+        }
         if !full {
             stats.columns += 1;
         }
@@ -908,6 +918,32 @@ mod tests {
                 assert!((2.8..3.3).contains(p), "{name}: order {p}");
             }
         }
+    }
+
+    #[test]
+    fn a_step_size_collapse_blames_no_error_met_before_the_last_accepted_step() {
+        // x' = 1/(2 - x) from 0 reaches x = 2 at t = 2, where the step size collapses under the
+        // error control alone; one early, transient error of f must not be blamed for it.
+        type W = SVector<f64, 1>;
+        let mut calls = 0;
+        let f = |x: &W| -> Result<W, &'static str> {
+            calls += 1;
+            if calls == 3 {
+                return Err("transient");
+            }
+            Ok(W::new(1.0 / (2.0 - x[0])))
+        };
+        let tol = Tolerance {
+            rtol: 1e-6,
+            atol: W::new(1e-9),
+            h_min: 1e-10,
+        };
+        let (mut x, mut mem, mut st) = (W::new(0.0), Memory::new(1e-2), Stats::default());
+        let sc = W::new(1.0);
+        let e = ros34pw2(f, |_| false, &mut x, 3.0, &mut mem, &tol, &sc, &mut st).unwrap_err();
+        assert!((e.t_reached - 2.0).abs() < 1e-2, "{}", e.t_reached);
+        assert!(st.steps > 10 && st.rejected >= 1, "{st:?}");
+        assert_eq!(e.error, None, "{}", e.message);
     }
 
     #[test]
