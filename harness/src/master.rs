@@ -1434,18 +1434,24 @@ fn get_port(prof: &mut Prof, unit: &mut Unit, port: &Port, t: f64) -> Result<f64
 
 /// Distinct warnings shown on stderr per unit and run; the rest are counted and kept.
 const WARNINGS_SHOWN: usize = 5;
-/// Distinct warnings kept per run (a unit that warns with a new text every step stays bounded).
+/// Distinct warnings kept per unit and run (a unit that warns with a new text every step stays
+/// bounded, and cannot crowd out another unit's warnings).
 const WARNINGS_KEPT: usize = 1000;
+/// Distinct texts recognised as repeats per unit, kept or not.
+const WARNINGS_INDEXED: usize = 10 * WARNINGS_KEPT;
 
 /// The warnings of one run: each distinct (unit, call, message) once, with a count.
 #[derive(Debug, Default)]
 pub(crate) struct Warnings {
     print: bool,
     list: Vec<Warning>,
-    index: HashMap<(usize, &'static str, String), usize>,
+    /// Position in `list`, or None for a warning seen but not kept.
+    index: HashMap<(usize, &'static str, String), Option<usize>>,
     names: Vec<String>,
     /// Per unit: (warnings, distinct, shown).
     per_unit: Vec<(usize, usize, usize)>,
+    /// Per unit: warnings kept in `list`.
+    kept: Vec<usize>,
 }
 
 impl Warnings {
@@ -1453,6 +1459,7 @@ impl Warnings {
         Warnings {
             print,
             per_unit: vec![(0, 0, 0); names.len()],
+            kept: vec![0; names.len()],
             names,
             ..Default::default()
         }
@@ -1464,8 +1471,10 @@ impl Warnings {
         let (total, distinct, shown) = &mut self.per_unit[ui];
         *total += 1;
         let key = (ui, w.call, w.message);
-        if let Some(&i) = self.index.get(&key) {
-            self.list[i].count += 1;
+        if let Some(&seen) = self.index.get(&key) {
+            if let Some(i) = seen {
+                self.list[i].count += 1;
+            }
             return None;
         }
         *distinct += 1;
@@ -1482,9 +1491,10 @@ impl Warnings {
         } else {
             None
         };
-        if self.list.len() < WARNINGS_KEPT {
+        if self.kept[ui] < WARNINGS_KEPT {
+            self.kept[ui] += 1;
             self.index
-                .insert((ui, call, message.clone()), self.list.len());
+                .insert((ui, call, message.clone()), Some(self.list.len()));
             self.list.push(Warning {
                 unit: unit.clone(),
                 time,
@@ -1492,6 +1502,8 @@ impl Warnings {
                 message,
                 count: 1,
             });
+        } else if *distinct <= WARNINGS_INDEXED {
+            self.index.insert((ui, call, message), None);
         }
         line
     }

@@ -1032,7 +1032,42 @@ fn warnings_on_stderr_are_rate_limited_and_all_are_kept() {
         kept.iter().find(|k| k.unit == "controller").unwrap().count,
         1200
     );
-    assert!(kept.len() > 1000 - 2 && kept.len() <= 1000);
+    assert_eq!(kept.iter().filter(|k| k.unit == "plant").count(), 1000);
+}
+
+/// A unit past its limit of kept warnings neither crowds out another unit's nor has its own
+/// repeats counted as new ones.
+#[test]
+fn a_flood_of_warnings_from_one_unit_leaves_the_others_and_repeats_intact() {
+    let mut w = Warnings::new(vec!["plant".into(), "controller".into()], true);
+    let mut lines = Vec::new();
+    for k in 0..1100 {
+        let sw = SlaveWarning {
+            call: "fmi2DoStep",
+            message: format!("new text {k}"),
+        };
+        lines.extend(w.note(0, k as f64, sw));
+    }
+    for k in 0..50 {
+        for (ui, text) in [(0, "new text 1050"), (1, "controller says")] {
+            let sw = SlaveWarning {
+                call: "fmi2DoStep",
+                message: text.into(),
+            };
+            lines.extend(w.note(ui, k as f64, sw));
+        }
+    }
+    lines.extend(w.summary());
+    let said = |s: &str| lines.iter().filter(|l| l.contains(s)).count();
+    assert_eq!(said("controller says"), 1, "{lines:#?}");
+    assert!(said("(1 distinct") == 1, "{lines:#?}");
+    assert!(
+        said("`plant` warned 1150 times in this run (1100 distinct") == 1,
+        "{lines:#?}"
+    );
+    let kept = w.into_list();
+    let c = kept.iter().find(|k| k.unit == "controller").expect("kept");
+    assert_eq!(c.count, 50);
 }
 
 fn packaged(name: &str) -> std::path::PathBuf {
