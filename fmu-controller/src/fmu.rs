@@ -326,6 +326,9 @@ struct Run {
     learned: Option<Arc<LearningMemory>>,
     /// Messages of the preparation, sent at ExitInitializationMode (a Get may prepare earlier).
     pending_log: Vec<String>,
+    /// The off-grid warning was given (once a run; not part of the FMU state).
+    #[serde(skip)]
+    off_grid_warned: bool,
 }
 
 /// The controller FMU's model.
@@ -430,6 +433,7 @@ impl PidLffcController {
             last: None,
             learned: None,
             pending_log: messages,
+            off_grid_warned: false,
         })
     }
 
@@ -479,6 +483,8 @@ impl PidLffcController {
             return Ok(s);
         }
         let mut probe = run.clone();
+        // Its own record, so the probe's sample does not land in the shared buffer.
+        probe.record = Record::with_capacity(1);
         Self::sample_once(&mut probe, nominal, r, y)?;
         Ok(probe.last.expect("sampled"))
     }
@@ -684,7 +690,7 @@ impl Model for PidLffcController {
         Ok(())
     }
 
-    fn do_step(&mut self, t: f64, h: f64, _log: &mut dyn Log) -> StepOutcome {
+    fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> StepOutcome {
         let (ts, nominal, r, y, start) = (
             self.params.ts,
             self.params.nominal,
@@ -715,6 +721,19 @@ impl Model for PidLffcController {
         let mut samples: u64 = 0;
         while start + (run.k + samples) as f64 * ts < end - tol(end) {
             samples += 1;
+        }
+        // An instant strictly inside the step is sampled with the inputs of t, earlier than
+        // the instant: say so once, as the communication grid is the master's choice.
+        if samples > 0 && next > t + tol(t) && !run.off_grid_warned {
+            run.off_grid_warned = true;
+            log.log(
+                Level::Warning,
+                "logStatusWarning",
+                &format!(
+                    "communication points are off the sample grid start + k Ts (Ts = {ts} s): \
+                     the sample at {next} s is taken with the inputs of t = {t} s"
+                ),
+            );
         }
         // Refuse a step that would run past the trial before taking any of its samples.
         if let Some(m) = &run.memory
@@ -969,6 +988,24 @@ mod tests {
             StepOutcome::Error(e) => assert!(e.contains("skipped"), "{e}"),
             other => panic!("{other:?}"),
         }
+        // Half steps on the grid said nothing; a step from 5.5 s over the instant at 6 s warns,
+        // once.
+        assert!(!c.run.as_ref().unwrap().off_grid_warned);
+        let mut log = Captured::default();
+        assert_eq!(
+            d.do_step(6.0 - 0.5, 0.0, &mut log),
+            StepOutcome::Error("communicationStepSize 0 s must be > 0".into())
+        );
+        let mut e = d.clone();
+        assert_eq!(e.do_step(5.5, 1.0, &mut log), StepOutcome::Ok);
+        assert_eq!(e.do_step(6.5, 1.0, &mut log), StepOutcome::Ok);
+        let warned: Vec<_> = log.0.iter().filter(|m| m.0 == Level::Warning).collect();
+        assert_eq!(warned.len(), 1, "{:?}", log.0);
+        assert!(
+            warned[0].1.contains("off the sample grid"),
+            "{}",
+            warned[0].1
+        );
     }
 
     #[test]
