@@ -53,8 +53,10 @@ fn set_inputs(plant: &mut Plant, k: usize, replay: Option<&[(f64, f64)]>) {
     let t = k as f64;
     plant.inputs.tc_sec_in = if t >= 450.0 { 28.0 } else { 30.0 } + T_ZERO_CELSIUS;
     plant.inputs.te_sec_in = if t >= 750.0 { -20.5 } else { -20.0 } + T_ZERO_CELSIUS;
+    // A harness row at t_k holds the command sampled at t_(k-1): the one applied over
+    // [t_(k-1), t_k). So step k (over [t_k, t_(k+1))) takes row k + 1.
     if let Some(r) = replay {
-        (plant.inputs.av, plant.inputs.n) = r[k];
+        (plant.inputs.av, plant.inputs.n) = r[(k + 1).min(r.len() - 1)];
     }
 }
 
