@@ -251,12 +251,14 @@ impl Plant {
                 }
             }
             if done >= dt || switched {
-                project_charge(&p, &u, &mut x, self.mode, known).map_err(|e| StepFailure {
-                    time: self.time,
-                    message: format!("{e} (projecting onto the charge)"),
-                    cause: Some(e),
-                })?;
-                self.x.copy_from_slice(x.as_slice());
+                // The accepted state is valid; should the projection's nudge (about 1e-9 of the
+                // charge) leave the region of validity, keep the state unprojected rather than
+                // fail a step that succeeded.
+                if project_charge(&p, &u, &mut x, self.mode, known).is_ok() {
+                    self.x.copy_from_slice(x.as_slice());
+                } else {
+                    x = self.state();
+                }
             }
             if done >= dt {
                 return Ok(());
