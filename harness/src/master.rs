@@ -1448,10 +1448,8 @@ pub(crate) struct Warnings {
     /// Position in `list`, or None for a warning seen but not kept.
     index: HashMap<(usize, &'static str, String), Option<usize>>,
     names: Vec<String>,
-    /// Per unit: (warnings, distinct, shown).
+    /// Per unit: (warnings, distinct, shown); the first `WARNINGS_KEPT` distinct are in `list`.
     per_unit: Vec<(usize, usize, usize)>,
-    /// Per unit: warnings kept in `list`.
-    kept: Vec<usize>,
 }
 
 impl Warnings {
@@ -1459,7 +1457,6 @@ impl Warnings {
         Warnings {
             print,
             per_unit: vec![(0, 0, 0); names.len()],
-            kept: vec![0; names.len()],
             names,
             ..Default::default()
         }
@@ -1491,8 +1488,7 @@ impl Warnings {
         } else {
             None
         };
-        if self.kept[ui] < WARNINGS_KEPT {
-            self.kept[ui] += 1;
+        if *distinct <= WARNINGS_KEPT {
             self.index
                 .insert((ui, call, message.clone()), Some(self.list.len()));
             self.list.push(Warning {
