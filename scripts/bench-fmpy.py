@@ -79,6 +79,12 @@ def trial(plant_path: Path, ctl_path: Path, scenario: Path, sets: dict[str, floa
         for f in (p, c):
             f.exitInitializationMode()
         u_vr = [cv["Av"], cv["N"]]
+        # The scenario's values at each communication point, looked up before the timed loop
+        # (the harness, too, resolves its scenario outside the FMU calls it times).
+        refs_at = [[value_at(names, data, "Tsec_evap_out_ref", k) + y0[0],
+                    value_at(names, data, "TSH_ref", k) + y0[1]] for k in range(1200)]
+        dist_at = [[value_at(names, data, "Tc_sec_in", k), value_at(names, data, "Te_sec_in", k)]
+                   for k in range(1200)]
         y = y0
         start = time.perf_counter()
         steps = 0
@@ -87,14 +93,13 @@ def trial(plant_path: Path, ctl_path: Path, scenario: Path, sets: dict[str, floa
         for k in range(1200):
             t = k * 1.0
             c.setReal([cv["Tsec_evap_out"], cv["TSH"]], y)
-            c.setReal(refs, [value_at(names, data, "Tsec_evap_out_ref", t) + y0[0],
-                             value_at(names, data, "TSH_ref", t) + y0[1]])
+            c.setReal(refs, refs_at[k])
             t0 = clock()
             c.doStep(t, 1.0)
             in_step += clock() - t0
             u = c.getReal(u_vr)
             p.setReal([pv["Av"], pv["N"]], u)
-            p.setReal(dist, [value_at(names, data, "Tc_sec_in", t), value_at(names, data, "Te_sec_in", t)])
+            p.setReal(dist, dist_at[k])
             try:
                 t0 = clock()
                 p.doStep(t, 1.0)
