@@ -1449,19 +1449,39 @@ pub mod ffi {
         Status::Discard
     }
 
+    /// One fmi2Get*Status: the status kind `answers` is given by `read`, every other kind is
+    /// not available (fmi2Discard with a message).
+    unsafe fn status_query<M: Model, T>(
+        c: Fmi2Component,
+        func: &'static str,
+        s: Fmi2StatusKind,
+        value: *mut T,
+        answers: Option<StatusKind>,
+        read: fn(&Instance<M>) -> T,
+    ) -> Fmi2Status {
+        unsafe {
+            with_instance::<M>(c, func, mask::STATUS, |inst| {
+                let kind = status_kind(s)?;
+                if Some(kind) != answers {
+                    return Ok(not_available(inst, func, kind));
+                }
+                if value.is_null() {
+                    return Err("value pointer is NULL".into());
+                }
+                *value = read(inst);
+                Ok(Status::Ok)
+            })
+        }
+    }
+
     /// # Safety
     /// FMI contract.
     pub unsafe fn get_status<M: Model>(
         c: Fmi2Component,
         s: Fmi2StatusKind,
-        _value: *mut Fmi2Status,
+        value: *mut Fmi2Status,
     ) -> Fmi2Status {
-        unsafe {
-            with_instance::<M>(c, "fmi2GetStatus", mask::STATUS, |inst| {
-                let kind = status_kind(s)?;
-                Ok(not_available(inst, "fmi2GetStatus", kind))
-            })
-        }
+        unsafe { status_query::<M, _>(c, "fmi2GetStatus", s, value, None, |_| 0) }
     }
 
     /// # Safety
@@ -1471,17 +1491,10 @@ pub mod ffi {
         s: Fmi2StatusKind,
         value: *mut Fmi2Real,
     ) -> Fmi2Status {
+        let kind = Some(StatusKind::LastSuccessfulTime);
         unsafe {
-            with_instance::<M>(c, "fmi2GetRealStatus", mask::STATUS, |inst| {
-                let kind = status_kind(s)?;
-                if kind != StatusKind::LastSuccessfulTime {
-                    return Ok(not_available(inst, "fmi2GetRealStatus", kind));
-                }
-                if value.is_null() {
-                    return Err("value pointer is NULL".into());
-                }
-                *value = inst.clock.last_successful_time;
-                Ok(Status::Ok)
+            status_query::<M, _>(c, "fmi2GetRealStatus", s, value, kind, |inst| {
+                inst.clock.last_successful_time
             })
         }
     }
@@ -1491,14 +1504,9 @@ pub mod ffi {
     pub unsafe fn get_integer_status<M: Model>(
         c: Fmi2Component,
         s: Fmi2StatusKind,
-        _value: *mut Fmi2Integer,
+        value: *mut Fmi2Integer,
     ) -> Fmi2Status {
-        unsafe {
-            with_instance::<M>(c, "fmi2GetIntegerStatus", mask::STATUS, |inst| {
-                let kind = status_kind(s)?;
-                Ok(not_available(inst, "fmi2GetIntegerStatus", kind))
-            })
-        }
+        unsafe { status_query::<M, _>(c, "fmi2GetIntegerStatus", s, value, None, |_| 0) }
     }
 
     /// # Safety
@@ -1508,21 +1516,14 @@ pub mod ffi {
         s: Fmi2StatusKind,
         value: *mut Fmi2Boolean,
     ) -> Fmi2Status {
+        let kind = Some(StatusKind::Terminated);
         unsafe {
-            with_instance::<M>(c, "fmi2GetBooleanStatus", mask::STATUS, |inst| {
-                let kind = status_kind(s)?;
-                if kind != StatusKind::Terminated {
-                    return Ok(not_available(inst, "fmi2GetBooleanStatus", kind));
-                }
-                if value.is_null() {
-                    return Err("value pointer is NULL".into());
-                }
-                *value = if inst.clock.terminated {
+            status_query::<M, _>(c, "fmi2GetBooleanStatus", s, value, kind, |inst| {
+                if inst.clock.terminated {
                     FMI2_TRUE
                 } else {
                     FMI2_FALSE
-                };
-                Ok(Status::Ok)
+                }
             })
         }
     }
@@ -1532,12 +1533,11 @@ pub mod ffi {
     pub unsafe fn get_string_status<M: Model>(
         c: Fmi2Component,
         s: Fmi2StatusKind,
-        _value: *mut Fmi2String,
+        value: *mut Fmi2String,
     ) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2GetStringStatus", mask::STATUS, |inst| {
-                let kind = status_kind(s)?;
-                Ok(not_available(inst, "fmi2GetStringStatus", kind))
+            status_query::<M, _>(c, "fmi2GetStringStatus", s, value, None, |_| {
+                std::ptr::null()
             })
         }
     }
