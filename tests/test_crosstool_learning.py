@@ -161,6 +161,33 @@ def test_j_per_iteration_from_fmpy_matches_harness_learn(fmpy_learn, harness_lea
             assert abs(v - h[name]) <= J_TOLERANCE, f"iteration {i}: {name} {v!r} vs {h[name]!r}"
 
 
+def test_harness_score_on_fmpys_result_files_matches_the_python_indices(fmpy_learn, work):
+    """`harness score` reads runs another tool recorded: fmpy's own CSV writer (17 digits are
+    not guaranteed: %.16g), against the recorded C1 run and against C1 run by the harness."""
+    from fmpy.util import write_csv
+
+    reference, trials, _, _ = fmpy_learn
+    ref_abs = bi.absolute(*bi.trial_from_result(reference))
+    ref_csv = work / "fmpy_C1.csv"
+    write_csv(str(ref_csv), reference)
+    for i, run in enumerate(trials, start=1):
+        run_csv = work / f"fmpy_trial_{i}.csv"
+        write_csv(str(run_csv), run)
+        expect = _j(run, ref_abs)
+        for label, extra in (("recorded C1", ["--reference-run", ref_csv]),
+                             ("C1 run by the harness", ["--plant", ct.fmu_path(ct.PLANT),
+                                                        "--controller", ct.fmu_path(ct.CONTROLLER)])):
+            out = work / f"score_{i}_{len(extra)}.json"
+            ct.run_harness(["score", run_csv, *extra, "--json", out], timeout=300)
+            got = json.loads(out.read_text())
+            assert abs(got["J"] - expect) <= 1e-12, f"trial {i} against {label}: {got['J']!r} vs {expect!r}"
+            rel = bi.relative(bi.absolute(*bi.trial_from_result(run)), ref_abs)
+            for name, v in zip(bi.NAMES, rel, strict=True):
+                assert abs(got["indices"][name] - v) <= 1e-12, f"trial {i} against {label}: {name}"
+    # the first trial learned nothing: it is C1 itself
+    assert _j(trials[0], ref_abs) == pytest.approx(1.0, abs=1e-12)
+
+
 # --- fmpy's own master (container) against the harness's Jacobi on the SSP --------------------
 
 

@@ -3,7 +3,7 @@
 //! - [`master`]: a general co-simulation master over [`master::Slave`] units;
 //!   [`system`] builds one from an FMU or an SSP over `fmi2::import`.
 //! - [`scenario`]: input CSVs in fmpy's format; [`ssp`]: SSP 1.0 read and write.
-//! - [`indices`]: the benchmark's performance indices and J.
+//! - [`indices`]: the benchmark's performance indices and J; [`score`]: indices of a recorded run.
 //! - [`pid2018`]: the closed loop's wiring; [`learning`]: trials and arms; [`tune`]: PI*;
 //!   [`campaign`]: C1..C5, summary, report; [`plots`]: SVG figures.
 
@@ -16,6 +16,7 @@ mod master_tests;
 pub mod pid2018;
 pub mod plots;
 pub mod scenario;
+pub mod score;
 pub mod ssp;
 pub mod system;
 pub mod tune;

@@ -10,7 +10,7 @@ use harness::indices::Weights;
 use harness::master::{Algorithm, Options};
 use harness::scenario::Scenario;
 use harness::ssp::{Endpoint, Value};
-use harness::{campaign, learning, pid2018, ssp, system, tune};
+use harness::{campaign, learning, pid2018, score, ssp, system, tune};
 
 #[derive(Parser)]
 #[command(
@@ -151,6 +151,31 @@ enum Cmd {
         /// Controller parameters NAME=VALUE for every arm (e.g. C1 gains); repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
+    },
+    /// The benchmark's indices of a recorded run (any tool's CSV) against C1 or C2.
+    Score {
+        /// The run: a CSV with `time` first and the outputs, inputs and (optionally)
+        /// references as columns, as fmpy or the harness write results.
+        run: PathBuf,
+        /// Reference controller, run now on the FMUs (1 = C1, 2 = C2).
+        #[arg(long, default_value_t = 1, conflicts_with = "reference_run")]
+        reference: i32,
+        /// A recorded run of the reference controller instead, read like RUN.
+        #[arg(long, value_name = "CSV")]
+        reference_run: Option<PathBuf>,
+        /// ROLE=COLUMN where the defaults do not find a column: y1 (Tsec_evap_out), y2 (TSH),
+        /// u1 (Av), u2 (N), r1 (Tsec_evap_out_ref), r2 (TSH_ref); repeatable. Without
+        /// reference columns the references are the scenario's offsets plus the first outputs.
+        #[arg(long = "column", value_name = "ROLE=COLUMN")]
+        columns: Vec<String>,
+        /// Sampling time of the indices, s.
+        #[arg(long, default_value_t = 1.0)]
+        ts: f64,
+        /// Also write the scores as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        #[command(flatten)]
+        fmus: FmuArgs,
     },
     /// Timing: one closed-loop trial, the master's overhead, the campaign serial and parallel.
     Bench {
@@ -613,6 +638,30 @@ fn run(cli: Cli) -> Result<()> {
                 !serial,
                 &common,
                 fmus.weights()?,
+            )
+        }
+        Cmd::Score {
+            run,
+            reference,
+            reference_run,
+            columns,
+            ts,
+            json,
+            fmus,
+        } => {
+            let (f, _keep) = fmus.fmus()?;
+            let source = match &reference_run {
+                Some(p) => score::ReferenceRun::Recorded(p),
+                None => score::ReferenceRun::Live(&f, reference),
+            };
+            score::cli_score(
+                &run,
+                source,
+                &fmus.scenario()?,
+                &columns,
+                ts,
+                fmus.weights()?,
+                json.as_deref(),
             )
         }
         Cmd::Bench {

@@ -506,3 +506,105 @@ fn ssp_pack_builds_a_system_the_master_runs() {
     );
     assert!(!bad.exists());
 }
+
+/// `harness score` on two hand-made runs: e1 = 0.5 from t = 1 s against 0.25, the valve moving
+/// 2 against 1, and otherwise equal, so RIAE1 = RIAVU1 = 2, RITAE1 = 2 (both zero-weighted
+/// windows would divide by zero, so the reference has errors there too).
+#[test]
+fn score_a_recorded_run_against_a_recorded_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, e1: f64, du: f64| {
+        let mut text = String::from(
+            "\"time\",\"plant.Tsec_evap_out\",\"plant.TSH\",\"ctl.Av\",\"ctl.N\",\"Tsec_evap_out_ref\",\"TSH_ref\"\n",
+        );
+        for k in 0..=1200 {
+            let y1 = if k >= 1 { e1 } else { 0.0 };
+            let av = if k >= 1 { du } else { 0.0 };
+            // the same TSH error and compressor motion in both runs
+            let y2 = if k % 2 == 0 { 1.0 } else { 0.0 };
+            let n = if k % 3 == 0 { 30.0 } else { 31.0 };
+            text.push_str(&format!("{k},{y1},{y2},{av},{n},0,0\n"));
+        }
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let run = write("run.csv", 0.5, 2.0);
+    let reference = write("c1.csv", 0.25, 1.0);
+    let json = dir.path().join("score.json");
+    let (ok, out, err) = harness(&[
+        "score",
+        run.to_str().unwrap(),
+        "--reference-run",
+        reference.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("y1 = plant.Tsec_evap_out") && out.contains("u1 = ctl.Av"),
+        "{out}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let ix = &v["indices"];
+    for (name, expect) in [
+        ("RIAE1", 2.0),
+        ("RIAE2", 1.0),
+        ("RITAE1_100_200", 2.0),
+        ("RITAE2_300_150", 1.0),
+        ("RIAVU1", 2.0),
+        ("RIAVU2", 1.0),
+    ] {
+        assert_eq!(ix[name].as_f64(), Some(expect), "{name}: {ix}");
+    }
+    // IAE1 = 1200 samples of 0.5
+    assert_eq!(v["run"]["IAE1"].as_f64(), Some(600.0));
+    // J = (2 + 1 + 2 + 1 + 1 + 1 + 2 + 1) / 8
+    assert_eq!(v["J"].as_f64(), Some(11.0 / 8.0));
+    assert!(out.contains("J = 1.375000"), "{out}");
+
+    // bad input: a clear message and a non-zero exit
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    std::fs::write(p("no_n.csv"), "time,TSH,Tsec_evap_out,Av\n0,1,2,3\n").unwrap();
+    std::fs::write(
+        p("coarse.csv"),
+        "time,TSH,Tsec_evap_out,Av,N\n0,1,2,3,4\n2,1,2,3,4\n",
+    )
+    .unwrap();
+    let r = reference.to_str().unwrap();
+    assert_fails(
+        &["score", &p("no_n.csv"), "--reference-run", r],
+        &["no column for u2", "--column u2=NAME"],
+    );
+    assert_fails(
+        &["score", &p("coarse.csv"), "--reference-run", r],
+        &["no row at t = 1 s"],
+    );
+    assert_fails(
+        &["score", &p("missing.csv"), "--reference-run", r],
+        &["cannot read", "missing.csv"],
+    );
+    assert_fails(
+        &[
+            "score",
+            run.to_str().unwrap(),
+            "--reference-run",
+            r,
+            "--column",
+            "u9=x",
+        ],
+        &["expected ROLE=NAME"],
+    );
+    assert_fails(
+        &[
+            "score",
+            run.to_str().unwrap(),
+            "--reference-run",
+            r,
+            "--ts",
+            "0",
+        ],
+        &["Ts must be a positive"],
+    );
+}

@@ -111,3 +111,98 @@ fn check_arms(lp: &Loop) {
     let again = run_arm(lp, &sc, &arms[0], |_| {}).unwrap();
     assert_eq!(again[2].table, serial[0][2].table);
 }
+
+/// `score` reads a run back from its CSV: the indices of the recorded learning trials against
+/// the recorded C1 run equal, bit for bit, those the learning loop computed in memory, with the
+/// references read from the file or rebuilt from the scenario's offsets and the first outputs.
+#[test]
+fn scoring_recorded_runs_reproduces_the_learning_loops_indices() {
+    with_loop(check_scores);
+}
+
+fn check_scores(lp: &Loop) {
+    use harness::indices::Weights;
+    use harness::score::{self, Role};
+    // the standard scenario: every ITAE window has errors in it
+    let offsets = Scenario::read(&harness::pid2018::standard_scenario_path()).unwrap();
+    let (y1, y2) = lp.steady_outputs().unwrap();
+    let sc = harness::pid2018::absolute_scenario(&offsets, (y1, y2)).unwrap();
+    let c1 = run_arm(lp, &sc, &Arm::fixed("C1", 1), |_| {})
+        .unwrap()
+        .pop()
+        .unwrap();
+    let mut lpf = Arm::fixed("C4", 1);
+    lpf.lffc = 2;
+    lpf.gamma = 0.1;
+    lpf.iterations = 2;
+    let trials = run_arm(lp, &sc, &lpf, |_| {}).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let w = Weights::new([1.0, 2.0, 0.5, 1.0, 1.0, 3.0, 1.0, 0.25]).unwrap();
+    let ref_path = dir.path().join("c1.csv");
+    c1.table.write_csv(&ref_path).unwrap();
+    let reference = score::read_run(&ref_path, 1.0, &[], &offsets).unwrap();
+    assert_eq!(reference.columns[4].as_deref(), Some("Tsec_evap_out_ref"));
+    for t in &trials {
+        let path = dir.path().join(format!("it{}.csv", t.iteration));
+        t.table.write_csv(&path).unwrap();
+        let run = score::read_run(&path, 1.0, &[], &offsets).unwrap();
+        let s = score::score(&run.trial, &reference.trial, &w).unwrap();
+        assert_eq!(s.run, t.absolute, "iteration {}", t.iteration);
+        assert_eq!(s.reference, c1.absolute);
+        assert_eq!(
+            s.j,
+            t.j(&c1.absolute, &w).unwrap(),
+            "iteration {}",
+            t.iteration
+        );
+        // the same file without its reference columns, pointed at the offsets instead
+        let text = std::fs::read_to_string(&path).unwrap();
+        let without = strip_columns(&text, &["Tsec_evap_out_ref", "TSH_ref"]);
+        let bare = score::parse_run("bare.csv", &without, 1.0, &[], &offsets).unwrap();
+        assert!(bare.columns[Role::R1 as usize].is_none());
+        // r(0) = y(0) of the run here; the learning loop takes the steady-state solve's
+        // outputs, which differ from the trial's first outputs by about 3e-13
+        for k in 0..2 {
+            let d = bare.trial.r[k]
+                .iter()
+                .zip(&run.trial.r[k])
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                d < 1e-11,
+                "iteration {}: r{} differs by {d:e}",
+                t.iteration,
+                k + 1
+            );
+        }
+        let s2 = score::score(&bare.trial, &reference.trial, &w).unwrap();
+        assert!(
+            (s2.j - s.j).abs() < 1e-9 * s.j,
+            "J {} against {}",
+            s2.j,
+            s.j
+        );
+    }
+    // the first trial has learned nothing: it is C1, so J = 1 exactly
+    let first = score::read_run(&dir.path().join("it1.csv"), 1.0, &[], &offsets).unwrap();
+    let s = score::score(&first.trial, &reference.trial, &w).unwrap();
+    assert_eq!(s.relative.0, [1.0; 8]);
+    assert_eq!(s.j, 1.0);
+}
+
+/// The CSV text without the named columns (the harness writes quoted names).
+fn strip_columns(text: &str, names: &[&str]) -> String {
+    let mut rdr = csv::Reader::from_reader(text.as_bytes());
+    let header = rdr.headers().unwrap().clone();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| !names.contains(&&header[i]))
+        .collect();
+    assert_eq!(keep.len() + names.len(), header.len(), "columns to strip");
+    let mut out = csv::Writer::from_writer(Vec::new());
+    out.write_record(keep.iter().map(|&i| &header[i])).unwrap();
+    for rec in rdr.records() {
+        let rec = rec.unwrap();
+        out.write_record(keep.iter().map(|&i| &rec[i])).unwrap();
+    }
+    String::from_utf8(out.into_inner().unwrap()).unwrap()
+}
