@@ -62,7 +62,7 @@ fn main() {
             Err(e) => format!("{e}"),
         };
         println!(
-            "{name:29} {outcome:.110}\n{:30}{tail}  mins {:.3} {:.3} {:.3} {:.3}; {}",
+            "{name:29} {outcome}\n{:30}{tail}  mins {:.3} {:.3} {:.3} {:.3}; {}",
             "", mins[0], mins[1], mins[2], mins[3], plant.switches
         );
     }

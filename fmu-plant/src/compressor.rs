@@ -29,6 +29,27 @@ pub enum CompressorError {
     WetDischarge(f64),
 }
 
+impl std::fmt::Display for CompressorError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CompressorError::Fluid(e) => write!(
+                f,
+                "discharge state beyond the vapour property table, far above any real \
+                 compressor's discharge-temperature trip: {e}"
+            ),
+            CompressorError::NoFlow(eta_v) => write!(
+                f,
+                "pressure ratio too high for any flow (volumetric efficiency {eta_v:.3})"
+            ),
+            CompressorError::WetDischarge(h) => write!(
+                f,
+                "discharge at or below the dew line (h = {h:.0} J/kg): wet compression is not \
+                 modelled"
+            ),
+        }
+    }
+}
+
 impl From<FluidError> for CompressorError {
     fn from(e: FluidError) -> Self {
         CompressorError::Fluid(e)

@@ -110,12 +110,7 @@ impl std::fmt::Display for CycleError {
                 f,
                 "flooded evaporator outlet quality {x:.4} out of the modelled range"
             ),
-            CycleError::Compressor(CompressorError::WetDischarge(h)) => write!(
-                f,
-                "compressor discharge at or below the dew line (h = {h:.0} J/kg): wet \
-                 compression is not modelled"
-            ),
-            CycleError::Compressor(e) => write!(f, "compressor: {e:?}"),
+            CycleError::Compressor(e) => write!(f, "compressor {e}"),
             CycleError::Valve(ValveError::ReversePressure { pc, pe }) => write!(
                 f,
                 "valve: condensing pressure {pc:.0} Pa not above evaporating pressure {pe:.0} Pa"

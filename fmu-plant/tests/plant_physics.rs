@@ -513,6 +513,36 @@ fn wide_open_valve_at_low_speed_floods_the_evaporator_and_never_gives_nan() {
     }
 }
 
+/// The valve almost shut starves the evaporator: the superheat and with it the discharge
+/// temperature climb past the vapour table within seconds. The step must end with a message in
+/// words (not a debug dump) that says where and when, from a finite state.
+#[test]
+fn nearly_shut_valve_ends_with_a_readable_discharge_message() {
+    let mut plant = nominal_plant();
+    plant.inputs.av = 10.0;
+    plant.inputs.n = 30.0;
+    let mut failure = None;
+    for _ in 0..600 {
+        match plant.step(1.0) {
+            Ok(()) => assert!(plant.outputs().unwrap().tsh.is_finite()),
+            Err(f) => {
+                failure = Some(f);
+                break;
+            }
+        }
+    }
+    let f = failure.expect("the discharge leaves the tables within 600 s at Av = 10 %, N = 30 Hz");
+    assert!(
+        f.message
+            .contains("compressor discharge state beyond the vapour property table"),
+        "{}",
+        f.message
+    );
+    assert!(!f.message.contains("FluidError {"), "{}", f.message);
+    assert!(f.time > 1.0 && f.time < 60.0, "t = {}", f.time);
+    assert!(plant.x.iter().all(|v| v.is_finite()));
+}
+
 #[test]
 fn evaporator_floods_and_recovers_conserving_charge() {
     // Av 70 % floods the evaporator within about a minute and a half; back at the nominal
