@@ -1,0 +1,59 @@
+"""The user's path for their own controller (README, "Your own controller"): the example
+scripts/custom_controller.py runs a Python PI against the plant FMU under fmpy, and
+`harness score` scores the file it writes. The scores are checked against the benchmark's
+indices computed in Python (crosscheck/benchmark_indices.py, independent of the Rust code) on
+that file and on C1's run written by the harness."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "crosscheck"))
+
+import benchmark_indices as bi  # noqa: E402
+import crosstool as ct  # noqa: E402
+
+SCRIPT = ct.ROOT / "scripts" / "custom_controller.py"
+
+
+def test_example_controller_runs_and_harness_score_agrees_with_python(tmp_path):
+    run_csv = tmp_path / "my_run.csv"
+    p = subprocess.run([sys.executable, str(SCRIPT), "--plant", str(ct.fmu_path(ct.PLANT)),
+                        "--out", str(run_csv)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    run = ct.read_csv(run_csv)
+    t = run["time"]
+    assert len(t) == 1201 and t[0] == 0.0 and t[-1] == 1200.0
+    # the references start at the plant's steady outputs and follow the scenario's offsets
+    assert run["TSH_ref"][0] == run["TSH"][0]
+    assert run["TSH_ref"][t == 600.0][0] - run["TSH_ref"][0] == -5.0
+    # the example's PI tracks: TSH back within 0.2 K of its reference before each next step
+    for t_end in (599.0, 899.0, 1200.0):
+        e = abs(run["TSH_ref"][t == t_end][0] - run["TSH"][t == t_end][0])
+        assert e < 0.2, f"|e2| = {e} at {t_end} s"
+    assert np.all((run["Av"] >= 10.0) & (run["Av"] <= 100.0))
+    assert np.all((run["N"] >= 30.0) & (run["N"] <= 50.0))
+
+    # C1's run, written by the harness, is the reference for the Python indices
+    out = tmp_path / "c1"
+    ct.run_harness(["learn", "--plant", ct.fmu_path(ct.PLANT), "--controller",
+                    ct.fmu_path(ct.CONTROLLER), "--lffc", 0, "-n", 1, "--out", out], timeout=300)
+    c1 = ct.read_csv(next(out.glob("iteration_*.csv")))
+    ref_abs = bi.absolute(*bi.trial_from_result(c1, y1="plant.Tsec_evap_out", y2="plant.TSH",
+                                                u1="controller.Av", u2="controller.N"))
+    rel = bi.relative(bi.absolute(*bi.trial_from_result(run)), ref_abs)
+    expect = bi.combined(rel)
+
+    score = tmp_path / "score.json"
+    ct.run_harness(["score", run_csv, "--plant", ct.fmu_path(ct.PLANT), "--controller",
+                    ct.fmu_path(ct.CONTROLLER), "--json", score], timeout=300)
+    got = json.loads(score.read_text())
+    assert abs(got["J"] - expect) <= 1e-12, (got["J"], expect)
+    for name, v in zip(bi.NAMES, rel, strict=True):
+        assert abs(got["indices"][name] - v) <= 1e-12, name
+    assert 0.0 < got["J"] < 10.0
