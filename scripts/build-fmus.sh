@@ -9,18 +9,18 @@ TARGET_DIR="${CARGO_TARGET_DIR:-target}"
 OUT="$TARGET_DIR/fmu"
 mkdir -p "$OUT"
 
-# name | cargo package | cargo target args | built library (under target/release) | modelDescription | resources dir or -
+# name | cargo package | cargo target args | built library (under target/release) | modelDescription | resources dir or - | documentation dir or -
 FMUS="
-FirstOrderLag|fmi2|--example first_order_lag|examples/libfirst_order_lag.so|fmi2/tests/data/FirstOrderLag.xml|-
-RefrigerationPlant|fmu-plant|--lib|libfmu_plant.so|modelDescription/RefrigerationPlant.xml|-
-PidLffcController|fmu-controller|--lib|libfmu_controller.so|modelDescription/PidLffcController.xml|-
+FirstOrderLag|fmi2|--example first_order_lag|examples/libfirst_order_lag.so|fmi2/tests/data/FirstOrderLag.xml|-|-
+RefrigerationPlant|fmu-plant|--lib|libfmu_plant.so|modelDescription/RefrigerationPlant.xml|-|docs/fmu/RefrigerationPlant
+PidLffcController|fmu-controller|--lib|libfmu_controller.so|modelDescription/PidLffcController.xml|-|docs/fmu/PidLffcController
 "
 
 cargo build --release --quiet -p fmi2 --bin fmi2-package --bin fmi2-md
 PACKAGER="$TARGET_DIR/release/fmi2-package"
 
 built=0
-while IFS='|' read -r name pkg targs lib xml res; do
+while IFS='|' read -r name pkg targs lib xml res doc; do
     [ -z "$name" ] && continue
     if [ ! -f "$xml" ]; then
         echo "build-fmus: skipping $name ($xml does not exist yet)"
@@ -31,6 +31,9 @@ while IFS='|' read -r name pkg targs lib xml res; do
     args=(--model-description "$xml" --binary "$TARGET_DIR/release/$lib" --out "$OUT/$name.fmu")
     if [ "$res" != "-" ]; then
         args+=(--resources "$res")
+    fi
+    if [ "$doc" != "-" ]; then
+        args+=(--documentation "$doc")
     fi
     "$PACKAGER" "${args[@]}"
     built=$((built + 1))

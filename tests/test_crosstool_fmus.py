@@ -247,3 +247,28 @@ def test_first_order_lag_under_fmpy_matches_the_closed_form(runs_dir):
     assert np.max(np.abs(res["y"] - y)) < 1e-12
     # And the values are the ones a hand calculation gives: step response 1.5 (1 - e^{-1/0.8}) at 1 s.
     assert _at(res, "y", 1.0) == pytest.approx(1.5 * (1 - np.exp(-1 / 0.8)), rel=1e-12)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_documentation_page_lists_every_variable_fmpy_reads(model):
+    """documentation/index.html (FMI 2.0 §2.3, what tools show as the FMU's documentation) is
+    generated from the modelDescription: every variable fmpy reads is on it with its unit."""
+    import html
+    import re
+    import zipfile
+
+    from fmpy import read_model_description
+
+    path = ct.fmu_path(model)
+    md = read_model_description(str(path))
+    with zipfile.ZipFile(path) as z:
+        page = z.read("documentation/index.html").decode()
+        names = set(z.namelist())
+    rows = {html.unescape(m[0]): html.unescape(m[2])
+            for m in re.findall(r"<tr><td><code>(.*?)</code></td><td>(.*?)</td><td>(.*?)</td>", page)}
+    assert set(rows) == {v.name for v in md.modelVariables}
+    for v in md.modelVariables:
+        assert rows[v.name] == (v.unit or ""), f"{v.name}: unit {rows[v.name]!r} vs {v.unit!r}"
+    # every page linked from it is in the FMU
+    for href in re.findall(r'href="([^"]+)"', page):
+        assert f"documentation/{href}" in names, href

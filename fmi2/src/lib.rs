@@ -4,6 +4,7 @@
 
 pub mod abi;
 pub mod codegen;
+pub mod documentation;
 pub mod export;
 pub mod import;
 pub mod model_description;

@@ -21,6 +21,9 @@ pub struct PackageSpec {
     /// Extra `(file name, text)` notices for `documentation/licenses/`; the FMI notice is always
     /// included.
     pub licenses: Vec<(String, String)>,
+    /// Hand-written pages copied recursively to `documentation/`; its top-level `.html` files
+    /// are linked from the generated `documentation/index.html`.
+    pub documentation: Option<PathBuf>,
 }
 
 fn collect_dir(
@@ -114,6 +117,31 @@ pub fn build_fmu(spec: &PackageSpec, out: &Path) -> Result<String, String> {
             textv.as_bytes().to_vec(),
         );
     }
+    let mut pages = Vec::new();
+    if let Some(doc) = &spec.documentation {
+        let mut found = BTreeMap::new();
+        collect_dir(doc, "documentation/", &mut found)?;
+        for (k, p) in found {
+            if k == "documentation/index.html" || k.starts_with("documentation/licenses/") {
+                return Err(format!(
+                    "{}: {k} is written by the packager; name the page otherwise",
+                    p.display()
+                ));
+            }
+            let rel = &k["documentation/".len()..];
+            if !rel.contains('/') && rel.ends_with(".html") {
+                pages.push(rel.to_string());
+            }
+            files.insert(
+                k,
+                std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?,
+            );
+        }
+    }
+    files.insert(
+        "documentation/index.html".into(),
+        crate::documentation::index_html(&md, &pages).into_bytes(),
+    );
     if let Some(res) = &spec.resources {
         let mut found = BTreeMap::new();
         collect_dir(res, "resources/", &mut found)?;

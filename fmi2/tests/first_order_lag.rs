@@ -63,6 +63,7 @@ fn spec() -> PackageSpec {
         binary: cdylib(),
         resources: None,
         licenses: vec![],
+        documentation: None,
     }
 }
 
@@ -655,9 +656,14 @@ fn packaging_is_reproducible_and_well_formed() {
     std::fs::create_dir_all(res.join("sub")).unwrap();
     std::fs::write(res.join("b.txt"), "b").unwrap();
     std::fs::write(res.join("sub/a.csv"), "1,2").unwrap();
+    let doc = d.path().join("doc");
+    std::fs::create_dir_all(doc.join("img")).unwrap();
+    std::fs::write(doc.join("overview.html"), "<p>how</p>").unwrap();
+    std::fs::write(doc.join("img/x.svg"), "<svg/>").unwrap();
     let mut s = spec();
     s.resources = Some(res);
     s.licenses = vec![("model-LICENSE.txt".into(), "MIT".into())];
+    s.documentation = Some(doc.clone());
     let (p1, p2) = (d.path().join("1.fmu"), d.path().join("2.fmu"));
     build_fmu(&s, &p1).unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1100));
@@ -675,8 +681,11 @@ fn packaging_is_reproducible_and_well_formed() {
         names,
         [
             "binaries/linux64/FirstOrderLag.so",
+            "documentation/img/x.svg",
+            "documentation/index.html",
             "documentation/licenses/fmi2-headers-BSD-2-Clause.txt",
             "documentation/licenses/model-LICENSE.txt",
+            "documentation/overview.html",
             "modelDescription.xml",
             "resources/b.txt",
             "resources/sub/a.csv",
@@ -687,6 +696,39 @@ fn packaging_is_reproducible_and_well_formed() {
         assert_eq!(f.compression(), zip::CompressionMethod::Deflated);
         assert!(f.version_needed() <= 20, "no ZIP64");
     }
+    // The generated entry page lists every variable of the modelDescription with its unit and
+    // links the hand-written page.
+    let index = {
+        use std::io::Read;
+        let mut t = String::new();
+        z.by_name("documentation/index.html")
+            .unwrap()
+            .read_to_string(&mut t)
+            .unwrap();
+        t
+    };
+    let md = fmi2::model_description::ModelDescription::parse(
+        &std::fs::read_to_string(manifest_dir().join("tests/data/FirstOrderLag.xml")).unwrap(),
+    )
+    .unwrap();
+    for v in &md.model_variables.variables {
+        assert!(
+            index.contains(&format!("<td><code>{}</code></td>", v.name)),
+            "{} missing from index.html",
+            v.name
+        );
+    }
+    assert!(index.contains("<a href=\"overview.html\">overview.html</a>"));
+    assert!(
+        !index.contains("img/x.svg"),
+        "only top-level pages are linked"
+    );
+    // A page named like the generated one is refused.
+    std::fs::write(doc.join("index.html"), "mine").unwrap();
+    let e = build_fmu(&s, &d.path().join("3.fmu")).unwrap_err();
+    assert!(e.contains("written by the packager"), "{e}");
+    std::fs::remove_file(doc.join("index.html")).unwrap();
+
     // The resources arrive where fmuResourceLocation points.
     let fmu = Fmu::open(&p1).unwrap();
     let dir = url::Url::parse(fmu.resource_uri())

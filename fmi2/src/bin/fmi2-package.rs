@@ -1,14 +1,14 @@
 //! `fmi2-package --model-description X.xml --binary libY.so [--resources DIR]
-//! [--license FILE]... --out Z.fmu`: builds a reproducible FMU (see `fmi2::package`).
+//! [--documentation DIR] [--license FILE]... --out Z.fmu`: builds a reproducible FMU (see `fmi2::package`).
 
 use fmi2::package::{PackageSpec, build_fmu};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: fmi2-package --model-description X.xml --binary libY.so [--resources DIR] [--license FILE]... --out Z.fmu";
+const USAGE: &str = "usage: fmi2-package --model-description X.xml --binary libY.so [--resources DIR] [--documentation DIR] [--license FILE]... --out Z.fmu";
 
 fn parse(args: &[String]) -> Result<(PackageSpec, PathBuf), String> {
-    let (mut md, mut bin, mut res, mut out) = (None, None, None, None);
+    let (mut md, mut bin, mut res, mut doc, mut out) = (None, None, None, None, None);
     let mut licenses = Vec::new();
     let mut it = args.iter();
     while let Some(a) = it.next() {
@@ -21,6 +21,7 @@ fn parse(args: &[String]) -> Result<(PackageSpec, PathBuf), String> {
             "--model-description" => md = Some(PathBuf::from(value()?)),
             "--binary" => bin = Some(PathBuf::from(value()?)),
             "--resources" => res = Some(PathBuf::from(value()?)),
+            "--documentation" => doc = Some(PathBuf::from(value()?)),
             "--out" => out = Some(PathBuf::from(value()?)),
             "--license" => {
                 let p = PathBuf::from(value()?);
@@ -44,6 +45,7 @@ fn parse(args: &[String]) -> Result<(PackageSpec, PathBuf), String> {
             binary: need(bin, "--binary")?,
             resources: res,
             licenses,
+            documentation: doc,
         },
         need(out, "--out")?,
     ))
