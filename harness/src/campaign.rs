@@ -28,9 +28,12 @@ pub const C5_ITERATIONS: usize = 20;
 /// reduces the overall index" and does not give them; ours is the same search, J against C2 at
 /// iteration 20 over gamma {0.05, 0.1, 0.2} x tau {0, 5, 10, 20, 50, 100} s, then gamma {0.07,
 /// 0.1, 0.15} x tau {7, 10, 14} s (`harness learn --base 3 --lffc 2 --reference 2 -n 20`,
-/// 2026-12-13): gamma 0.1, tau 10 s gives 0.817 and falls at every iteration. With C4's
-/// tau = 0 the learned valve input gathers the fast PI* TSH loop's motion trial after trial
-/// (RIAVU1 2.0 -> 6.2, J 1.045 -> 1.219): the low-pass is the paper's guard against that.
+/// 2026-12-13): gamma 0.1, tau 10 s gives 0.817 and falls at every iteration. One call runs
+/// both grids (their union, 40 combinations; gamma 0.1, tau 10 s ranks first):
+/// `harness sweep --base 3 --lffc 2 --reference 2 -n 20 --grid gamma=0.05,0.07,0.1,0.15,0.2
+/// --grid tau=0,5,7,10,14,20,50,100`. With C4's tau = 0 the learned valve input gathers the
+/// fast PI* TSH loop's motion trial after trial (RIAVU1 2.0 -> 6.2, J 1.045 -> 1.219): the
+/// low-pass is the paper's guard against that.
 pub const C5_GAMMA: f64 = 0.1;
 pub const C5_TAU: f64 = 10.0;
 
@@ -506,7 +509,7 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
             .iter()
             .map(|t| t.j(&rf, &c.weights))
             .collect::<Result<Vec<_>, _>>()?;
-        let falls = js.windows(2).all(|w| w[1] <= w[0] + 1e-9);
+        let falls = crate::learning::falls_every_iteration(&js);
         writeln!(
             s,
             "- {l}: J vs {reference} from {:.4} (iteration 1) to {:.4} (iteration {}); falls at every iteration: {}",

@@ -255,7 +255,20 @@ pub fn run_arms_partial(
     parallel: bool,
     progress: &(dyn Fn(&str, usize) + Sync),
 ) -> Result<Vec<ArmOutcome>, MasterError> {
-    let one = |a: &Arm| run_arm_partial(lp, scenario, a, |i| progress(&a.label, i));
+    run_arms_with(lp, scenario, arms, parallel, progress, &|o| o)
+}
+
+/// As [`run_arms_partial`], handing each arm's outcome to `keep` as soon as that arm ends, so
+/// that a large batch (a sweep) need not hold every trial's recorded table until the last arm.
+pub fn run_arms_with<T: Send>(
+    lp: &Loop,
+    scenario: &Scenario,
+    arms: &[Arm],
+    parallel: bool,
+    progress: &(dyn Fn(&str, usize) + Sync),
+    keep: &(dyn Fn(ArmOutcome) -> T + Sync),
+) -> Result<Vec<T>, MasterError> {
+    let one = |a: &Arm| run_arm_partial(lp, scenario, a, |i| progress(&a.label, i)).map(keep);
     if !parallel {
         return arms.iter().map(one).collect();
     }
@@ -268,6 +281,21 @@ pub fn run_arms_partial(
             |pool| pool.install(|| arms.par_iter().map(one).collect()),
         )
         .map_err(|e| MasterError::Config(format!("thread pool: {e}")))?
+}
+
+/// The arm of the reference controller (1 = C1, 2 = C2; one trial, no learning) that relative
+/// indices are taken against; `common` settings (e.g. C1 gains) apply to it as to the arms it
+/// is compared with.
+pub fn reference_arm(reference: i32, common: &[(String, String)]) -> Arm {
+    let mut arm = Arm::fixed(&format!("C{reference}"), reference);
+    arm.extra = common.to_vec();
+    arm
+}
+
+/// Whether J fell at every iteration (within 1e-9: equal values in the last digits still count
+/// as not rising).
+pub fn falls_every_iteration(js: &[f64]) -> bool {
+    js.windows(2).all(|w| w[1] <= w[0] + 1e-9)
 }
 
 #[derive(Serialize)]
@@ -293,8 +321,7 @@ pub fn cli_learn(
     let y0 = lp.steady_outputs()?;
     let sc = pid2018::absolute_scenario(offsets, y0)?;
     // extra settings (e.g. C1 gains) apply to the reference controller as well
-    let mut ref_arm = Arm::fixed(&format!("C{reference}"), reference);
-    ref_arm.extra = arm.extra.clone();
+    let ref_arm = reference_arm(reference, &arm.extra);
     let pb = indicatif::ProgressBar::new(arm.iterations as u64 + 1);
     pb.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} trials {elapsed} {msg}")

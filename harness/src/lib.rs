@@ -5,7 +5,8 @@
 //! - [`scenario`]: input CSVs in fmpy's format; [`ssp`]: SSP 1.0 read and write.
 //! - [`indices`]: the benchmark's performance indices and J; [`score`]: indices of a recorded run.
 //! - [`pid2018`]: the closed loop's wiring; [`learning`]: trials and arms; [`tune`]: PI*;
-//!   [`campaign`]: C1..C5, summary, report; [`plots`]: SVG figures.
+//!   [`campaign`]: C1..C5, summary, report; [`sweep`]: grids of learning settings;
+//!   [`plots`]: SVG figures.
 
 pub mod campaign;
 pub mod indices;
@@ -18,6 +19,7 @@ pub mod plots;
 pub mod scenario;
 pub mod score;
 pub mod ssp;
+pub mod sweep;
 pub mod system;
 pub mod tune;
 pub mod util;

@@ -10,7 +10,7 @@ use harness::indices::Weights;
 use harness::master::{Algorithm, Options};
 use harness::scenario::Scenario;
 use harness::ssp::{Endpoint, Value};
-use harness::{campaign, learning, pid2018, score, ssp, system, tune};
+use harness::{campaign, learning, pid2018, score, ssp, sweep, system, tune};
 
 #[derive(Parser)]
 #[command(
@@ -126,6 +126,35 @@ enum Cmd {
         /// Write per-iteration CSVs and a JSON summary here.
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// A grid of learning settings: every combination N iterations, ranked by the last J.
+    Sweep {
+        #[command(flatten)]
+        fmus: FmuArgs,
+        /// Base controller: 1 = C1, 2 = C2, 3 = PI*.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=3))]
+        base: i32,
+        /// 0 = none, 1 = BSN, 2 = LPF.
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
+        lffc: i32,
+        #[arg(long, short = 'n', default_value_t = 10)]
+        iterations: usize,
+        /// Reference controller for the relative indices (1 = C1, 2 = C2).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=2))]
+        reference: i32,
+        /// A controller parameter (gamma, tau, bsn_m or any other) and its values; repeatable,
+        /// the combinations are the cartesian product.
+        #[arg(long = "grid", value_name = "NAME=V1,V2,...", required = true)]
+        grid: Vec<String>,
+        /// Controller parameters NAME=VALUE for every combination and the reference; repeatable.
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// Write sweep.csv, sweep.json and j_iterations.svg here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run the combinations one after another (results are identical either way).
+        #[arg(long)]
+        serial: bool,
     },
     /// Nelder-Mead over the four PI gains minimising J against C1.
     Tune {
@@ -604,6 +633,42 @@ fn run(cli: Cli) -> Result<()> {
                 reference,
                 out.as_deref(),
                 fmus.weights()?,
+            )
+        }
+        Cmd::Sweep {
+            fmus,
+            base,
+            lffc,
+            iterations,
+            reference,
+            grid,
+            set,
+            out,
+            serial,
+        } => {
+            let set = name_values(&set)?;
+            let weights = fmus.weights()?;
+            let offsets = fmus.scenario()?;
+            let scenario = fmus
+                .scenario
+                .clone()
+                .unwrap_or_else(pid2018::standard_scenario_path);
+            let (f, _keep) = fmus.fmus()?;
+            sweep::cli_sweep(
+                &f,
+                &offsets,
+                &scenario.display().to_string(),
+                sweep::Request {
+                    base,
+                    lffc,
+                    iterations,
+                    reference,
+                    grid: &grid,
+                    set: &set,
+                    weights,
+                    parallel: !serial,
+                    out: out.as_deref(),
+                },
             )
         }
         Cmd::Tune {

@@ -41,6 +41,9 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
 ];
 
+/// Series a panel can show in distinct colours.
+pub const PALETTE_SIZE: usize = COLORS.len();
+
 fn range(it: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = it
         .filter(|v| v.is_finite())
