@@ -104,10 +104,10 @@ enum Cmd {
         #[command(flatten)]
         fmus: FmuArgs,
         /// Base controller: 1 = C1, 2 = C2, 3 = PI*.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=3))]
         base: i32,
         /// 0 = none, 1 = BSN, 2 = LPF.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
         lffc: i32,
         #[arg(long, default_value_t = 0.1)]
         gamma: f64,
@@ -118,7 +118,7 @@ enum Cmd {
         #[arg(long, short = 'n', default_value_t = 10)]
         iterations: usize,
         /// Reference controller for the relative indices (1 = C1, 2 = C2).
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=2))]
         reference: i32,
         /// Extra controller parameters NAME=VALUE; repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
@@ -187,7 +187,8 @@ enum Cmd {
         /// references as columns, as fmpy or the harness write results.
         run: PathBuf,
         /// Reference controller, run now on the FMUs (1 = C1, 2 = C2).
-        #[arg(long, default_value_t = 1, conflicts_with = "reference_run")]
+        #[arg(long, default_value_t = 1, conflicts_with = "reference_run",
+              value_parser = clap::value_parser!(i32).range(1..=2))]
         reference: i32,
         /// A recorded run of the reference controller instead, read like RUN.
         #[arg(long, value_name = "CSV")]
@@ -743,6 +744,14 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    // A closed pipe (`harness learn | head`) ends the process quietly, as it does other Unix
+    // tools; Rust's default turns it into a panic in println!. Results are written through
+    // temporary files renamed into place, so a run ended this way leaves no partial file.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of one signal before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,

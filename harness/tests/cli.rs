@@ -608,3 +608,33 @@ fn score_a_recorded_run_against_a_recorded_reference() {
         &["Ts must be a positive"],
     );
 }
+
+/// Output into a pipe that is already closed (`harness info X | head -0`) ends the process
+/// quietly, without a panic message.
+#[test]
+fn a_closed_stdout_pipe_ends_quietly() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(["info", lag_fmu().to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn learn_refuses_controller_numbers_out_of_range() {
+    for (args, needle) in [
+        (["learn", "--base", "4"], "4 is not in 1..=3"),
+        (["learn", "--lffc", "3"], "3 is not in 0..=2"),
+        (["learn", "--reference", "3"], "3 is not in 1..=2"),
+        (["score", "--reference", "0"], "0 is not in 1..=2"),
+    ] {
+        let (ok, _, err) = harness(&args);
+        assert!(!ok && err.contains(needle), "{args:?}: {err}");
+    }
+}
