@@ -231,6 +231,103 @@ fn label_of<'a>(c: &'a Campaign, trials: &[TrialResult]) -> &'a str {
         .map_or("?", |i| c.arms[i].label.as_str())
 }
 
+/// The paper's figures of one learning arm: `tracking.svg` (the reference controller against
+/// the last iteration), `feedback.svg` (u_C at iterations 1, 2, 5, 10, 20 and the last) and
+/// `inputs.svg` (Av and N with the learned part).
+pub fn write_trial_plots(
+    dir: &Path,
+    reference: &TrialResult,
+    ref_name: &str,
+    learned: &[TrialResult],
+    name: &str,
+) -> anyhow::Result<()> {
+    let Some(last) = learned.last() else {
+        return Ok(());
+    };
+    let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
+        title: title.into(),
+        x_label: "t (s)".into(),
+        y_label: y.into(),
+        series,
+    };
+    let it = |t: &TrialResult| format!("{name} it {}", t.iteration);
+    plots::panels(
+        &dir.join("tracking.svg"),
+        &[
+            panel(
+                &format!("Tsec_evap_out: {ref_name} and {name} (last iteration)"),
+                "degC",
+                vec![
+                    series(reference, "Tsec_evap_out_ref", "reference"),
+                    series(reference, "plant.Tsec_evap_out", ref_name),
+                    series(last, "plant.Tsec_evap_out", &it(last)),
+                ],
+            ),
+            panel(
+                &format!("TSH: {ref_name} and {name} (last iteration)"),
+                "K",
+                vec![
+                    series(reference, "TSH_ref", "reference"),
+                    series(reference, "plant.TSH", ref_name),
+                    series(last, "plant.TSH", &it(last)),
+                ],
+            ),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("tracking.svg: {e}"))?;
+    let want = [1usize, 2, 5, 10, 20];
+    let picks: Vec<&TrialResult> = learned
+        .iter()
+        .filter(|t| want.contains(&t.iteration) || std::ptr::eq(*t, last))
+        .collect();
+    plots::panels(
+        &dir.join("feedback.svg"),
+        &[
+            panel(
+                &format!("{name}: feedback part of Av (u_C) over iterations"),
+                "%",
+                picks
+                    .iter()
+                    .map(|t| series(t, "controller.Av_fb", &format!("it {}", t.iteration)))
+                    .collect(),
+            ),
+            panel(
+                &format!("{name}: feedback part of N (u_C) over iterations"),
+                "Hz",
+                picks
+                    .iter()
+                    .map(|t| series(t, "controller.N_fb", &format!("it {}", t.iteration)))
+                    .collect(),
+            ),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("feedback.svg: {e}"))?;
+    plots::panels(
+        &dir.join("inputs.svg"),
+        &[
+            panel(
+                "valve opening Av",
+                "%",
+                vec![
+                    series(reference, "controller.Av", ref_name),
+                    series(last, "controller.Av", &it(last)),
+                    series(last, "controller.Av_ff", &format!("{name} learned part")),
+                ],
+            ),
+            panel(
+                "compressor speed N",
+                "Hz",
+                vec![
+                    series(reference, "controller.N", ref_name),
+                    series(last, "controller.N", &it(last)),
+                    series(last, "controller.N_ff", &format!("{name} learned part")),
+                ],
+            ),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("inputs.svg: {e}"))
+}
+
 /// Write CSVs, summary.json, plots and report.md into `dir`.
 pub fn write(dir: &Path, c: &Campaign) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
@@ -251,91 +348,8 @@ pub fn write(dir: &Path, c: &Campaign) -> anyhow::Result<()> {
     )?;
 
     let c1 = &c.by_label("C1")[0];
-    let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
-        title: title.into(),
-        x_label: "t (s)".into(),
-        y_label: y.into(),
-        series,
-    };
     if let Some(learned) = showcase(c) {
-        let name = label_of(c, learned);
-        let last = learned.last().expect("non-empty");
-        let it = |t: &TrialResult| format!("{name} it {}", t.iteration);
-        plots::panels(
-            &dir.join("tracking.svg"),
-            &[
-                panel(
-                    &format!("Tsec_evap_out: C1 and {name} (last iteration)"),
-                    "degC",
-                    vec![
-                        series(c1, "Tsec_evap_out_ref", "reference"),
-                        series(c1, "plant.Tsec_evap_out", "C1"),
-                        series(last, "plant.Tsec_evap_out", &it(last)),
-                    ],
-                ),
-                panel(
-                    &format!("TSH: C1 and {name} (last iteration)"),
-                    "K",
-                    vec![
-                        series(c1, "TSH_ref", "reference"),
-                        series(c1, "plant.TSH", "C1"),
-                        series(last, "plant.TSH", &it(last)),
-                    ],
-                ),
-            ],
-        )
-        .map_err(|e| anyhow::anyhow!("tracking.svg: {e}"))?;
-        let want = [1usize, 2, 5, 10, 20];
-        let picks: Vec<&TrialResult> = learned
-            .iter()
-            .filter(|t| want.contains(&t.iteration) || std::ptr::eq(*t, last))
-            .collect();
-        plots::panels(
-            &dir.join("feedback.svg"),
-            &[
-                panel(
-                    &format!("{name}: feedback part of Av (u_C) over iterations"),
-                    "%",
-                    picks
-                        .iter()
-                        .map(|t| series(t, "controller.Av_fb", &format!("it {}", t.iteration)))
-                        .collect(),
-                ),
-                panel(
-                    &format!("{name}: feedback part of N (u_C) over iterations"),
-                    "Hz",
-                    picks
-                        .iter()
-                        .map(|t| series(t, "controller.N_fb", &format!("it {}", t.iteration)))
-                        .collect(),
-                ),
-            ],
-        )
-        .map_err(|e| anyhow::anyhow!("feedback.svg: {e}"))?;
-        plots::panels(
-            &dir.join("inputs.svg"),
-            &[
-                panel(
-                    "valve opening Av",
-                    "%",
-                    vec![
-                        series(c1, "controller.Av", "C1"),
-                        series(last, "controller.Av", &it(last)),
-                        series(last, "controller.Av_ff", &format!("{name} learned part")),
-                    ],
-                ),
-                panel(
-                    "compressor speed N",
-                    "Hz",
-                    vec![
-                        series(c1, "controller.N", "C1"),
-                        series(last, "controller.N", &it(last)),
-                        series(last, "controller.N_ff", &format!("{name} learned part")),
-                    ],
-                ),
-            ],
-        )
-        .map_err(|e| anyhow::anyhow!("inputs.svg: {e}"))?;
+        write_trial_plots(dir, c1, "C1", learned, label_of(c, learned))?;
     }
 
     let mut jseries = Vec::new();

@@ -331,7 +331,8 @@ pub fn cli_learn(
     let mut res = run_arms(&lp, &sc, &[ref_arm, arm.clone()], true, &tick)?;
     pb.finish_and_clear();
     let trials = res.pop().expect("two arms");
-    let reference_abs = res.pop().expect("two arms")[0].absolute;
+    let reference_trial = res.pop().expect("two arms").remove(0);
+    let reference_abs = reference_trial.absolute;
     println!(
         "{:>4} {:>8} {}",
         "iter",
@@ -368,6 +369,31 @@ pub fn cli_learn(
         }
     }
     if let Some(dir) = out {
+        let ref_name = format!("C{reference}");
+        let base = match arm.controller {
+            1 => "C1",
+            2 => "C2",
+            _ => "PI*",
+        };
+        let lffc = match arm.lffc {
+            1 => " + BSN",
+            2 => " + LPF",
+            _ => "",
+        };
+        let name = format!("{base}{lffc}");
+        crate::campaign::write_trial_plots(dir, &reference_trial, &ref_name, &trials, &name)?;
+        let x: Vec<f64> = recs.iter().map(|r| r.iteration as f64).collect();
+        let y: Vec<f64> = recs.iter().map(|r| r.j).collect();
+        crate::plots::panels(
+            &dir.join("j_iterations.svg"),
+            &[crate::plots::Panel {
+                title: format!("J against {ref_name} by iteration: {}", arm.label),
+                x_label: "iteration".into(),
+                y_label: "J".into(),
+                series: vec![crate::plots::Series::new("J", &x, &y)],
+            }],
+        )
+        .map_err(|e| anyhow::anyhow!("j_iterations.svg: {e}"))?;
         let json = serde_json::json!({
             "arm": arm,
             "reference": format!("C{reference}"),

@@ -206,3 +206,38 @@ fn strip_columns(text: &str, names: &[&str]) -> String {
     }
     String::from_utf8(out.into_inner().unwrap()).unwrap()
 }
+
+/// `harness learn --out` writes, beside the CSVs and learn.json, the paper's figures of the
+/// arm: J by iteration, tracking against the reference controller, feedback and inputs.
+#[test]
+fn learn_writes_its_figures_with_every_iteration() {
+    let dir = tempfile::tempdir().unwrap();
+    let offsets = Scenario::read(&harness::pid2018::standard_scenario_path()).unwrap();
+    let mut lpf = Arm::fixed("C1 + LPF", 1);
+    lpf.lffc = 2;
+    lpf.gamma = 0.1;
+    lpf.iterations = 3;
+    harness::learning::cli_learn(
+        &fmus(),
+        &offsets,
+        &lpf,
+        1,
+        Some(dir.path()),
+        harness::indices::Weights::default(),
+    )
+    .unwrap();
+    let read = |n: &str| std::fs::read_to_string(dir.path().join(n)).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&read("learn.json")).unwrap();
+    assert_eq!(summary["iterations"].as_array().unwrap().len(), 3);
+    let j = read("j_iterations.svg");
+    assert!(j.contains("J against C1 by iteration: C1 + LPF"), "{j}");
+    let tracking = read("tracking.svg");
+    for label in ["reference", "C1", "C1 + LPF it 3"] {
+        assert!(tracking.contains(label), "tracking.svg lacks {label}");
+    }
+    let feedback = read("feedback.svg");
+    for label in ["it 1", "it 2", "it 3"] {
+        assert!(feedback.contains(label), "feedback.svg lacks {label}");
+    }
+    assert!(read("inputs.svg").contains("C1 + LPF learned part"));
+}
