@@ -103,23 +103,14 @@ enum Cmd {
     Learn {
         #[command(flatten)]
         fmus: FmuArgs,
-        /// Base controller: 1 = C1, 2 = C2, 3 = PI*.
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=3))]
-        base: i32,
-        /// 0 = none, 1 = BSN, 2 = LPF.
-        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
-        lffc: i32,
+        #[command(flatten)]
+        arm: ArmArgs,
         #[arg(long, default_value_t = 0.1)]
         gamma: f64,
         #[arg(long, default_value_t = 0.0)]
         tau: f64,
         #[arg(long, default_value_t = 9)]
         bsn_m: i32,
-        #[arg(long, short = 'n', default_value_t = 10)]
-        iterations: usize,
-        /// Reference controller for the relative indices (1 = C1, 2 = C2).
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=2))]
-        reference: i32,
         /// Extra controller parameters NAME=VALUE; repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
@@ -131,17 +122,8 @@ enum Cmd {
     Sweep {
         #[command(flatten)]
         fmus: FmuArgs,
-        /// Base controller: 1 = C1, 2 = C2, 3 = PI*.
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=3))]
-        base: i32,
-        /// 0 = none, 1 = BSN, 2 = LPF.
-        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
-        lffc: i32,
-        #[arg(long, short = 'n', default_value_t = 10)]
-        iterations: usize,
-        /// Reference controller for the relative indices (1 = C1, 2 = C2).
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=2))]
-        reference: i32,
+        #[command(flatten)]
+        arm: ArmArgs,
         /// A controller parameter (gamma, tau, bsn_m or any other) and its values; repeatable,
         /// the combinations are the cartesian product.
         #[arg(long = "grid", value_name = "NAME=V1,V2,...", required = true)]
@@ -221,6 +203,22 @@ enum Cmd {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
     },
+}
+
+/// The learning arm's controller, LFFC, iterations and the reference controller of J.
+#[derive(clap::Args, Clone)]
+struct ArmArgs {
+    /// Base controller: 1 = C1, 2 = C2, 3 = PI*.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=3))]
+    base: i32,
+    /// 0 = none, 1 = BSN, 2 = LPF.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
+    lffc: i32,
+    #[arg(long, short = 'n', default_value_t = 10)]
+    iterations: usize,
+    /// Reference controller for the relative indices (1 = C1, 2 = C2).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=2))]
+    reference: i32,
 }
 
 #[derive(clap::Args, Clone)]
@@ -605,13 +603,16 @@ fn run(cli: Cli) -> Result<()> {
         }
         Cmd::Learn {
             fmus,
-            base: controller,
-            lffc,
+            arm:
+                ArmArgs {
+                    base: controller,
+                    lffc,
+                    iterations,
+                    reference,
+                },
             gamma,
             tau,
             bsn_m,
-            iterations,
-            reference,
             set,
             out,
         } => {
@@ -638,10 +639,13 @@ fn run(cli: Cli) -> Result<()> {
         }
         Cmd::Sweep {
             fmus,
-            base,
-            lffc,
-            iterations,
-            reference,
+            arm:
+                ArmArgs {
+                    base,
+                    lffc,
+                    iterations,
+                    reference,
+                },
             grid,
             set,
             out,

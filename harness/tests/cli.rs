@@ -2,6 +2,8 @@
 //! with its exact solution): coupled loops checked against hand recursions and the analytic
 //! solution, and every error path checked for a clear message and a non-zero exit.
 
+mod common;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -21,15 +23,7 @@ fn lag_fmu() -> PathBuf {
 }
 
 fn harness(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_harness"))
-        .args(args)
-        .output()
-        .expect("run harness");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).to_string(),
-        String::from_utf8_lossy(&out.stderr).to_string(),
-    )
+    common::harness(args)
 }
 
 fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {

@@ -1,27 +1,12 @@
 //! Learning arms on the real plant and controller FMUs, over a short scenario (150 s, one small
 //! TSH reference step) with gentle PI gains so that every trial completes.
 
-use std::path::Path;
+mod common;
 
+use common::{fmus, with_loop};
 use harness::learning::{Arm, run_arm, run_arms};
-use harness::pid2018::{Fmus, Loop};
+use harness::pid2018::Loop;
 use harness::scenario::Scenario;
-
-fn fmus() -> Fmus {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let f = Fmus {
-        plant: root.join("target/fmu/RefrigerationPlant.fmu"),
-        controller: root.join("target/fmu/PidLffcController.fmu"),
-    };
-    for p in [&f.plant, &f.controller] {
-        assert!(
-            p.exists(),
-            "{} is missing: run scripts/build-fmus.sh first",
-            p.display()
-        );
-    }
-    f
-}
 
 fn short_scenario(lp: &Loop) -> Scenario {
     let (y1, y2) = lp.steady_outputs().unwrap();
@@ -47,15 +32,6 @@ fn arm(label: &str, lffc: i32) -> Arm {
             ("C1_Tsec_Kp".into(), "-20".into()),
         ],
     }
-}
-
-/// Run FMU work on a thread that ends before the FMUs are dropped: a thread that ran code of a
-/// Rust FMU and outlives the unloading of its library crashes in its thread-local destructors
-/// (the importer unloads with dlclose).
-fn with_loop(f: impl FnOnce(&Loop) + Send) {
-    let lp = Loop::open(&fmus()).unwrap();
-    std::thread::scope(|s| s.spawn(|| f(&lp)).join().unwrap());
-    drop(lp);
 }
 
 #[test]

@@ -1,37 +1,16 @@
 //! `harness sweep` on the real plant and controller FMUs and the standard scenario (every
 //! relative index needs the scenario's full 1200 s): small grids of two iterations.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
+mod common;
+
+use common::{fmus, with_loop};
 use harness::indices::Weights;
 use harness::learning::{Arm, run_arm};
-use harness::pid2018::{self, Fmus, Loop};
+use harness::pid2018::{self, Loop};
 use harness::scenario::Scenario;
 use harness::sweep::{self, Grid, Setup, Sweep};
-
-fn fmus() -> Fmus {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let f = Fmus {
-        plant: root.join("target/fmu/RefrigerationPlant.fmu"),
-        controller: root.join("target/fmu/PidLffcController.fmu"),
-    };
-    for p in [&f.plant, &f.controller] {
-        assert!(
-            p.exists(),
-            "{} is missing: run scripts/build-fmus.sh first",
-            p.display()
-        );
-    }
-    f
-}
-
-/// Run FMU work on a thread that ends before the FMUs are dropped (see tests/learning.rs).
-fn with_loop(f: impl FnOnce(&Loop) + Send) {
-    let lp = Loop::open(&fmus()).unwrap();
-    std::thread::scope(|s| s.spawn(|| f(&lp)).join().unwrap());
-    drop(lp);
-}
 
 fn offsets() -> Scenario {
     Scenario::read(&pid2018::standard_scenario_path()).unwrap()
@@ -156,22 +135,15 @@ fn a_failing_combination_is_reported_and_the_others_are_kept() {
     });
 }
 
+/// `harness sweep` on the packaged FMUs with `args`.
 fn harness(args: &[&str]) -> (bool, String, String) {
     let f = fmus();
-    let out = Command::new(env!("CARGO_BIN_EXE_harness"))
-        .arg("sweep")
-        .arg("--plant")
-        .arg(&f.plant)
-        .arg("--controller")
-        .arg(&f.controller)
-        .args(args)
-        .output()
-        .expect("run harness");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).to_string(),
-        String::from_utf8_lossy(&out.stderr).to_string(),
-    )
+    let mut all: Vec<std::ffi::OsString> = vec!["sweep".into(), "--plant".into()];
+    all.push(f.plant.into());
+    all.push("--controller".into());
+    all.push(f.controller.into());
+    all.extend(args.iter().map(Into::into));
+    common::harness(&all)
 }
 
 #[test]
