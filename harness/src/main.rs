@@ -114,7 +114,7 @@ enum Cmd {
         /// Extra controller parameters NAME=VALUE; repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
-        /// Write per-iteration CSVs and a JSON summary here.
+        /// Write per-iteration CSVs, learn.json and the figures (SVG) here.
         #[arg(long)]
         out: Option<PathBuf>,
     },
