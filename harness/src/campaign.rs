@@ -579,18 +579,31 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
     Ok(s)
 }
 
-fn load_pistar() -> (Option<TuneResult>, String) {
-    let p = Path::new(tune::DEFAULT_RESULT);
-    match TuneResult::read(p) {
-        Ok(t) => (Some(t), format!("tuned, from {}", p.display())),
-        Err(_) => (
+/// PI*'s gains for the arms that run it: the tuned ones in `target/tune/pistar.json` when
+/// `harness tune` wrote it, else the controller's defaults; the text says which.
+pub fn load_pistar() -> anyhow::Result<(Option<TuneResult>, String)> {
+    load_pistar_from(Path::new(tune::DEFAULT_RESULT))
+}
+
+/// As [`load_pistar`] from `p`. A file that exists but is not a tune result is an error, not
+/// a silent fall back to the defaults.
+pub fn load_pistar_from(p: &Path) -> anyhow::Result<(Option<TuneResult>, String)> {
+    if !p.exists() {
+        return Ok((
             None,
             format!(
                 "the controller's PIstar_* defaults ({} not found; run `harness tune`)",
                 p.display()
             ),
-        ),
+        ));
     }
+    let t = TuneResult::read(p).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: not a `harness tune` result ({e}); delete it or run `harness tune` again",
+            p.display()
+        )
+    })?;
+    Ok((Some(t), format!("tuned, from {}", p.display())))
 }
 
 /// `harness benchmark`.
@@ -603,7 +616,7 @@ pub fn cli_benchmark(
     weights: Weights,
 ) -> anyhow::Result<()> {
     let lp = Loop::open(fmus)?;
-    let (pistar, src) = load_pistar();
+    let (pistar, src) = load_pistar()?;
     let total: usize = arms(pistar.as_ref(), common)
         .iter()
         .map(|a| a.iterations)
@@ -751,7 +764,7 @@ pub fn cli_bench(
         Err(e) => println!("(the learning path could not complete a trial: {e})"),
     }
     if with_campaign {
-        let (pistar, src) = load_pistar();
+        let (pistar, src) = load_pistar()?;
         let quiet = |_: &str, _: usize| {};
         let setup = |src: String| Setup {
             pistar: pistar.as_ref(),
@@ -880,6 +893,24 @@ fn best_seconds(report: &str) -> Option<f64> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn pistar_gains_come_from_the_tune_file_and_a_broken_file_is_an_error() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("pistar.json");
+        let (none, why) = load_pistar_from(&p).unwrap();
+        assert!(none.is_none() && why.contains("not found"), "{why}");
+        std::fs::write(&p, "{\"gains\": {\"PIstar_TSH_Kp\": -2.5}, \"J\": 0.4, \"j_start\": 0.5, \"evaluations\": 3, \"iterations\": 1}").unwrap();
+        let (t, why) = load_pistar_from(&p).unwrap();
+        assert_eq!(
+            t.unwrap().extra(),
+            [("PIstar_TSH_Kp".to_string(), "-2.5".to_string())]
+        );
+        assert!(why.starts_with("tuned"), "{why}");
+        std::fs::write(&p, "{\"gains\": ").unwrap();
+        let e = load_pistar_from(&p).unwrap_err().to_string();
+        assert!(e.contains("not a `harness tune` result"), "{e}");
+    }
+
     #[test]
     fn reads_the_fmpy_scripts_best_time() {
         let line = "fmpy loop, one closed-loop trial (C1, 1200 of 1200 steps, h = 1 s, 3 runs): best 0.1343 s, mean 0.1346 s";

@@ -616,7 +616,15 @@ fn run(cli: Cli) -> Result<()> {
             set,
             out,
         } => {
-            let extra = name_values(&set)?;
+            let mut extra = name_values(&set)?;
+            if controller == 3 {
+                // the same PI* as the campaign's C5; --set values still win
+                let (pistar, src) = campaign::load_pistar()?;
+                if let Some(t) = pistar {
+                    extra.splice(0..0, t.extra());
+                }
+                eprintln!("PI* gains: {src}");
+            }
             let arm = learning::Arm {
                 label: format!("controller {controller} lffc {lffc}"),
                 controller,

@@ -687,7 +687,20 @@ pub fn cli_sweep(
     let lp = Loop::open(fmus)?;
     let md = lp.controller.model_description();
     let grid = Grid::new(axes, md, req.lffc)?;
-    let base = base_arm(req.base, req.lffc, req.iterations, req.set, md, &grid)?;
+    let mut base = base_arm(req.base, req.lffc, req.iterations, req.set, md, &grid)?;
+    if req.base == 3 {
+        // the same PI* as the campaign's C5; --set values and grid axes still win
+        let (pistar, src) = crate::campaign::load_pistar()?;
+        if let Some(t) = pistar {
+            let tuned: Vec<_> = t
+                .extra()
+                .into_iter()
+                .filter(|(n, _)| !grid.axes.iter().any(|a| &a.name == n))
+                .collect();
+            base.extra.splice(0..0, tuned);
+        }
+        eprintln!("PI* gains: {src}");
+    }
     let n = grid.count();
     let pb = indicatif::ProgressBar::new((n * req.iterations + 1) as u64);
     pb.set_style(
