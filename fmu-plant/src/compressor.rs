@@ -25,6 +25,8 @@ pub enum CompressorError {
     Fluid(FluidError),
     /// The pressure ratio leaves no volumetric efficiency (value given).
     NoFlow(f64),
+    /// The pressure ratio leaves the isentropic-efficiency fit below its floor (value given).
+    NoEfficiency(f64),
     /// Discharge enthalpy at or below the dew line (J/kg): wet compression, not modelled.
     WetDischarge(f64),
 }
@@ -40,6 +42,10 @@ impl std::fmt::Display for CompressorError {
             CompressorError::NoFlow(eta_v) => write!(
                 f,
                 "pressure ratio too high for any flow (volumetric efficiency {eta_v:.3})"
+            ),
+            CompressorError::NoEfficiency(eta_is) => write!(
+                f,
+                "pressure ratio outside the isentropic-efficiency fit (efficiency {eta_is:.3})"
             ),
             CompressorError::WetDischarge(h) => write!(
                 f,
@@ -82,7 +88,7 @@ pub fn evaluate(
     }
     let eta_is = c.eta_is_max - c.eta_is_curv * (pi - c.pi_opt).powi(2);
     if eta_is.is_nan() || eta_is <= 0.05 {
-        return Err(CompressorError::NoFlow(eta_is));
+        return Err(CompressorError::NoEfficiency(eta_is));
     }
     let m = n * c.displacement * eta_v * rho_suc;
     // Near-saturated suction at a high pressure ratio can end the isentropic line in the dome.

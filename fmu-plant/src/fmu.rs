@@ -118,6 +118,7 @@ fn is_out_of_validity(c: &Option<CycleError>) -> bool {
             | Some(CycleError::EvaporatorInlet(_))
             | Some(CycleError::FloodedOutlet(_))
             | Some(CycleError::Compressor(CompressorError::WetDischarge(_)))
+            | Some(CycleError::Compressor(CompressorError::Fluid(_)))
             | None
     )
 }
@@ -515,6 +516,38 @@ mod tests {
             b.get_real(vr::TSH).unwrap().to_bits()
         );
         assert_ne!(state_bits(&a).0, state_bits(&c).0);
+    }
+
+    /// Held inputs until the step fails: (reason, last successful time, the step's start).
+    fn run_until_discard(av: f64, n: f64) -> (RefrigerationPlant, String, f64, f64) {
+        let mut m = initialised();
+        m.set_real(vr::AV, av).unwrap();
+        m.set_real(vr::N, n).unwrap();
+        let mut t = 0.0;
+        let mut log = Messages::default();
+        while t < 600.0 {
+            match m.do_step(t, 1.0, &mut log) {
+                StepOutcome::Ok => t += 1.0,
+                StepOutcome::Discard {
+                    reason,
+                    last_successful_time,
+                } => return (m, reason, last_successful_time, t),
+                StepOutcome::Error(e) => panic!("Av {av} N {n}: expected Discard, got Error {e}"),
+            }
+        }
+        panic!("Av {av} N {n}: no Discard within 600 s");
+    }
+
+    #[test]
+    fn nearly_shut_valve_ends_the_step_with_discard_not_error() {
+        // The discharge leaves the vapour table: a region-of-validity end, like wet compression.
+        let (mut m, reason, last, t) = run_until_discard(10.0, 30.0);
+        assert!(
+            reason.contains("compressor discharge state beyond"),
+            "{reason}"
+        );
+        assert!(last >= t && last < t + 1.0 && t > 1.0);
+        assert!(m.get_real(vr::TSH).unwrap().is_finite());
     }
 
     #[test]
