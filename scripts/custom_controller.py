@@ -81,9 +81,9 @@ def run(plant_fmu: Path, scenario_csv: Path, out: Path, stop: float | None) -> N
                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plant")
         plant.instantiate()
         plant.setupExperiment(startTime=0.0, stopTime=stop)
+        plant.enterInitializationMode()  # FMI 2.0 lets a master set inputs from here on
         for n in disturbances:
             plant.setReal([vr[n]], [value(n, 0.0)])
-        plant.enterInitializationMode()
         plant.exitInitializationMode()  # the plant starts at the steady state of its inputs
 
         outputs = ("Tsec_evap_out", "TSH")

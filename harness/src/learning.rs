@@ -333,20 +333,12 @@ pub fn cli_learn(
     let trials = res.pop().expect("two arms");
     let reference_trial = res.pop().expect("two arms").remove(0);
     let reference_abs = reference_trial.absolute;
-    println!(
-        "{:>4} {:>8} {}",
-        "iter",
-        "J",
-        indices::RELATIVE_NAMES
-            .iter()
-            .map(|n| format!("{n:>15}"))
-            .collect::<String>()
-    );
     let mut recs = Vec::new();
+    let mut lines = Vec::new();
     for t in &trials {
         let rel = t.relative(&reference_abs)?;
         let j = indices::combined(&rel, &w);
-        println!(
+        lines.push(format!(
             "{:>4} {:>8.4} {}",
             t.iteration,
             j,
@@ -354,7 +346,7 @@ pub fn cli_learn(
                 .iter()
                 .map(|v| format!("{v:>15.4}"))
                 .collect::<String>()
-        );
+        ));
         recs.push(IterRecord {
             iteration: t.iteration,
             j,
@@ -406,6 +398,19 @@ pub fn cli_learn(
             serde_json::to_string_pretty(&json)?.as_bytes(),
         )?;
         eprintln!("wrote {}", dir.display());
+    }
+    // the files first: a closed stdout ends the process at its first print
+    println!(
+        "{:>4} {:>8} {}",
+        "iter",
+        "J",
+        indices::RELATIVE_NAMES
+            .iter()
+            .map(|n| format!("{n:>15}"))
+            .collect::<String>()
+    );
+    for l in lines {
+        println!("{l}");
     }
     Ok(())
 }

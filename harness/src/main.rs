@@ -180,6 +180,13 @@ enum Cmd {
         /// reference columns the references are the scenario's offsets plus the first outputs.
         #[arg(long = "column", value_name = "ROLE=COLUMN")]
         columns: Vec<String>,
+        /// As --column, for the --reference-run file; repeatable.
+        #[arg(
+            long = "reference-column",
+            value_name = "ROLE=COLUMN",
+            requires = "reference_run"
+        )]
+        reference_columns: Vec<String>,
         /// Sampling time of the indices, s.
         #[arg(long, default_value_t = 1.0)]
         ts: f64,
@@ -723,14 +730,26 @@ fn run(cli: Cli) -> Result<()> {
             reference,
             reference_run,
             columns,
+            reference_columns,
             ts,
             json,
             fmus,
         } => {
             let (f, _keep) = fmus.fmus()?;
             let source = match &reference_run {
-                Some(p) => score::ReferenceRun::Recorded(p),
-                None => score::ReferenceRun::Live(&f, reference),
+                Some(path) => score::ReferenceRun::Recorded {
+                    path,
+                    columns: &reference_columns,
+                },
+                None => score::ReferenceRun::Live {
+                    fmus: &f,
+                    controller: reference,
+                    // an SSP is unpacked to a temporary directory: name the file the user gave
+                    source: match &fmus.system {
+                        Some(sys) => sys.display().to_string(),
+                        None => f.plant.display().to_string(),
+                    },
+                },
             };
             score::cli_score(
                 &run,
@@ -757,8 +776,8 @@ fn run(cli: Cli) -> Result<()> {
 
 fn main() -> ExitCode {
     // A closed pipe (`harness learn | head`) ends the process quietly, as it does other Unix
-    // tools; Rust's default turns it into a panic in println!. Results are written through
-    // temporary files renamed into place, so a run ended this way leaves no partial file.
+    // tools; Rust's default turns it into a panic in println!. Every command writes its files
+    // (each through a temporary file renamed into place) before it prints its table.
     #[cfg(unix)]
     // SAFETY: restoring the default disposition of one signal before any thread starts.
     unsafe {
@@ -768,8 +787,14 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // one line: the whole cause chain
-            let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            // one line: the whole cause chain, without a cause its wrapper already printed
+            let mut msg: Vec<String> = Vec::new();
+            for c in e.chain() {
+                let t = c.to_string();
+                if !msg.last().is_some_and(|m| m.contains(&t)) {
+                    msg.push(t);
+                }
+            }
             eprintln!("error: {}", msg.join(": ").replace('\n', " "));
             ExitCode::FAILURE
         }

@@ -63,11 +63,8 @@ impl Role {
 
 #[derive(Debug, thiserror::Error)]
 pub enum ScoreError {
-    #[error("cannot read {path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    #[error("cannot read {path}: {error}")]
+    Io { path: String, error: std::io::Error },
     #[error("{path}: {msg}")]
     Csv { path: String, msg: String },
     #[error("{path}: the first column must be `time`, found `{found}`")]
@@ -133,7 +130,27 @@ pub enum ScoreError {
     #[error("{0}")]
     Scenario(String),
     #[error("indices: {0}")]
-    Index(#[from] IndexError),
+    Index(IndexError),
+    #[error(
+        "{which}'s {name} is not finite ({value}): a signal is too large for the sums (check the file's units and values)"
+    )]
+    NonFiniteIndex {
+        which: &'static str,
+        name: &'static str,
+        value: f64,
+    },
+    #[error(
+        "--ts {0}: C1 and C2 sample every 1 s, so a run sampled otherwise needs a recorded --reference-run with the same sampling"
+    )]
+    LiveTs(f64),
+}
+
+// The index error's text is in the message; no `source`, so an error chain does not print it
+// twice.
+impl From<IndexError> for ScoreError {
+    fn from(e: IndexError) -> Self {
+        ScoreError::Index(e)
+    }
 }
 
 /// A recorded run turned into index signals.
@@ -326,9 +343,9 @@ pub fn read_run(
     overrides: &[(Role, String)],
     offsets: &Scenario,
 ) -> Result<Run, ScoreError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScoreError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| ScoreError::Io {
         path: path.display().to_string(),
-        source,
+        error,
     })?;
     parse_run(&path.display().to_string(), &text, ts, overrides, offsets)
 }
@@ -338,8 +355,15 @@ fn sample_rows(path: &str, time: &[f64], ts: f64) -> Result<Vec<usize>, ScoreErr
     let tol = 1e-6 * ts;
     let t0 = time[0];
     let last = time[time.len() - 1];
-    let n = ((last - t0) / ts + 1e-6).floor() as usize + 1;
-    let mut rows = Vec::with_capacity(n);
+    // Each grid time needs a row of its own, so a grid longer than the file has a hole: looking
+    // at one more grid time than there are rows finds it without walking a huge grid.
+    let span = ((last - t0) / ts + 1e-6).floor() + 1.0;
+    let n = if span.is_finite() && span <= (time.len() + 1) as f64 {
+        span as usize
+    } else {
+        time.len() + 1
+    };
+    let mut rows = Vec::new();
     let mut i = 0;
     for k in 0..n {
         let tk = t0 + k as f64 * ts;
@@ -376,6 +400,10 @@ pub struct Score {
 
 /// Check that the two runs share the sample times and the references, then score.
 pub fn score(run: &Trial, reference: &Trial, w: &Weights) -> Result<Score, ScoreError> {
+    let fewest = run.time.len().min(reference.time.len());
+    if fewest < 2 {
+        return Err(IndexError::TooShort(fewest).into());
+    }
     if run.time.len() != reference.time.len() {
         return Err(ScoreError::Grid(format!(
             "the run has {} samples ({} to {} s), the reference run {} ({} to {} s)",
@@ -412,6 +440,15 @@ pub fn score(run: &Trial, reference: &Trial, w: &Weights) -> Result<Score, Score
     }
     let run_abs = run.absolute()?;
     let ref_abs = reference.absolute()?;
+    for (which, a) in [("the run", &run_abs), ("the reference run", &ref_abs)] {
+        if let Some(k) = a.as_array().iter().position(|v| !v.is_finite()) {
+            return Err(ScoreError::NonFiniteIndex {
+                which,
+                name: ABSOLUTE_NAMES[k],
+                value: a.as_array()[k],
+            });
+        }
+    }
     let relative = indices::relative(&run_abs, &ref_abs)?;
     Ok(Score {
         run: run_abs,
@@ -474,13 +511,21 @@ impl Score {
 
 /// Where the reference controller's run comes from.
 pub enum ReferenceRun<'a> {
-    /// Run controller `1` (C1) or `2` (C2) now on these FMUs.
-    Live(&'a crate::pid2018::Fmus, i32),
-    /// A recorded run, read like the scored one.
-    Recorded(&'a Path),
+    /// Run controller `1` (C1) or `2` (C2) now on these FMUs (`source` names them).
+    Live {
+        fmus: &'a crate::pid2018::Fmus,
+        controller: i32,
+        source: String,
+    },
+    /// A recorded run, read like the scored one with its own `ROLE=NAME` column options.
+    Recorded {
+        path: &'a Path,
+        columns: &'a [String],
+    },
 }
 
-/// `harness score`: print the run's indices against the reference and optionally write JSON.
+/// `harness score`: write the JSON if asked, then print the run's indices against the reference
+/// (files first: a closed stdout ends the process at its first print).
 pub fn cli_score(
     run_path: &Path,
     reference: ReferenceRun,
@@ -493,13 +538,20 @@ pub fn cli_score(
     let overrides = column_options(columns)?;
     let run = read_run(run_path, ts, &overrides, offsets)?;
     let (ref_trial, ref_label) = match reference {
-        ReferenceRun::Recorded(p) => (
-            read_run(p, ts, &overrides, offsets)?.trial,
-            p.display().to_string(),
+        ReferenceRun::Recorded { path, columns } => (
+            read_run(path, ts, &column_options(columns)?, offsets)?.trial,
+            path.display().to_string(),
         ),
-        ReferenceRun::Live(fmus, c) => {
+        ReferenceRun::Live {
+            fmus,
+            controller: c,
+            source,
+        } => {
             if !(1..=2).contains(&c) {
                 anyhow::bail!("--reference must be 1 (C1) or 2 (C2), got {c}");
+            }
+            if ts != crate::pid2018::TS {
+                return Err(ScoreError::LiveTs(ts).into());
             }
             let lp = crate::pid2018::Loop::open(fmus)?;
             let sc = crate::pid2018::absolute_scenario(offsets, lp.steady_outputs()?)?;
@@ -508,7 +560,7 @@ pub fn cli_score(
                 .pop()
                 .expect("one trial")
                 .signals;
-            (trial, format!("C{c} run now on {}", fmus.plant.display()))
+            (trial, format!("C{c} run now on {source}"))
         }
     };
     let s = score(&run.trial, &ref_trial, &w)?;
@@ -524,6 +576,16 @@ pub fn cli_score(
             ),
         })
         .collect();
+    if let Some(out) = json {
+        let mut v = s.to_json();
+        v["run_file"] = serde_json::json!(run_path.display().to_string());
+        v["reference_run"] = serde_json::json!(ref_label);
+        v["columns"] = serde_json::json!(used);
+        v["weights"] = serde_json::json!(w.0);
+        v["ts"] = serde_json::json!(ts);
+        crate::util::write_atomic(out, serde_json::to_string_pretty(&v)?.as_bytes())?;
+        eprintln!("wrote {}", out.display());
+    }
     let t = &run.trial.time;
     println!(
         "run {} ({} samples, {} to {} s, Ts {} s): {}",
@@ -536,16 +598,6 @@ pub fn cli_score(
     );
     println!("reference: {ref_label}");
     print!("{}", s.table());
-    if let Some(out) = json {
-        let mut v = s.to_json();
-        v["run_file"] = serde_json::json!(run_path.display().to_string());
-        v["reference_run"] = serde_json::json!(ref_label);
-        v["columns"] = serde_json::json!(used);
-        v["weights"] = serde_json::json!(w.0);
-        v["ts"] = serde_json::json!(ts);
-        crate::util::write_atomic(out, serde_json::to_string_pretty(&v)?.as_bytes())?;
-        eprintln!("wrote {}", out.display());
-    }
     Ok(())
 }
 
@@ -662,6 +714,49 @@ mod tests {
         // other columns may hold anything
         assert!(run("time,Tsec_evap_out,TSH,Av,N,mode\n0,0,0,0,0,on\n").is_ok());
         assert!(parse_run("r", "time,TSH\n", 0.0, &[], &no_offsets()).is_err());
+    }
+
+    #[test]
+    fn huge_spans_and_tiny_steps_are_refused_without_walking_the_grid() {
+        let e = run("time,Tsec_evap_out,TSH,Av,N\n0,1,1,1,1\n1e300,1,1,1,1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no row at t = 1 s"), "{e}");
+        let text = "time,Tsec_evap_out,TSH,Av,N\n0,1,1,1,1\n1,1,1,1,1\n";
+        let e = parse_run("run.csv", text, 1e-12, &[], &no_offsets())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no row at t = 0.000000000001 s"), "{e}");
+    }
+
+    #[test]
+    fn signals_too_large_for_the_sums_are_refused() {
+        let big = |v: f64| Trial {
+            ts: 1.0,
+            time: (0..=1200).map(f64::from).collect(),
+            r: [vec![0.0; 1201], vec![0.0; 1201]],
+            y: [vec![1.0; 1201], vec![1.0; 1201]],
+            u: [
+                (0..=1200)
+                    .map(|k| if k % 2 == 0 { v } else { -v })
+                    .collect(),
+                vec![1.0; 1201],
+            ],
+        };
+        let e = score(&big(1e308), &big(1.0), &Weights::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("the run's IAVU1 is not finite (inf)"), "{e}");
+        let e = score(&big(1.0), &big(1e308), &Weights::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("the reference run's IAVU1 is not finite"), "{e}");
+        let mut one = big(1.0);
+        one.time.truncate(1);
+        let e = score(&one, &big(1.0), &Weights::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at least two samples"), "{e}");
     }
 
     /// Hand sums over 1201 samples: e1 = 0.5 from t = 1 s against 0.25, u1 moving 2 against 1,

@@ -134,6 +134,31 @@ fn apply(arm: &mut Arm, name: &str, text: &str, value: &Value) {
     }
 }
 
+/// Refuse what would run identical combinations or iterations: gains of a controller other
+/// than `base` on the grid, and several iterations without learning.
+pub fn check_base(grid: &Grid, base: i32, lffc: i32, iterations: usize) -> Result<()> {
+    const GAINS: [(&str, i32, &str); 3] =
+        [("C1_", 1, "C1"), ("C2_", 2, "C2"), ("PIstar_", 3, "PI*")];
+    for a in &grid.axes {
+        if let Some((_, owner, who)) = GAINS.iter().find(|(p, _, _)| a.name.starts_with(p))
+            && *owner != base
+        {
+            bail!(
+                "--grid {}: a setting of {who}, which --base {base} does not run; every \
+                 combination would be the same",
+                a.name
+            );
+        }
+    }
+    if lffc == 0 && iterations > 1 {
+        bail!(
+            "-n {iterations}: without learning (--lffc 0) every iteration is the same trial; \
+             use -n 1 to sweep feedback settings"
+        );
+    }
+    Ok(())
+}
+
 impl Grid {
     /// Check parsed axes against the controller's modelDescription: known tunable parameters
     /// not set by the sweep itself, each axis once, values of the parameter's type within its
@@ -687,6 +712,7 @@ pub fn cli_sweep(
     let lp = Loop::open(fmus)?;
     let md = lp.controller.model_description();
     let grid = Grid::new(axes, md, req.lffc)?;
+    check_base(&grid, req.base, req.lffc, req.iterations)?;
     let mut base = base_arm(req.base, req.lffc, req.iterations, req.set, md, &grid)?;
     if req.base == 3 {
         // the same PI* as the campaign's C5; --set values and grid axes still win
@@ -701,6 +727,15 @@ pub fn cli_sweep(
         }
         eprintln!("PI* gains: {src}");
     }
+    // a directory that cannot be made is found before the trials run, not after them
+    let made = match req.out {
+        Some(dir) if !dir.exists() => {
+            std::fs::create_dir_all(dir).map_err(|e| anyhow!("--out {}: {e}", dir.display()))?;
+            Some(dir)
+        }
+        Some(dir) if !dir.is_dir() => bail!("--out {}: not a directory", dir.display()),
+        _ => None,
+    };
     let n = grid.count();
     let pb = indicatif::ProgressBar::new((n * req.iterations + 1) as u64);
     pb.set_style(
@@ -737,15 +772,24 @@ pub fn cli_sweep(
     );
     let complete = !s.ranked().is_empty();
     // the files before the table: a closed stdout (`| head`) must not cost the results
-    if let (true, Some(dir)) = (complete, req.out) {
-        s.write(dir, scenario)?;
-        eprintln!("wrote {}", dir.display());
-    }
+    let written = match (complete, req.out) {
+        (true, Some(dir)) => s
+            .write(dir, scenario)
+            .map(|()| eprintln!("wrote {}", dir.display()))
+            .map_err(|e| anyhow!("{}: {e:#}", dir.display())),
+        _ => Ok(()),
+    };
+    // the table even when the files could not be written: the run's work is in it
     std::io::stdout()
         .lock()
         .write_all(text.as_bytes())
         .map_err(|e| anyhow!("stdout: {e}"))?;
+    written?;
     if !complete {
+        if let Some(dir) = made {
+            // nothing was written into it; leave no trace of the run
+            let _ = std::fs::remove_dir(dir);
+        }
         bail!("no combination completed its {} iterations", req.iterations);
     }
     let failed = s.failed().count();
@@ -758,6 +802,28 @@ pub fn cli_sweep(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gains_of_another_base_and_repeated_trials_without_learning_are_refused() {
+        let g = |spec: &str| Grid::parse(&[spec.to_string()], &md(), 0).unwrap();
+        let e = check_base(&g("C1_TSH_Kp=-0.5,-1"), 3, 0, 1)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("a setting of C1, which --base 3 does not run"),
+            "{e}"
+        );
+        let e = check_base(&g("C2_D_Av_TSH=1,2"), 1, 0, 1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("a setting of C2"), "{e}");
+        assert!(check_base(&g("PIstar_TSH_Kp=-0.5,-1"), 3, 0, 1).is_ok());
+        assert!(check_base(&g("C1_TSH_Ti=20,40"), 1, 0, 1).is_ok());
+        let e = check_base(&g("C1_TSH_Ti=20,40"), 1, 0, 3)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("-n 3: without learning"), "{e}");
+    }
 
     fn md() -> ModelDescription {
         let p =

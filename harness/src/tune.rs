@@ -219,6 +219,11 @@ pub fn cli_tune(
     let sc = pid2018::absolute_scenario(offsets, y0)?;
     let start = default_gains(&lp)?;
     let r = tune(&lp, &sc, start, max_iters, common, weights)?;
+    // the result first: a closed stdout ends the process at its first print
+    if let Some(d) = out.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    crate::util::write_atomic(out, serde_json::to_string_pretty(&r)?.as_bytes())?;
     println!("{:<16} {:>14} {:>14}", "parameter", "start", "PI*");
     for (n, s) in GAINS.iter().zip(start) {
         println!("{n:<16} {s:>14.6} {:>14.6}", r.gains[*n]);
@@ -227,10 +232,6 @@ pub fn cli_tune(
         "{:<16} {:>14.5} {:>14.5}   ({} evaluations, {} iterations)",
         "J vs C1", r.j_start, r.j, r.evaluations, r.iterations
     );
-    if let Some(d) = out.parent() {
-        std::fs::create_dir_all(d)?;
-    }
-    crate::util::write_atomic(out, serde_json::to_string_pretty(&r)?.as_bytes())?;
     eprintln!("wrote {}", out.display());
     Ok(())
 }

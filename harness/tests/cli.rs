@@ -601,6 +601,39 @@ fn score_a_recorded_run_against_a_recorded_reference() {
         ],
         &["Ts must be a positive"],
     );
+    // C1 run now samples every 1 s: another --ts needs a recorded reference
+    assert_fails(
+        &["score", run.to_str().unwrap(), "--ts", "2"],
+        &["--ts 2", "--reference-run"],
+    );
+    // a cause is printed once, not once per wrapper
+    let (_, _, err) = harness(&["score", &p("missing.csv"), "--reference-run", r]);
+    assert_eq!(err.matches("No such file").count(), 1, "{err}");
+    // the run's columns and the reference run's are named separately
+    let renamed = std::fs::read_to_string(&run)
+        .unwrap()
+        .replacen("\"ctl.Av\"", "\"valve_cmd\"", 1);
+    std::fs::write(p("renamed.csv"), renamed).unwrap();
+    let (ok, out, err) = harness(&[
+        "score",
+        &p("renamed.csv"),
+        "--column",
+        "u1=valve_cmd",
+        "--reference-run",
+        r,
+    ]);
+    assert!(ok && out.contains("J = 1.375000"), "{out}{err}");
+    assert_fails(
+        &[
+            "score",
+            &p("renamed.csv"),
+            "--reference-run",
+            r,
+            "--reference-column",
+            "u1=valve_cmd",
+        ],
+        &["renamed.csv", "no column for u1"],
+    );
 }
 
 /// Output into a pipe that is already closed (`harness info X | head -0`) ends the process

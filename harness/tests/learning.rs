@@ -208,12 +208,52 @@ fn learn_writes_its_figures_with_every_iteration() {
     let j = read("j_iterations.svg");
     assert!(j.contains("J against C1 by iteration: C1 + LPF"), "{j}");
     let tracking = read("tracking.svg");
+    // legend entries are text elements of their own
     for label in ["reference", "C1", "C1 + LPF it 3"] {
-        assert!(tracking.contains(label), "tracking.svg lacks {label}");
+        assert!(
+            tracking.contains(&format!("\n{label}\n</text>")),
+            "tracking.svg lacks the series {label}"
+        );
     }
     let feedback = read("feedback.svg");
     for label in ["it 1", "it 2", "it 3"] {
-        assert!(feedback.contains(label), "feedback.svg lacks {label}");
+        assert!(
+            feedback.contains(&format!("\n{label}\n</text>")),
+            "feedback.svg lacks {label}"
+        );
     }
-    assert!(read("inputs.svg").contains("C1 + LPF learned part"));
+    assert!(read("inputs.svg").contains("\nC1 + LPF learned part\n</text>"));
+}
+
+/// With stdout closed (`harness learn --out DIR | head -0`) the files are all there: the
+/// command writes them before it prints.
+#[test]
+fn learn_writes_every_file_before_printing() {
+    use std::process::{Command, Stdio};
+    let dir = tempfile::tempdir().unwrap();
+    let f = fmus();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(["learn", "-n", "2", "--plant"])
+        .arg(&f.plant)
+        .arg("--controller")
+        .arg(&f.controller)
+        .arg("--out")
+        .arg(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    child.wait().unwrap();
+    for name in [
+        "iteration_01.csv",
+        "iteration_02.csv",
+        "learn.json",
+        "j_iterations.svg",
+        "tracking.svg",
+        "feedback.svg",
+        "inputs.svg",
+    ] {
+        assert!(dir.path().join(name).is_file(), "{name} missing");
+    }
 }

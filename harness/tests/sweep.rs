@@ -172,6 +172,21 @@ fn the_cli_refuses_bad_grids_and_keeps_the_combinations_that_run() {
         assert!(last.contains(needle), "`{needle}` not in: {last}");
         assert!(!out.exists(), "{args:?} wrote {o}");
     }
+    // an --out that cannot be a directory is refused before anything runs
+    let file = dir.path().join("a_file");
+    std::fs::write(&file, "x").unwrap();
+    let (ok, stdout, err) = harness(&[
+        "-n",
+        "1",
+        "--grid",
+        "tau=0,10",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("not a directory") && stdout.is_empty(),
+        "{err}"
+    );
     let (ok, stdout, err) = harness(&[
         "--lffc",
         "1",
