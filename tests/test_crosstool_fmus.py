@@ -272,3 +272,22 @@ def test_documentation_page_lists_every_variable_fmpy_reads(model):
     # every page linked from it is in the FMU
     for href in re.findall(r'href="([^"]+)"', page):
         assert f"documentation/{href}" in names, href
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_binaries_need_no_glibc_newer_than_2_17(model, tmp_path):
+    """The FMUs load on any x86-64 Linux with glibc 2.17 or newer (RHEL 7 and later, Ubuntu
+    14.04 and later), so in the FMI tools installed there: every versioned symbol the binary
+    needs from glibc is at most GLIBC_2.17 (read with binutils' objdump, which the loader's
+    version check matches)."""
+    import re
+    import subprocess
+    import zipfile
+
+    with zipfile.ZipFile(ct.fmu_path(model)) as z:
+        so = tmp_path / f"{model}.so"
+        so.write_bytes(z.read(f"binaries/linux64/{model}.so"))
+    dyn = subprocess.run(["objdump", "-T", str(so)], capture_output=True, text=True, check=True).stdout
+    versions = {tuple(int(x) for x in v.split(".")) for v in re.findall(r"\bGLIBC_([0-9.]+)\b", dyn)}
+    assert versions, "no versioned glibc symbols found: is this the packaged shared object?"
+    assert max(versions) <= (2, 17), f"{model} needs GLIBC_{'.'.join(map(str, max(versions)))}"
