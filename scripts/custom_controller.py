@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.simulation import Input
 from fmpy.util import read_csv, write_csv
@@ -96,6 +97,7 @@ def run(plant_fmu: Path, scenario_csv: Path, out: Path, stop: float | None) -> N
         controller = MyController(av0, n0)
         steps = int(round(stop / TS))
         rows = []
+        stopped = None
         for k in range(steps + 1):
             t = k * TS
             y = measure()
@@ -106,11 +108,19 @@ def run(plant_fmu: Path, scenario_csv: Path, out: Path, stop: float | None) -> N
                 break
             plant.setReal([vr["Av"], vr["N"]] + [vr[d] for d in disturbances],
                           [av, n] + [value(d, t) for d in disturbances])
-            plant.doStep(currentCommunicationPoint=t, communicationStepSize=TS)
-        plant.terminate()
+            try:
+                plant.doStep(currentCommunicationPoint=t, communicationStepSize=TS)
+            except FMICallException as e:
+                # Discard: the plant left its region of validity (its log says what and when)
+                stopped = f"the plant ended the run in the step from t = {t} s ({e})"
+                break
+        if stopped is None:
+            plant.terminate()
         result = np.array(rows, dtype=[(c, float) for c in
                                        ("time", "Tsec_evap_out", "TSH", "Av", "N", *refs)])
         write_csv(str(out), result)
+        if stopped:
+            sys.exit(f"{stopped}; wrote the {len(rows)} rows before it to {out}")
         print(f"wrote {out} ({len(rows)} rows); score it with: target/release/harness score {out}")
     finally:
         if plant is not None:

@@ -57,3 +57,24 @@ def test_example_controller_runs_and_harness_score_agrees_with_python(tmp_path):
     for name, v in zip(bi.NAMES, rel, strict=True):
         assert abs(got["indices"][name] - v) <= 1e-12, name
     assert 0.0 < got["J"] < 10.0
+
+
+def test_example_reports_a_plant_that_leaves_its_region_and_keeps_the_rows(tmp_path, monkeypatch):
+    """A controller that shuts the valve starves the evaporator: the plant ends the step with
+    fmi2Discard within seconds; the example says so, exits non-zero, and writes the rows so far."""
+    import importlib.util
+
+    import pytest
+
+    spec = importlib.util.spec_from_file_location("custom_controller", SCRIPT)
+    cc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cc)
+    pi_step = cc.MyController.step
+    monkeypatch.setattr(cc.MyController, "step",
+                        lambda self, t, r, y: (10.0, pi_step(self, t, r, y)[1]))
+    out = tmp_path / "shut.csv"
+    with pytest.raises(SystemExit) as e:
+        cc.run(ct.fmu_path(ct.PLANT), ct.standard_scenario_path(), out, None)
+    assert "the plant ended the run" in str(e.value) and "discard" in str(e.value), e.value
+    rows = ct.read_csv(out)
+    assert 2 < len(rows["time"]) < 60 and np.all(rows["Av"] == 10.0)
