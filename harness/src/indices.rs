@@ -22,6 +22,18 @@ pub const RELATIVE_NAMES: [&str; 8] = [
     "RIAVU2",
 ];
 
+/// Names of the absolute indices, in the order of [`Absolute::as_array`].
+pub const ABSOLUTE_NAMES: [&str; 8] = [
+    "IAE1",
+    "IAE2",
+    "ITAE1_100_200",
+    "ITAE2_300_150",
+    "ITAE2_600_150",
+    "ITAE2_900_300",
+    "IAVU1",
+    "IAVU2",
+];
+
 /// ITAE windows `(output 1|2, tc, ts)` of the standard scenario, in the paper's order.
 pub const STANDARD_WINDOWS: [(usize, f64, f64); 4] = [
     (1, 100.0, 200.0),
@@ -79,6 +91,15 @@ impl Absolute {
             self.iavu[0],
             self.iavu[1],
         ]
+    }
+
+    /// Keyed map for JSON output (see [`ABSOLUTE_NAMES`]).
+    pub fn to_map(&self) -> serde_json::Map<String, serde_json::Value> {
+        ABSOLUTE_NAMES
+            .iter()
+            .zip(self.as_array())
+            .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
+            .collect()
     }
 }
 

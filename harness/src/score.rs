@@ -11,7 +11,7 @@
 
 use std::path::Path;
 
-use crate::indices::{self, Absolute, IndexError, Relative, Trial, Weights};
+use crate::indices::{self, ABSOLUTE_NAMES, Absolute, IndexError, Relative, Trial, Weights};
 use crate::scenario::Scenario;
 
 /// A signal the indices need.
@@ -441,11 +441,12 @@ pub fn score(run: &Trial, reference: &Trial, w: &Weights) -> Result<Score, Score
     let run_abs = run.absolute()?;
     let ref_abs = reference.absolute()?;
     for (which, a) in [("the run", &run_abs), ("the reference run", &ref_abs)] {
-        if let Some(k) = a.as_array().iter().position(|v| !v.is_finite()) {
+        let values = a.as_array();
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
             return Err(ScoreError::NonFiniteIndex {
                 which,
                 name: ABSOLUTE_NAMES[k],
-                value: a.as_array()[k],
+                value: values[k],
             });
         }
     }
@@ -457,18 +458,6 @@ pub fn score(run: &Trial, reference: &Trial, w: &Weights) -> Result<Score, Score
         relative,
     })
 }
-
-/// Names of the absolute indices, in the order of [`Absolute::as_array`].
-pub const ABSOLUTE_NAMES: [&str; 8] = [
-    "IAE1",
-    "IAE2",
-    "ITAE1_100_200",
-    "ITAE2_300_150",
-    "ITAE2_600_150",
-    "ITAE2_900_300",
-    "IAVU1",
-    "IAVU2",
-];
 
 impl Score {
     /// A table for the terminal.
@@ -493,18 +482,11 @@ impl Score {
     }
 
     pub fn to_json(&self) -> serde_json::Value {
-        let abs = |a: &Absolute| -> serde_json::Map<String, serde_json::Value> {
-            ABSOLUTE_NAMES
-                .iter()
-                .zip(a.as_array())
-                .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
-                .collect()
-        };
         serde_json::json!({
             "J": self.j,
             "indices": self.relative.to_map(),
-            "run": abs(&self.run),
-            "reference": abs(&self.reference),
+            "run": self.run.to_map(),
+            "reference": self.reference.to_map(),
         })
     }
 }
@@ -555,7 +537,7 @@ pub fn cli_score(
             }
             let lp = crate::pid2018::Loop::open(fmus)?;
             let sc = crate::pid2018::absolute_scenario(offsets, lp.steady_outputs()?)?;
-            let arm = crate::learning::Arm::fixed(&format!("C{c}"), c);
+            let arm = crate::learning::reference_arm(c, &[]);
             let trial = crate::learning::run_arm(&lp, &sc, &arm, |_| {})?
                 .pop()
                 .expect("one trial")
