@@ -585,6 +585,14 @@ pub fn load_pistar() -> anyhow::Result<(Option<TuneResult>, String)> {
     load_pistar_from(Path::new(tune::DEFAULT_RESULT))
 }
 
+/// PI*'s gains as settings for an arm that runs PI* (none: the controller's defaults), after
+/// saying on stderr which gains they are.
+pub fn pistar_settings() -> anyhow::Result<Vec<(String, String)>> {
+    let (pistar, src) = load_pistar()?;
+    eprintln!("PI* gains: {src}");
+    Ok(pistar.map(|t| t.extra()).unwrap_or_default())
+}
+
 /// As [`load_pistar`] from `p`. A file that exists but is not a tune result is an error, not
 /// a silent fall back to the defaults.
 pub fn load_pistar_from(p: &Path) -> anyhow::Result<(Option<TuneResult>, String)> {
@@ -621,11 +629,7 @@ pub fn cli_benchmark(
         .iter()
         .map(|a| a.iterations)
         .sum();
-    let pb = indicatif::ProgressBar::new(total as u64);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} trials {elapsed} {msg}")
-            .expect("template"),
-    );
+    let pb = crate::util::progress_bar(total as u64);
     let tick = |label: &str, i: usize| {
         pb.set_message(format!("{label} {i}"));
         pb.inc(1);

@@ -322,11 +322,7 @@ pub fn cli_learn(
     let sc = pid2018::absolute_scenario(offsets, y0)?;
     // extra settings (e.g. C1 gains) apply to the reference controller as well
     let ref_arm = reference_arm(reference, &arm.extra);
-    let pb = indicatif::ProgressBar::new(arm.iterations as u64 + 1);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} trials {elapsed} {msg}")
-            .expect("template"),
-    );
+    let pb = crate::util::progress_bar(arm.iterations as u64 + 1);
     let tick = |_: &str, _: usize| pb.inc(1);
     let mut res = run_arms(&lp, &sc, &[ref_arm, arm.clone()], true, &tick)?;
     pb.finish_and_clear();

@@ -626,11 +626,7 @@ fn run(cli: Cli) -> Result<()> {
             let mut extra = name_values(&set)?;
             if controller == 3 {
                 // the same PI* as the campaign's C5; --set values still win
-                let (pistar, src) = campaign::load_pistar()?;
-                if let Some(t) = pistar {
-                    extra.splice(0..0, t.extra());
-                }
-                eprintln!("PI* gains: {src}");
+                extra.splice(0..0, campaign::pistar_settings()?);
             }
             let arm = learning::Arm {
                 label: format!("controller {controller} lffc {lffc}"),

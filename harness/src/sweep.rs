@@ -716,16 +716,11 @@ pub fn cli_sweep(
     let mut base = base_arm(req.base, req.lffc, req.iterations, req.set, md, &grid)?;
     if req.base == 3 {
         // the same PI* as the campaign's C5; --set values and grid axes still win
-        let (pistar, src) = crate::campaign::load_pistar()?;
-        if let Some(t) = pistar {
-            let tuned: Vec<_> = t
-                .extra()
-                .into_iter()
-                .filter(|(n, _)| !grid.axes.iter().any(|a| &a.name == n))
-                .collect();
-            base.extra.splice(0..0, tuned);
-        }
-        eprintln!("PI* gains: {src}");
+        let tuned: Vec<_> = crate::campaign::pistar_settings()?
+            .into_iter()
+            .filter(|(n, _)| !grid.axes.iter().any(|a| &a.name == n))
+            .collect();
+        base.extra.splice(0..0, tuned);
     }
     // a directory that cannot be made is found before the trials run, not after them
     let made = match req.out {
@@ -737,11 +732,7 @@ pub fn cli_sweep(
         _ => None,
     };
     let n = grid.count();
-    let pb = indicatif::ProgressBar::new((n * req.iterations + 1) as u64);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} trials {elapsed} {msg}")
-            .expect("template"),
-    );
+    let pb = crate::util::progress_bar((n * req.iterations + 1) as u64);
     let tick = |label: &str, i: usize| {
         pb.set_message(format!("{label} it {i}"));
         pb.inc(1);
