@@ -552,34 +552,17 @@ mod tests {
 
     #[test]
     fn flooding_to_wet_compression_ends_the_step_with_discard_naming_cause_and_time() {
-        let mut m = initialised();
-        m.set_real(vr::AV, 100.0).unwrap();
-        m.set_real(vr::N, 30.0).unwrap();
-        let mut t = 0.0;
-        let mut log = Messages::default();
-        loop {
-            match m.do_step(t, 1.0, &mut log) {
-                StepOutcome::Ok => t += 1.0,
-                StepOutcome::Discard {
-                    reason,
-                    last_successful_time,
-                } => {
-                    // Superheat is lost within seconds; the evaporator floods (a zone switch)
-                    // and then liquid reaches the compressor, which the model does not cover.
-                    assert!(m.plant.switches >= 1, "{reason}");
-                    assert!(
-                        reason.contains("compressor") || reason.contains("zone"),
-                        "{reason}"
-                    );
-                    assert!(reason.contains("t = "), "{reason}");
-                    assert!(last_successful_time >= t && last_successful_time < t + 1.0);
-                    // Outputs stay readable and finite at the last good state.
-                    assert!(m.get_real(vr::TSH).unwrap().is_finite());
-                    break;
-                }
-                StepOutcome::Error(e) => panic!("expected Discard, got Error {e}"),
-            }
-            assert!(t < 600.0, "superheat never lost");
-        }
+        let (mut m, reason, last_successful_time, t) = run_until_discard(100.0, 30.0);
+        // Superheat is lost within seconds; the evaporator floods (a zone switch) and then
+        // liquid reaches the compressor, which the model does not cover.
+        assert!(m.plant.switches >= 1, "{reason}");
+        assert!(
+            reason.contains("compressor") || reason.contains("zone"),
+            "{reason}"
+        );
+        assert!(reason.contains("t = "), "{reason}");
+        assert!(last_successful_time >= t && last_successful_time < t + 1.0);
+        // Outputs stay readable and finite at the last good state.
+        assert!(m.get_real(vr::TSH).unwrap().is_finite());
     }
 }
