@@ -73,7 +73,7 @@ only fmi2SetupExperiment gives a tolerance. -->
       <Real unit="Hz" start="36.45"/>
     </ScalarVariable>
     <!-- 3 -->
-    <ScalarVariable name="Tc_sec_in" valueReference="3" description="condenser secondary (water) inlet temperature" causality="input" variability="continuous">
+    <ScalarVariable name="Tc_sec_in" valueReference="3" description="condenser secondary (air) inlet temperature" causality="input" variability="continuous">
       <Real declaredType="Temperature" unit="degC" start="30.0"/>
     </ScalarVariable>
     <!-- 4 -->
@@ -177,12 +177,12 @@ only fmi2SetupExperiment gives a tolerance. -->
       <Real declaredType="Temperature" unit="degC"/>
     </ScalarVariable>
     <!-- 29 -->
-    <ScalarVariable name="ua_evap_sec" valueReference="201" description="evaporator secondary-side conductance, whole length (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="W/K" min="0" start="64.1715223784674"/>
+    <ScalarVariable name="ua_evap_sec" valueReference="201" description="evaporator glycol-side conductance, whole length (calibrated)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="W/K" min="0" start="24.2616"/>
     </ScalarVariable>
     <!-- 30 -->
-    <ScalarVariable name="ua_cond_sec" valueReference="202" description="condenser secondary-side conductance, whole length (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="W/K" min="0" start="1432.4626788966634"/>
+    <ScalarVariable name="ua_cond_sec" valueReference="202" description="condenser air-side conductance, whole coil (effective, finned)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="W/K" min="0" start="800"/>
     </ScalarVariable>
     <!-- 31 -->
     <ScalarVariable name="alpha_evap_tp" valueReference="203" description="evaporator refrigerant-side coefficient, two-phase zone" causality="parameter" variability="fixed" initial="exact">
@@ -194,7 +194,7 @@ only fmi2SetupExperiment gives a tolerance. -->
     </ScalarVariable>
     <!-- 33 -->
     <ScalarVariable name="alpha_cond_sh" valueReference="205" description="condenser refrigerant-side coefficient, superheated zone" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="W/(m2.K)" min="0" start="120"/>
+      <Real unit="W/(m2.K)" min="0" start="160"/>
     </ScalarVariable>
     <!-- 34 -->
     <ScalarVariable name="alpha_cond_tp" valueReference="206" description="condenser refrigerant-side coefficient, two-phase zone" causality="parameter" variability="fixed" initial="exact">
@@ -205,28 +205,28 @@ only fmi2SetupExperiment gives a tolerance. -->
       <Real unit="W/(m2.K)" min="0" start="300"/>
     </ScalarVariable>
     <!-- 36 -->
-    <ScalarVariable name="displacement" valueReference="208" description="compressor displacement per revolution" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="cm3" min="0" start="25"/>
+    <ScalarVariable name="displacement" valueReference="208" description="compressor displacement per revolution (calibrated)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="cm3" min="0" start="37.9796"/>
     </ScalarVariable>
     <!-- 37 -->
     <ScalarVariable name="valve_cv" valueReference="209" description="valve flow coefficient of m = Cv (Av/100) sqrt(rho (Pc - Pe)) (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="mm2" min="0" start="0.2468659933707746"/>
+      <Real unit="mm2" min="0" start="0.224865"/>
     </ScalarVariable>
     <!-- 38 -->
-    <ScalarVariable name="refrigerant_charge" valueReference="210" description="refrigerant charge of the two heat exchangers" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg" min="0" start="0.36"/>
+    <ScalarVariable name="refrigerant_charge" valueReference="210" description="refrigerant charge of the two heat exchangers (calibrated)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg" min="0" start="0.175755"/>
     </ScalarVariable>
     <!-- 39 -->
     <ScalarVariable name="ua_shell" valueReference="211" description="compressor shell conductance to the surroundings" causality="parameter" variability="fixed" initial="exact">
       <Real unit="W/K" min="0" start="0.3"/>
     </ScalarVariable>
     <!-- 40 -->
-    <ScalarVariable name="wall_capacity_evap" valueReference="212" description="heat capacity of the evaporator wall and the secondary held in it" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="J/K" min="0" start="9023.64420545059"/>
+    <ScalarVariable name="wall_capacity_evap" valueReference="212" description="heat capacity of the evaporator tube wall (the glycol is modelled as transport)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="J/K" min="0" start="699.7033697891528"/>
     </ScalarVariable>
     <!-- 41 -->
-    <ScalarVariable name="wall_capacity_cond" valueReference="213" description="heat capacity of the condenser wall and the secondary held in it" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="J/K" min="0" start="9554.88450724368"/>
+    <ScalarVariable name="wall_capacity_cond" valueReference="213" description="heat capacity of the condenser coil (tube and fins)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="J/K" min="0" start="5400"/>
     </ScalarVariable>
     <!-- 42 -->
     <ScalarVariable name="tol" valueReference="214" description="relative tolerance of the integrator inside a communication step" causality="parameter" variability="fixed" initial="exact">

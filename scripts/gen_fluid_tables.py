@@ -11,7 +11,7 @@ Writes (overwriting):
     fmu-plant/data/r404a_saturation.txt   1-D table over ln p (bubble and dew lines, spans)
     fmu-plant/data/r404a_vapour.txt       2-D table over (ln p, y), y = (h - h_g(p)) / span_v(p)
     fmu-plant/data/r404a_liquid.txt       2-D table over (ln p, y), y = (h_f(p) - h) / span_l(p)
-    fmu-plant/data/secondary.txt          MPG 60 % and water at 1 bar, over T
+    fmu-plant/data/secondary.txt          MPG 60 % and air at 1 bar, over T
     fmu-plant/tests/data/*_ref.csv        random reference points (own seed, not on the grid)
 
 Only node values are stored; the Rust side derives node slopes with 4th-order finite differences
@@ -134,9 +134,9 @@ def gen_secondary():
     glycol = "INCOMP::MPG[0.6]"
     with open(os.path.join(DATA, "secondary.txt"), "w") as f:
         f.write(HEADER)
-        f.write("# secondary fluids at 1 bar; MPG 60 % freezes at 223.15 K; uniform grids in T; columns: T cp rho mu k (SI)\n")
+        f.write("# secondary fluids at 1 bar (evaporator: MPG 60 %, freezes at 223.15 K; condenser: air, -30..+90 degC); uniform grids in T; columns: T cp rho mu k (SI)\n")
         for name, fluid, t0, dt, n in (("glycol", glycol, 223.15, 0.5, 161),
-                                        ("water", "Water", 274.15, 0.5, 161)):
+                                        ("air", "Air", 243.15, 0.5, 241)):
             f.write("table %s %s %s %s %d\n" % (name, fluid, fmt(t0), fmt(dt), n))
             for k in range(n):
                 t = t0 + k * dt
@@ -199,14 +199,14 @@ def gen_reference(AS):
 def gen_secondary_reference(rng):
     with open(os.path.join(REF, "secondary_ref.csv"), "w") as f:
         f.write(HEADER)
-        f.write("# fluid: 0 MPG 60 % (-45..0 degC), 1 water (5..60 degC), both at 1 bar\n")
+        f.write("# fluid: 0 MPG 60 % (-45..0 degC), 1 air (-25..85 degC), both at 1 bar\n")
         f.write("fluid,T,cp,rho,mu,k\n")
         for k in range(1000):
-            water = k % 2 == 1
-            t = rng.uniform(278.15, 333.15) if water else rng.uniform(228.15, 273.15)
-            fluid = "Water" if water else "INCOMP::MPG[0.6]"
+            air = k % 2 == 1
+            t = rng.uniform(248.15, 358.15) if air else rng.uniform(228.15, 273.15)
+            fluid = "Air" if air else "INCOMP::MPG[0.6]"
             vals = [CP.PropsSI(q, "T", t, "P", 1e5, fluid) for q in ("C", "D", "V", "L")]
-            f.write(",".join([str(int(water))] + [fmt(v) for v in [t] + vals]) + "\n")
+            f.write(",".join([str(int(air))] + [fmt(v) for v in [t] + vals]) + "\n")
     return rng
 
 

@@ -100,7 +100,7 @@ fn main() {
             .unwrap()
             .cp
     });
-    bench("water_cp", |i| {
-        secondary::water_cp(black_box(283.15 + 40.0 * frac(i)))
+    bench("air_cp", |i| {
+        secondary::air_cp(black_box(283.15 + 40.0 * frac(i)))
     });
 }

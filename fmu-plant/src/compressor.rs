@@ -1,6 +1,7 @@
 //! Static variable-speed reciprocating compressor:
 //! ṁ = N V_d η_v(π) ρ_suc with the clearance law η_v = 1 - c (π^(1/κ) - 1), π = Pc/Pe;
-//! adiabatic discharge h_ad = h_suc + (h_is - h_suc)/η_is(π), h_is at (Pc, s_suc);
+//! adiabatic discharge h_ad = h_suc + (h_is - h_suc)/η_is(π), h_is at (Pc, s_suc),
+//! η_is(π) = η_max - c ln²(π/π_opt);
 //! shell loss Q_loss = UA_shell (T_ad - T_surr) taken from the discharge enthalpy.
 
 use crate::fluid::{self, FluidError, Saturation};
@@ -86,7 +87,7 @@ pub fn evaluate(
     if eta_v.is_nan() || eta_v <= 0.0 {
         return Err(CompressorError::NoFlow(eta_v));
     }
-    let eta_is = c.eta_is_max - c.eta_is_curv * (pi - c.pi_opt).powi(2);
+    let eta_is = c.eta_is_max - c.eta_is_curv * (pi / c.pi_opt).ln().powi(2);
     if eta_is.is_nan() || eta_is <= 0.05 {
         return Err(CompressorError::NoEfficiency(eta_is));
     }
@@ -122,26 +123,28 @@ mod tests {
 
     #[test]
     fn design_point_flow_and_power() {
-        // CoolProp 8.0 (R404A): Pe 1.5 bar, 14.7 K superheat: h 357358 J/kg, ρ 7.373 kg/m³,
-        // Δh_is to 15.8 bar 51540 J/kg.
+        // CoolProp 8.0 (R404A): Pe 1.0 bar, 14.65 K superheat: h 351618 J/kg, ρ 5.0331 kg/m³,
+        // Δh_is to 17.16 bar 62429 J/kg. By hand: π = 17.16, η_v = 1 - 0.03 (π^(1/1.1) - 1)
+        // = 0.6324, ṁ = 36.45 · 37.9796e-6 · 0.6324 · 5.0331 = 4.406 g/s;
+        // η_is = 0.70 - 0.0833 ln²(π/5) = 0.5733, power = ṁ 62429 / η_is = 479.8 W.
         let p = Params::nominal();
-        let sat = fluid::saturation(1.5e5).unwrap();
-        let h = fluid::h_vapour_from_p_t(1.5e5, sat.t + 14.7).unwrap();
-        let v = fluid::vapour(1.5e5, h).unwrap();
-        assert!((h - 357358.0).abs() < 300.0, "{h}");
+        let sat = fluid::saturation(1.0e5).unwrap();
+        let h = fluid::h_vapour_from_p_t(1.0e5, sat.t + 14.65).unwrap();
+        let v = fluid::vapour(1.0e5, h).unwrap();
+        assert!((h - 351618.0).abs() < 300.0, "{h}");
         let suc = Suction {
-            p: 1.5e5,
+            p: 1.0e5,
             h,
             rho: v.rho,
             s: v.s,
         };
-        let sat_c = fluid::saturation(15.8e5).unwrap();
+        let sat_c = fluid::saturation(17.16e5).unwrap();
         let c = evaluate(&p.comp, 36.45, &suc, &sat_c, 298.15).unwrap();
-        // η_v near 0.7 gives about 4.7 g/s, and η_is ≈ 0.65 about 375 W.
-        assert!((c.eta_v - 0.70).abs() < 0.01, "{}", c.eta_v);
-        assert!((c.m - 4.7e-3).abs() < 0.1e-3, "{}", c.m);
-        assert!((c.m * 51540.0 / c.eta_is - c.power).abs() < 0.02 * c.power);
-        assert!((c.power - 375.0).abs() < 25.0, "{}", c.power);
+        assert!((c.eta_v - 0.6324).abs() < 0.001, "{}", c.eta_v);
+        assert!((c.m - 4.406e-3).abs() < 0.02e-3, "{}", c.m);
+        assert!((c.eta_is - 0.5733).abs() < 0.001, "{}", c.eta_is);
+        assert!((c.m * 62429.0 / c.eta_is - c.power).abs() < 0.01 * c.power);
+        assert!((c.power - 479.8).abs() < 5.0, "{}", c.power);
         // Loss leaves the refrigerant: lower discharge enthalpy, positive loss to 25 °C.
         assert!(c.q_loss > 0.0 && c.h_dis < c.h_dis_adiabatic);
         assert!((c.m * (c.h_dis_adiabatic - c.h_dis) - c.q_loss).abs() < 1e-9);

@@ -300,7 +300,7 @@ pub fn evaluate(
     let rho_valve_in = condenser::outlet_zone(&sat_c, cs.h_out)?.rho_out;
     let m_valve = valve::mass_flow(p.valve.cv, u.av_sat(), rho_valve_in, cs.p, es.p)?;
     let cp_e = secondary::glycol_cp(u.te_sec_in);
-    let cp_c = secondary::water_cp(u.tc_sec_in);
+    let cp_c = secondary::air_cp(u.tc_sec_in);
     if !(u.me_sec > 0.0 && u.mc_sec > 0.0) {
         return Err(CycleError::NonFinite("secondary flow (must be positive)"));
     }

@@ -227,7 +227,7 @@ impl Model for RefrigerationPlant {
     }
 
     fn set_real(&mut self, r: u32, v: f64) -> Result<(), String> {
-        let (glycol, water) = fluid::secondary::ranges();
+        let (glycol, air) = fluid::secondary::ranges();
         let c = |t: (f64, f64)| (t.0 - T_ZERO_CELSIUS, t.1 - T_ZERO_CELSIUS);
         let u = &mut self.plant.inputs;
         let p = &mut self.plant.params;
@@ -236,7 +236,7 @@ impl Model for RefrigerationPlant {
             vr::AV => u.av = v,
             vr::N => u.n = v,
             vr::TC_SEC_IN => {
-                u.tc_sec_in = in_range("Tc_sec_in", v, c(water), "degC")? + T_ZERO_CELSIUS
+                u.tc_sec_in = in_range("Tc_sec_in", v, c(air), "degC")? + T_ZERO_CELSIUS
             }
             vr::MC_SEC => u.mc_sec = positive("mc_sec", v)? / G_PER_KG,
             vr::PC_SEC_IN => u.pc_sec_in = positive("Pc_sec_in", v)? * PA_PER_BAR,
@@ -394,8 +394,8 @@ mod tests {
         let mut m = initialised();
         let o = m.plant.outputs().unwrap();
         let tsec = m.get_real(vr::TSEC_EVAP_OUT).unwrap();
-        assert!((tsec - (-22.6)).abs() < 1e-6, "{tsec}");
-        assert!((m.get_real(vr::TSH).unwrap() - 14.7).abs() < 1e-6);
+        assert!((tsec - (-22.18)).abs() < 1e-4, "{tsec}");
+        assert!((m.get_real(vr::TSH).unwrap() - 14.65).abs() < 1e-4);
         assert!((m.get_real(vr::PE).unwrap() - o.pe / 1e5).abs() < 1e-12);
         assert!((m.get_real(vr::M_REF).unwrap() - o.m_ref * 1e3).abs() < 1e-12);
         assert!((m.get_real(vr::TC_SEC_OUT).unwrap() - (o.tc_sec_out - 273.15)).abs() < 1e-12);

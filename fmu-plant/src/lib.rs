@@ -6,6 +6,7 @@ pub mod fluid;
 pub mod compressor;
 pub mod condenser;
 pub mod cycle;
+pub mod envelope;
 pub mod evaporator;
 pub mod fmu;
 pub mod params;

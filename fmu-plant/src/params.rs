@@ -1,27 +1,25 @@
-//! Every parameter of the plant, in one place, with its value and why (SI units).
+//! Every parameter of the plant, in one place, with its value, unit and source (SI units).
 //!
-//! The original PID2018 plant parameters could not be obtained (see `shared/spec/benchmark.md`),
-//! so this is a reconstruction sized on the design point of the spec: dew point about -37 °C,
-//! condensing about 34 °C, refrigerant flow about 4.7 g/s, cooling about 530 W, compressor
-//! power about 375 W, 25 cm³ displacement with a volumetric efficiency near 0.7.
+//! The original PID2018 plant parameters could not be obtained (`shared/spec/benchmark.md`).
+//! Revision 2 re-bases the reconstruction on the published facts: the benchmark's Table 4
+//! nominal point (Tsec_evap_out -22.15 °C, TSH 14.65 K at Av 48.79 %, N 36.45 Hz), an
+//! air-cooled condenser (150 g/s of air at 30 °C), evaporation near 1 bar and condensing near
+//! 36 °C. [`PARAMETER_TABLE`] lists every value with its unit and its source or reason; the
+//! plant's documentation page prints the same table (a test keeps the two equal).
 //!
-//! Both heat exchangers are taken as concentric-tube counter-flow exchangers with the refrigerant
-//! in a copper inner tube. Refrigerant-side coefficients are the usual orders of magnitude at a
-//! mass flux of about 40 kg/(m² s) in a 12 mm tube: Dittus-Boelter for the vapour
-//! (Re ≈ 5e4, Nu ≈ 115, α ≈ 100 W/(m² K)), flow boiling and condensation ≈ 1-2 kW/(m² K),
-//! subcooled liquid ≈ 300 W/(m² K). The lumped wall capacity of each zone holds the copper tube
-//! and the secondary fluid held in the annulus (the ε-NTU secondary model is static, so the
-//! secondary fluid's thermal inertia lives here).
+//! Four values are calibrated, not chosen (`cargo run --release -p fmu-plant --example
+//! calibrate`, Newton with finite-difference sensitivities around the steady-state solver):
+//! the evaporator's glycol-side conductance (to Tsec_evap_out), the valve coefficient (to TSH),
+//! the compressor displacement (to Pe 1.0 bar) and the charge (to 3 K of subcooling). The
+//! constants below are the example's printed result, rounded to six digits (the steady state
+//! then misses the targets by less than 1e-4 K).
 //!
-//! Three values are calibrated, not chosen: the evaporator secondary conductance `evap.ua_sec`,
-//! the valve coefficient `valve.cv` and the condenser secondary conductance `cond.ua_sec`. The
-//! procedure (`cargo run --release -p fmu-plant --example calibrate`) is a Newton iteration with
-//! finite-difference sensitivities on these three around the steady-state solver, until the
-//! steady state at the nominal inputs gives Tsec_evap_out = -22.6 °C, TSH = 14.7 K and
-//! Pc = 16.3 bar (the design point's 15.8 bar is out of reach, see the example); the values
-//! below are its printed result. The later changes to the wall-motion term and the condenser
-//! outlet zone leave steady states untouched (the wall term vanishes at rest, the outlet is
-//! subcooled at the nominal point), so the calibration stands (re-checked by the tests).
+//! The condensing pressure is not a target: it comes out at 17.1 bar (bubble point 37.2 °C,
+//! the published 36 °C plus 1.2 K). In a counter-flow coil the air leaves past the
+//! desuperheating zone, whose lumped wall sits below the dew point; at 886 W the air leaves at
+//! 35.9 °C, so a dew point of 36.35 °C (16.6 bar) would leave the wall an approach of 0.45 K,
+//! which no finite coil reaches (17.07 bar at 800 W/K of air-side conductance, 17.07 at 1100,
+//! also with 16 m of tube instead of 12).
 
 use serde::{Deserialize, Serialize};
 
@@ -64,7 +62,8 @@ pub struct Compressor {
     pub clearance: f64,
     /// Polytropic exponent of the re-expansion in the clearance law.
     pub kappa: f64,
-    /// Isentropic efficiency η_is(π) = eta_is_max - eta_is_curv (π - pi_opt)².
+    /// Isentropic efficiency η_is(π) = eta_is_max - eta_is_curv ln²(π / pi_opt): a fit in ln π
+    /// stays positive over the envelope's pressure ratios (8 to 35).
     pub eta_is_max: f64,
     pub eta_is_curv: f64,
     pub pi_opt: f64,
@@ -115,16 +114,35 @@ pub struct Params {
     pub numerics: Numerics,
 }
 
-/// Copper: density 8900 kg/m³, specific heat 385 J/(kg K).
+/// Copper: density 8900 kg/m³ times specific heat 385 J/(kg K).
 const COPPER_RHO_C: f64 = 8900.0 * 385.0;
 
-/// Wall capacity of a copper tube (d_i, 1 mm thick) plus the secondary fluid in an annulus of
-/// outer diameter d_o, per metre of exchanger, J/(K m).
-fn capacity_per_metre(d_i: f64, d_o: f64, rho_cp_sec: f64) -> f64 {
-    let t = 1.0e-3;
-    let tube = std::f64::consts::PI * (d_i + t) * t * COPPER_RHO_C;
-    let annulus = std::f64::consts::FRAC_PI_4 * (d_o * d_o - (d_i + 2.0 * t).powi(2)) * rho_cp_sec;
-    tube + annulus
+/// Evaporator: a concentric-tube counter-flow exchanger, refrigerant in the copper tube,
+/// glycol in the annulus.
+pub const EVAP_LENGTH: f64 = 5.0;
+pub const EVAP_D_I: f64 = 0.012;
+/// Tube wall thickness, m (both exchangers).
+pub const TUBE_WALL: f64 = 1.0e-3;
+/// Outer diameter of the glycol annulus, m.
+pub const EVAP_ANNULUS_D_O: f64 = 0.018;
+/// Glycol hold-up of the evaporator, m³: the annulus, π/4 (d_o² - (d_i + 2 t)²) L.
+pub fn evap_glycol_volume() -> f64 {
+    std::f64::consts::FRAC_PI_4
+        * (EVAP_ANNULUS_D_O.powi(2) - (EVAP_D_I + 2.0 * TUBE_WALL).powi(2))
+        * EVAP_LENGTH
+}
+
+/// Heat capacity of a copper tube of inner diameter d_i and length l, J/K.
+fn copper_tube(d_i: f64, l: f64) -> f64 {
+    std::f64::consts::PI * (d_i + TUBE_WALL) * TUBE_WALL * COPPER_RHO_C * l
+}
+
+/// One row of the parameter table: name, value, unit, source or reason.
+pub struct ParameterRow {
+    pub name: &'static str,
+    pub value: f64,
+    pub unit: &'static str,
+    pub source: &'static str,
 }
 
 impl Default for Params {
@@ -136,13 +154,10 @@ impl Default for Params {
 impl Params {
     /// The calibrated reconstruction.
     pub fn nominal() -> Self {
-        // Glycol 60 % ρ cp ≈ 1067 · 3159 J/(m³ K) at -20 °C; water ≈ 996 · 4180 at 30 °C.
-        let evap_len = 10.0;
-        let cond_len = 10.0;
         let evap = Exchanger {
-            length: evap_len,
-            d_i: 0.012,
-            wall_capacity: evap_len * capacity_per_metre(0.012, 0.022, 1067.0 * 3159.0),
+            length: EVAP_LENGTH,
+            d_i: EVAP_D_I,
+            wall_capacity: copper_tube(EVAP_D_I, EVAP_LENGTH),
             alpha_tp: 1500.0,
             alpha_sh: 100.0,
             // No subcooled zone in the evaporator; kept for a uniform exchanger description.
@@ -150,26 +165,21 @@ impl Params {
             ua_sec: CALIBRATED_EVAP_UA_SEC,
         };
         let cond = Exchanger {
-            length: cond_len,
+            length: 12.0,
             d_i: 0.010,
-            wall_capacity: cond_len * capacity_per_metre(0.010, 0.020, 996.0 * 4180.0),
+            wall_capacity: COND_WALL_CAPACITY,
             alpha_tp: 2000.0,
-            alpha_sh: 120.0,
+            alpha_sh: 160.0,
             alpha_sc: 300.0,
-            // Calibrated; ≈ 143 W/(m K), a water-side coefficient of ≈ 3.8 kW/(m² K) on the
-            // 12 mm tube, turbulent water in a 20 mm annulus.
-            ua_sec: CALIBRATED_COND_UA_SEC,
+            ua_sec: COND_UA_AIR,
         };
         let comp = Compressor {
-            displacement: 25.0e-6,
-            // η_v = 0.70 at π = 10.5 with κ = 1.1 (R404A vapour re-expansion).
-            clearance: 0.040,
+            displacement: CALIBRATED_DISPLACEMENT,
+            clearance: 0.030,
             kappa: 1.1,
-            // η_is ≈ 0.65 at π = 10.5: 375 W shaft power for 4.7 g/s and a 51.5 kJ/kg isentropic rise.
             eta_is_max: 0.70,
-            eta_is_curv: 0.00127,
-            pi_opt: 4.0,
-            // About 10 W lost from a shell near 60 °C.
+            eta_is_curv: 0.0833,
+            pi_opt: 5.0,
             ua_shell: 0.3,
             tau_discharge: 5.0,
         };
@@ -180,9 +190,7 @@ impl Params {
             valve: Valve {
                 cv: CALIBRATED_VALVE_CV,
             },
-            // The charge of the design-point state of `plant::design_guess` (0.359 kg), rounded:
-            // it leaves a 2.6 m subcooled zone (about 3 K of subcooling) at the nominal point.
-            charge: 0.36,
+            charge: CALIBRATED_CHARGE,
             numerics: Numerics {
                 tol: 1.0e-6,
                 min_zone_fraction: 0.01,
@@ -192,14 +200,69 @@ impl Params {
             },
         }
     }
+
+    /// Every parameter with its unit and its source or reason (the plant's documentation page
+    /// prints this table).
+    pub fn table(&self) -> Vec<ParameterRow> {
+        let r = |name, value, unit, source| ParameterRow {
+            name,
+            value,
+            unit,
+            source,
+        };
+        let (e, c, k) = (&self.evap, &self.cond, &self.comp);
+        vec![
+            r("evap.length", e.length, "m", "free choice: a compact coaxial evaporator; with the calibrated conductance it gives the 440 W duty"),
+            r("evap.d_i", e.d_i, "m", "free choice: 12 mm copper tube, mass flux about 40 kg/(m² s) at 4.4 g/s"),
+            r("evap.annulus_d_o", EVAP_ANNULUS_D_O, "m", "free choice: 2 mm glycol gap; sets the glycol hold-up (0.50 L, 8 s of plug flow at 64.5 g/s)"),
+            r("evap.wall_capacity", e.wall_capacity, "J/K", "copper tube, 1 mm wall (8900 kg/m³, 385 J/(kg K)); the glycol is transport, not wall"),
+            r("evap.alpha_tp", e.alpha_tp, "W/(m² K)", "textbook order of flow boiling at about 40 kg/(m² s)"),
+            r("evap.alpha_sh", e.alpha_sh, "W/(m² K)", "Dittus-Boelter for the vapour, Re about 5e4"),
+            r("evap.ua_sec", e.ua_sec, "W/K", "calibrated to Tsec_evap_out -22.18 °C (Table 4's -22.15 ± 0.05, with CoolProp's MPG 60 % cp giving ≥ 440 W); 5.6 W/(m K): laminar 60 % glycol at -20 °C"),
+            r("evap.glycol_volume", evap_glycol_volume(), "m³", "the annulus; the glycol's residence is a plug-flow delay of this volume"),
+            r("cond.length", c.length, "m", "free choice: 12 m of tube in a finned coil (the desuperheating vapour needs about half of it)"),
+            r("cond.d_i", c.d_i, "m", "free choice: 10 mm copper tube"),
+            r("cond.wall_capacity", c.wall_capacity, "J/K", "the fitted reconstruction's condenser wall (spec revision 2): copper tube plus aluminium fins of a finned coil"),
+            r("cond.alpha_tp", c.alpha_tp, "W/(m² K)", "textbook order of in-tube condensation"),
+            r("cond.alpha_sh", c.alpha_sh, "W/(m² K)", "Dittus-Boelter for the discharge vapour: G 56 kg/(m² s), Re 4e4, Nu 100, k 0.016 W/(m K)"),
+            r("cond.alpha_sc", c.alpha_sc, "W/(m² K)", "laminar-to-transitional subcooled liquid"),
+            r("cond.ua_sec", c.ua_sec, "W/K", "free choice: effective air-side conductance of the finned coil, about 14 m² at 60 W/(m² K), surface efficiency 0.95; counter-cross-flow circuiting"),
+            r("comp.displacement", k.displacement, "m³", "calibrated to Pe 1.0 bar at N 36.45 Hz (a small hermetic reciprocating compressor)"),
+            r("comp.clearance", k.clearance, "1", "free choice: 3 % clearance, η_v 0.64 at π 16.6"),
+            r("comp.kappa", k.kappa, "1", "polytropic re-expansion of R404A vapour"),
+            r("comp.eta_is_max", k.eta_is_max, "1", "free choice: catalogue order for small reciprocating compressors"),
+            r("comp.eta_is_curv", k.eta_is_curv, "1", "free choice: η_is 0.58 at π 16.6 (about 460 W shaft power, the fitted reconstruction's 485 W)"),
+            r("comp.pi_opt", k.pi_opt, "1", "free choice: efficiency peak at a pressure ratio of 5"),
+            r("comp.ua_shell", k.ua_shell, "W/K", "free choice: about 20 W lost from a shell near 100 °C"),
+            r("comp.tau_discharge", k.tau_discharge, "s", "free choice: discharge line and head lag; keeps the charge an exact invariant"),
+            r("valve.cv", self.valve.cv, "m²", "calibrated to TSH 14.65 K (Table 4)"),
+            r("charge", self.charge, "kg", "calibrated to 3 K of subcooling at the nominal point"),
+            r("numerics.tol", self.numerics.tol, "1", "integrator tolerance (relative)"),
+            r("numerics.min_zone_fraction", self.numerics.min_zone_fraction, "1", "smallest zone before the model switches or refuses"),
+            r("numerics.pseudo_wall_tracking", self.numerics.pseudo_wall_tracking, "s", "pseudo-state tracking of a vanished zone's wall (McKinley & Alleyne)"),
+            r("numerics.flood_fraction", self.numerics.flood_fraction, "1", "the evaporator floods below this superheated-zone share"),
+            r("numerics.dry_quality", self.numerics.dry_quality, "1", "a flooded evaporator dries out above this outlet quality (hysteresis)"),
+        ]
+    }
 }
 
+/// Condenser wall (coil) heat capacity, J/K: the fitted reconstruction's figure.
+pub const COND_WALL_CAPACITY: f64 = 5400.0;
+
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_EVAP_UA_SEC: f64 = 64.1715223784674;
+pub const CALIBRATED_EVAP_UA_SEC: f64 = 24.2616;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_VALVE_CV: f64 = 2.468659933707746e-7;
+pub const CALIBRATED_VALVE_CV: f64 = 0.224865 / 1.0e6; // written in mm², as the FMU declares it
+/// Effective air-side conductance of the condenser coil, W/K: about 14 m² of finned air-side
+/// surface at 60 W/(m² K) with a surface efficiency of 0.95 (a 1 kW coil at a face velocity
+/// near 1.5 m/s). A choice, not a calibration: the condensing pressure hardly depends on it
+/// here (17.07 bar at 800 W/K, 17.07 at 1100), since the air leaves below the desuperheating
+/// wall, which stays below the dew point (see `plant` docs).
+pub const COND_UA_AIR: f64 = 800.0;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_COND_UA_SEC: f64 = 1432.4626788966634;
+pub const CALIBRATED_DISPLACEMENT: f64 = 37.9796e-6;
+/// Result of `examples/calibrate.rs`.
+pub const CALIBRATED_CHARGE: f64 = 0.175755;
 
 /// Plant inputs in SI units (the FMU binding converts from %, Hz, degC, g/s, bar).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -41,25 +41,26 @@ impl std::fmt::Display for StepFailure {
     }
 }
 
-/// The design-point guess of benchmark.md §1 (Pe 1.5 bar, Pc 15.8 bar, 14.7 K superheat).
+/// The design-point guess of benchmark.md §1, revision 2 (Pe 1.0 bar, 14.65 K superheat, 3 K
+/// subcooling; Pc 17.2 bar, the calibrated plant's, see `params`).
 pub fn design_guess(p: &Params, u: &Inputs) -> Result<StateVector, CycleError> {
-    let pe = 1.5e5;
-    let pc = 15.8e5;
+    let pe = 1.0e5;
+    let pc = 17.2e5;
     let se = fluid::saturation(pe)?;
     let sc = fluid::saturation(pc)?;
     let mut x = StateVector::zeros();
     x[ix::E_L1] = 0.7 * p.evap.length;
     x[ix::E_P] = pe;
-    x[ix::E_H] = fluid::h_vapour_from_p_t(pe, se.t + 14.7)?;
-    x[ix::E_TW1] = u.te_sec_in - 4.0;
-    x[ix::E_TW2] = u.te_sec_in - 1.5;
-    x[ix::C_L1] = 0.1 * p.cond.length;
-    x[ix::C_L2] = 0.7 * p.cond.length;
+    x[ix::E_H] = fluid::h_vapour_from_p_t(pe, se.t + 14.65)?;
+    x[ix::E_TW1] = se.t + 1.5;
+    x[ix::E_TW2] = u.te_sec_in - 7.0;
+    x[ix::C_L1] = 0.68 * p.cond.length;
+    x[ix::C_L2] = 0.27 * p.cond.length;
     x[ix::C_P] = pc;
     x[ix::C_H] = fluid::h_liquid_from_p_t(pc, sc.t_f - 3.0)?;
-    x[ix::C_TW1] = sc.t - 1.0;
-    x[ix::C_TW2] = sc.t - 1.5;
-    x[ix::C_TW3] = u.tc_sec_in + 1.0;
+    x[ix::C_TW1] = sc.t - 1.5;
+    x[ix::C_TW2] = sc.t - 2.5;
+    x[ix::C_TW3] = u.tc_sec_in + 0.8;
     let suc = fluid::vapour(pe, x[ix::E_H])?;
     let suction = crate::compressor::Suction {
         p: pe,
@@ -264,6 +265,12 @@ impl Plant {
                 return Ok(());
             }
         }
+    }
+
+    /// The compressor takes a two-phase suction (a flooded evaporator with outlet quality below 1).
+    pub fn suction_is_wet(&self) -> bool {
+        self.mode.evap_flooded
+            && fluid::saturation(self.x[ix::E_P]).is_ok_and(|s| self.x[ix::E_H] < s.h_g)
     }
 
     pub fn evaluation(&self) -> Result<cycle::Evaluation, CycleError> {

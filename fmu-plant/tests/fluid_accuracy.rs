@@ -418,11 +418,11 @@ fn secondary_fluids_match_coolprop() {
         let at = || {
             format!(
                 "{} T = {t:.3} K",
-                if fl == 1.0 { "water" } else { "glycol" }
+                if fl == 1.0 { "air" } else { "glycol" }
             )
         };
         let s = if fl == 1.0 {
-            secondary::water(t)
+            secondary::air(t)
         } else {
             secondary::glycol(t)
         }
@@ -433,7 +433,7 @@ fn secondary_fluids_match_coolprop() {
         m[3].put(rel(s.k, k), at);
         // The shorthands agree with the full evaluation inside the range.
         let short = if fl == 1.0 {
-            secondary::water_cp(t)
+            secondary::air_cp(t)
         } else {
             secondary::glycol_cp(t)
         };

@@ -1,10 +1,10 @@
 //! Secondary fluids at about 1 bar, as C1 cubic Hermite splines in T from CoolProp tables:
 //! evaporator side propylene glycol-water 60 % by mass (`INCOMP::MPG[0.6]`, -50 to +30 °C; it
-//! freezes at -50 °C), condenser side water (`Water` at 1 bar, +1 to +81 °C). Viscosity is
+//! freezes at -50 °C), condenser side air (`Air` at 1 bar, -30 to +90 °C: an air-cooled condenser, benchmark.md revision 2). Viscosity is
 //! interpolated in ln μ (it spans two decades over the glycol range).
 //!
 //! The `*_cp`, `*_rho`, ... shorthands clamp T to the table range (documented, never NaN for
-//! finite T); [`glycol`] and [`water`] return an error outside it.
+//! finite T); [`glycol`] and [`air`] return an error outside it.
 
 use std::sync::OnceLock;
 
@@ -33,7 +33,7 @@ const K: usize = 3;
 
 struct Tables {
     glycol: Hermite1<4>,
-    water: Hermite1<4>,
+    air: Hermite1<4>,
 }
 
 fn tables() -> &'static Tables {
@@ -51,8 +51,8 @@ fn tables() -> &'static Tables {
             Hermite1::new(t0, dt, &c.try_into().expect("4 columns"))
         };
         let glycol = read("glycol");
-        let water = read("water");
-        Tables { glycol, water }
+        let air = read("air");
+        Tables { glycol, air }
     })
 }
 
@@ -101,17 +101,17 @@ pub fn glycol(t: f64) -> Result<SecondaryProps, FluidError> {
     checked("glycol", &tables().glycol, t)
 }
 
-/// Water at 1 bar and T (K), 274.15 to 354.15 K.
-pub fn water(t: f64) -> Result<SecondaryProps, FluidError> {
-    checked("water", &tables().water, t)
+/// Air at 1 bar and T (K), 243.15 to 363.15 K.
+pub fn air(t: f64) -> Result<SecondaryProps, FluidError> {
+    checked("air", &tables().air, t)
 }
 
-/// Table temperature ranges (K): (glycol, water).
+/// Table temperature ranges (K): (glycol, air).
 pub fn ranges() -> ((f64, f64), (f64, f64)) {
     let t = tables();
     (
         (t.glycol.x0, t.glycol.x_max()),
-        (t.water.x0, t.water.x_max()),
+        (t.air.x0, t.air.x_max()),
     )
 }
 
@@ -131,21 +131,21 @@ pub fn glycol_mu(t: f64) -> f64 {
 pub fn glycol_k(t: f64) -> f64 {
     clamped(&tables().glycol, K, t)
 }
-/// Water cp, J/(kg K), T clamped to the table range.
-pub fn water_cp(t: f64) -> f64 {
-    clamped(&tables().water, CP, t)
+/// Air cp, J/(kg K), T clamped to the table range.
+pub fn air_cp(t: f64) -> f64 {
+    clamped(&tables().air, CP, t)
 }
-/// Water density, kg/m³, T clamped to the table range.
-pub fn water_rho(t: f64) -> f64 {
-    clamped(&tables().water, RHO, t)
+/// Air density, kg/m³, T clamped to the table range.
+pub fn air_rho(t: f64) -> f64 {
+    clamped(&tables().air, RHO, t)
 }
-/// Water dynamic viscosity, Pa s, T clamped to the table range.
-pub fn water_mu(t: f64) -> f64 {
-    clamped(&tables().water, LN_MU, t).exp()
+/// Air dynamic viscosity, Pa s, T clamped to the table range.
+pub fn air_mu(t: f64) -> f64 {
+    clamped(&tables().air, LN_MU, t).exp()
 }
-/// Water thermal conductivity, W/(m K), T clamped to the table range.
-pub fn water_k(t: f64) -> f64 {
-    clamped(&tables().water, K, t)
+/// Air thermal conductivity, W/(m K), T clamped to the table range.
+pub fn air_k(t: f64) -> f64 {
+    clamped(&tables().air, K, t)
 }
 
 #[cfg(test)]
@@ -159,15 +159,15 @@ mod tests {
         assert!((g.cp / 3047.354802787876 - 1.0).abs() < 1e-6);
         assert!((g.rho / 1076.0713607277746 - 1.0).abs() < 1e-6);
         assert!((g.mu / 2.0334516362309794 - 1.0).abs() < 1e-4);
-        let w = water(333.15).unwrap();
-        assert!((w.cp / 4184.95622331867 - 1.0).abs() < 1e-6);
-        assert!((w.rho / 983.1952445303499 - 1.0).abs() < 1e-6);
+        let w = air(333.4).unwrap();
+        assert!((w.cp / 1008.0226746407554 - 1.0).abs() < 1e-6);
+        assert!((w.rho / 1.044983603626793 - 1.0).abs() < 1e-6);
         // Glycol density falls with T, so its derivative is negative.
         assert!(g.drho_dt < 0.0);
-        assert!(glycol(200.0).is_err() && water(f64::NAN).is_err());
+        assert!(glycol(200.0).is_err() && air(f64::NAN).is_err());
         assert_eq!(glycol_cp(100.0), glycol_cp(223.15));
         assert_eq!(glycol_rho(228.15), g.rho);
-        assert_eq!(water_mu(333.15), w.mu);
-        assert_eq!(water_k(400.0), water(354.15).unwrap().k);
+        assert_eq!(air_mu(333.4), w.mu);
+        assert_eq!(air_k(400.0), air(363.15).unwrap().k);
     }
 }
