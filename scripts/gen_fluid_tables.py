@@ -42,7 +42,7 @@ STRIDE = 8
 NY_VAP = 81
 NY_LIQ = 41
 T_VAP_TOP = 480.0  # K: discharge at 25 bar from 1 bar with 60 K superheat reaches ~430 K at eta 0.7
-SUBCOOL_SPAN = 30.0  # K below the bubble line
+SUBCOOL_SPAN = 50.0  # K below the bubble line: a condenser full of liquid at a wide-open valve reaches 35 K
 T_LIQ_FLOOR = 201.0  # K, above CoolProp's Tmin = 200 K for R404A
 SOFT = 3.0  # K, smoothing width of the floor so span_l(p) stays smooth
 

@@ -14,7 +14,11 @@ fn main() {
         let r: EnvelopeRun = run_envelope(seed);
         match &r.ended {
             None => finished += 1,
-            Some(why) => println!("seed {seed}: ended at {:.1} s: {why}", r.time),
+            Some(why) => println!(
+                "seed {seed}: ended at {:.1} s with Av {:.1} %, N {:.1} Hz (last Pe, Pc, condenser \
+                 zones {:.3?}): {why}",
+                r.time, r.inputs.av, r.inputs.n, r.last
+            ),
         }
         if r.wet_suction_seconds > 0.0 {
             println!("seed {seed}: {:.0} s with liquid at the suction", r.wet_suction_seconds);

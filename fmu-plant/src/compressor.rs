@@ -63,13 +63,45 @@ impl From<FluidError> for CompressorError {
     }
 }
 
-/// The refrigerant at the compressor inlet.
+/// The refrigerant at the compressor's cylinder inlet, and the enthalpy that entered the shell.
+///
+/// A two-phase suction (a flooded evaporator), the stated model: the hermetic shell separates
+/// the liquid, which boils off on the motor's heat before the cylinder, so the cylinder takes
+/// saturated vapour (`dry_saturated`: ρ_g, h_g, s_g); the mass flow is the cylinder's, the
+/// discharge follows from the dry isentrope, and the power, ṁ (h_ad - h_shell), includes the
+/// boil-off (1 - x) h_fg. At x = 1 this meets the dry model.
 #[derive(Debug, Clone, Copy)]
 pub struct Suction {
     pub p: f64,
     pub h: f64,
     pub rho: f64,
     pub s: f64,
+    /// Enthalpy entering the shell, J/kg (= h for a superheated suction).
+    pub h_shell: f64,
+}
+
+impl Suction {
+    /// A superheated suction.
+    pub fn vapour(p: f64, h: f64, rho: f64, s: f64) -> Self {
+        Self {
+            p,
+            h,
+            rho,
+            s,
+            h_shell: h,
+        }
+    }
+
+    /// A two-phase suction at enthalpy `h_shell` (see the type's notes).
+    pub fn wet(sat: &Saturation, h_shell: f64) -> Self {
+        Self {
+            p: sat.p,
+            h: sat.h_g,
+            rho: sat.rho_g,
+            s: sat.s_g,
+            h_shell,
+        }
+    }
 }
 
 /// Flow and discharge state at speed `n` (rev/s) against condensing pressure `pc`.
@@ -82,6 +114,7 @@ pub fn evaluate(
 ) -> Result<CompressorFlow, CompressorError> {
     let pc = sat_c.p;
     let (pe, h_suc, rho_suc, s_suc) = (suc.p, suc.h, suc.rho, suc.s);
+    let h_shell = suc.h_shell;
     let pi = pc / pe;
     let eta_v = 1.0 - c.clearance * (pi.powf(1.0 / c.kappa) - 1.0);
     if eta_v.is_nan() || eta_v <= 0.0 {
@@ -99,7 +132,7 @@ pub fn evaluate(
         sat_c.h_f + (s_suc - sat_c.s_f) / (sat_c.s_g - sat_c.s_f) * (sat_c.h_g - sat_c.h_f)
     };
     let h_ad = h_suc + (h_is - h_suc) / eta_is;
-    if h_ad <= sat_c.h_g {
+    if h_ad.is_nan() || h_ad <= sat_c.h_g {
         return Err(CompressorError::WetDischarge(h_ad));
     }
     let t_ad = fluid::vapour(pc, h_ad)?.t;
@@ -108,7 +141,7 @@ pub fn evaluate(
         m,
         eta_v,
         eta_is,
-        power: m * (h_ad - h_suc),
+        power: m * (h_ad - h_shell),
         h_dis_adiabatic: h_ad,
         t_dis_adiabatic: t_ad,
         q_loss,
@@ -132,12 +165,7 @@ mod tests {
         let h = fluid::h_vapour_from_p_t(1.0e5, sat.t + 14.65).unwrap();
         let v = fluid::vapour(1.0e5, h).unwrap();
         assert!((h - 351618.0).abs() < 300.0, "{h}");
-        let suc = Suction {
-            p: 1.0e5,
-            h,
-            rho: v.rho,
-            s: v.s,
-        };
+        let suc = Suction::vapour(1.0e5, h, v.rho, v.s);
         let sat_c = fluid::saturation(17.16e5).unwrap();
         let c = evaluate(&p.comp, 36.45, &suc, &sat_c, 298.15).unwrap();
         assert!((c.eta_v - 0.6324).abs() < 0.001, "{}", c.eta_v);

@@ -14,7 +14,7 @@
 use crate::fluid::{self, FluidError, Saturation};
 use crate::params::Exchanger;
 use crate::zone::{
-    Carrier, TwoPhaseStorage, mean_void_fraction, secondary_counter_flow, single_phase_heat,
+    Carrier, TwoPhaseStorage, mean_void_fraction, secondary_cross_flow, single_phase_heat,
     two_phase_temperature, wall_rates, zivi_c,
 };
 
@@ -153,14 +153,10 @@ pub fn evaluate(
         bc.m_in - bc.m_out,
     ];
 
-    // Water enters at the subcooled end.
+    // Air crosses the coil once: each zone gets its length share of the stream at the inlet.
     let cap = bc.m_sec * bc.cp_sec;
-    let share = [
-        hx.ua_sec * l1 / hx.length,
-        hx.ua_sec * l2 / hx.length,
-        hx.ua_sec * l3 / hx.length,
-    ];
-    let (q_sec, t_sec_out) = secondary_counter_flow(bc.t_sec_in, cap, share, s.tw, [2, 1, 0]);
+    let fractions = [l1 / hx.length, l2 / hx.length, l3 / hx.length];
+    let (q_sec, t_sec_out) = secondary_cross_flow(bc.t_sec_in, cap, hx.ua_sec, fractions, s.tw);
 
     Ok(CondBalance {
         z,

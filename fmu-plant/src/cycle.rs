@@ -277,24 +277,18 @@ pub fn evaluate(
     }
     let (suction, t_suc) = if es.h_out > sat_e.h_g {
         let v = fluid::vapour(es.p, es.h_out)?;
-        let s = compressor::Suction {
-            p: es.p,
-            h: es.h_out,
-            rho: v.rho,
-            s: v.s,
-        };
-        (s, v.t)
+        (
+            compressor::Suction::vapour(es.p, es.h_out, v.rho, v.s),
+            v.t,
+        )
     } else {
-        // Wet suction from a flooded evaporator: homogeneous mixture at quality x, temperature
-        // on the glide between bubble and dew.
+        // Wet suction from a flooded evaporator (see `compressor::Suction::wet`); the
+        // temperature lies on the glide between bubble and dew, so TSH floors at 0.
         let x = (es.h_out - sat_e.h_f) / (sat_e.h_g - sat_e.h_f);
-        let s = compressor::Suction {
-            p: es.p,
-            h: es.h_out,
-            rho: 1.0 / (x / sat_e.rho_g + (1.0 - x) / sat_e.rho_f),
-            s: sat_e.s_f + x * (sat_e.s_g - sat_e.s_f),
-        };
-        (s, sat_e.t_f + x * (sat_e.t - sat_e.t_f))
+        (
+            compressor::Suction::wet(&sat_e, es.h_out),
+            sat_e.t_f + x * (sat_e.t - sat_e.t_f),
+        )
     };
     let comp = compressor::evaluate(&p.comp, u.n_sat(), &suction, &sat_c, u.t_surr)?;
     let rho_valve_in = condenser::outlet_zone(&sat_c, cs.h_out)?.rho_out;
@@ -466,7 +460,8 @@ pub fn outputs(e: &Evaluation) -> Outputs {
     let q_cond = -(e.cond.q_sec[0] + e.cond.q_sec[1] + e.cond.q_sec[2]);
     Outputs {
         tsec_evap_out: e.evap.t_sec_out,
-        tsh: e.t_suc - e.evap.sat.t,
+        // A two-phase outlet has no superheat (its glide temperature lies below the dew point).
+        tsh: (e.t_suc - e.evap.sat.t).max(0.0),
         pe: e.evap.sat.p,
         pc: e.cond.sat.p,
         m_ref: e.comp.m,

@@ -17,6 +17,10 @@ pub struct EnvelopeRun {
     pub all_finite: bool,
     /// Seconds with a two-phase compressor suction.
     pub wet_suction_seconds: f64,
+    /// The inputs held when the run ended (or at its end).
+    pub inputs: Inputs,
+    /// The outputs at the last second reached: (Pe, Pc) in Pa and the condenser zone lengths.
+    pub last: Option<(f64, f64, [f64; 3])>,
 }
 
 /// Duration of one run, s.
@@ -62,6 +66,8 @@ pub fn run_envelope(seed: u64) -> EnvelopeRun {
             ended: Some(format!("initialisation: {e}")),
             all_finite: true,
             wet_suction_seconds: 0.0,
+            inputs: plant.inputs,
+            last: None,
         };
     }
     let mut next_change = 0.0;
@@ -70,11 +76,14 @@ pub fn run_envelope(seed: u64) -> EnvelopeRun {
         ended: None,
         all_finite: true,
         wet_suction_seconds: 0.0,
+        inputs: plant.inputs,
+        last: None,
     };
     while plant.time < RUN_LENGTH - 1e-9 {
         if plant.time >= next_change - 1e-9 {
             plant.inputs = random_inputs(&mut rng);
             next_change = plant.time + rng.uniform(30.0, 120.0).round();
+            run.inputs = plant.inputs;
         }
         if let Err(f) = plant.step(1.0) {
             run.time = f.time;
@@ -86,6 +95,7 @@ pub fn run_envelope(seed: u64) -> EnvelopeRun {
             Ok(o) => {
                 let values = [o.tsec_evap_out, o.tsh, o.pe, o.pc, o.m_ref, o.q_evap, o.q_cond];
                 run.all_finite &= values.iter().all(|v| v.is_finite());
+                run.last = Some((o.pe, o.pc, o.cond_lengths));
             }
             Err(e) => {
                 run.ended = Some(format!("outputs: {e}"));

@@ -250,9 +250,9 @@ impl Params {
 pub const COND_WALL_CAPACITY: f64 = 5400.0;
 
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_EVAP_UA_SEC: f64 = 24.2616;
+pub const CALIBRATED_EVAP_UA_SEC: f64 = 23.9913;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_VALVE_CV: f64 = 0.224865 / 1.0e6; // written in mm², as the FMU declares it
+pub const CALIBRATED_VALVE_CV: f64 = 0.207316 / 1.0e6; // written in mm², as the FMU declares it
 /// Effective air-side conductance of the condenser coil, W/K: about 14 m² of finned air-side
 /// surface at 60 W/(m² K) with a surface efficiency of 0.95 (a 1 kW coil at a face velocity
 /// near 1.5 m/s). A choice, not a calibration: the condensing pressure hardly depends on it
@@ -260,9 +260,9 @@ pub const CALIBRATED_VALVE_CV: f64 = 0.224865 / 1.0e6; // written in mm², as th
 /// wall, which stays below the dew point (see `plant` docs).
 pub const COND_UA_AIR: f64 = 800.0;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_DISPLACEMENT: f64 = 37.9796e-6;
+pub const CALIBRATED_DISPLACEMENT: f64 = 37.5300e-6;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_CHARGE: f64 = 0.175755;
+pub const CALIBRATED_CHARGE: f64 = 0.402354;
 
 /// Plant inputs in SI units (the FMU binding converts from %, Hz, degC, g/s, bar).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -41,11 +41,11 @@ impl std::fmt::Display for StepFailure {
     }
 }
 
-/// The design-point guess of benchmark.md §1, revision 2 (Pe 1.0 bar, 14.65 K superheat, 3 K
-/// subcooling; Pc 17.2 bar, the calibrated plant's, see `params`).
+/// The design-point guess of benchmark.md §1, revision 2 (Pe 1.0 bar, 14.65 K superheat, 8 K
+/// subcooling; Pc 18.1 bar, the calibrated plant's, see `params`).
 pub fn design_guess(p: &Params, u: &Inputs) -> Result<StateVector, CycleError> {
     let pe = 1.0e5;
-    let pc = 17.2e5;
+    let pc = 18.1e5;
     let se = fluid::saturation(pe)?;
     let sc = fluid::saturation(pc)?;
     let mut x = StateVector::zeros();
@@ -54,20 +54,15 @@ pub fn design_guess(p: &Params, u: &Inputs) -> Result<StateVector, CycleError> {
     x[ix::E_H] = fluid::h_vapour_from_p_t(pe, se.t + 14.65)?;
     x[ix::E_TW1] = se.t + 1.5;
     x[ix::E_TW2] = u.te_sec_in - 7.0;
-    x[ix::C_L1] = 0.68 * p.cond.length;
-    x[ix::C_L2] = 0.27 * p.cond.length;
+    x[ix::C_L1] = 0.33 * p.cond.length;
+    x[ix::C_L2] = 0.42 * p.cond.length;
     x[ix::C_P] = pc;
-    x[ix::C_H] = fluid::h_liquid_from_p_t(pc, sc.t_f - 3.0)?;
-    x[ix::C_TW1] = sc.t - 1.5;
-    x[ix::C_TW2] = sc.t - 2.5;
-    x[ix::C_TW3] = u.tc_sec_in + 0.8;
+    x[ix::C_H] = fluid::h_liquid_from_p_t(pc, sc.t_f - 8.0)?;
+    x[ix::C_TW1] = sc.t - 1.8;
+    x[ix::C_TW2] = sc.t - 0.4;
+    x[ix::C_TW3] = u.tc_sec_in + 2.6;
     let suc = fluid::vapour(pe, x[ix::E_H])?;
-    let suction = crate::compressor::Suction {
-        p: pe,
-        h: x[ix::E_H],
-        rho: suc.rho,
-        s: suc.s,
-    };
+    let suction = crate::compressor::Suction::vapour(pe, x[ix::E_H], suc.rho, suc.s);
     let c = crate::compressor::evaluate(&p.comp, u.n_sat(), &suction, &sc, u.t_surr)?;
     x[ix::H_DL] = c.h_dis;
     Ok(x)

@@ -103,6 +103,32 @@ pub fn secondary_counter_flow<const Z: usize>(
     (q, t)
 }
 
+/// A secondary stream crossing the zones side by side (an air-cooled finned coil: the air passes
+/// the coil once, and each zone gets the share `fraction[k]` = L_k / L of the stream and of the
+/// conductance `ua`, all at the inlet temperature). Every zone then has the same NTU = ua / C,
+/// so ε = 1 - exp(-ua / C). Returns the heat into each wall (W) and the mixed outlet temperature.
+///
+/// Why not counter-flow as for the glycol: a zone's lumped wall is one temperature, and a
+/// desuperheating zone's wall must stay below the dew point for its vapour to reach saturation;
+/// visited last by air already warmed by the condensing zone it could shed its heat only across
+/// a fraction of a kelvin, and took two thirds of the coil (measured: 8.2 of 12 m).
+pub fn secondary_cross_flow<const Z: usize>(
+    t_in: f64,
+    capacity_rate: f64,
+    ua: f64,
+    fraction: [f64; Z],
+    t_wall: [f64; Z],
+) -> ([f64; Z], f64) {
+    let eps = 1.0 - (-ua / capacity_rate).exp();
+    let mut q = [0.0; Z];
+    let mut total = 0.0;
+    for k in 0..Z {
+        q[k] = eps * capacity_rate * fraction[k] * (t_in - t_wall[k]);
+        total += q[k];
+    }
+    (q, t_in - total / capacity_rate)
+}
+
 /// Which neighbour's lumped wall temperature the wall material crossing a moving zone boundary
 /// is booked at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
