@@ -178,7 +178,7 @@ only fmi2SetupExperiment gives a tolerance. -->
     </ScalarVariable>
     <!-- 29 -->
     <ScalarVariable name="ua_evap_sec" valueReference="201" description="evaporator glycol-side conductance, whole length (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="W/K" min="0" start="24.3019"/>
+      <Real unit="W/K" min="0" start="24.0978"/>
     </ScalarVariable>
     <!-- 30 -->
     <ScalarVariable name="ua_cond_sec" valueReference="202" description="condenser air-side conductance, whole coil (effective, finned)" causality="parameter" variability="fixed" initial="exact">
@@ -206,15 +206,15 @@ only fmi2SetupExperiment gives a tolerance. -->
     </ScalarVariable>
     <!-- 36 -->
     <ScalarVariable name="displacement" valueReference="208" description="compressor displacement per revolution (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="cm3" min="0" start="38.4345"/>
+      <Real unit="cm3" min="0" start="37.1708"/>
     </ScalarVariable>
     <!-- 37 -->
     <ScalarVariable name="valve_cv" valueReference="209" description="valve flow coefficient of m = Cv (Av/100) sqrt(rho (Pc - Pe)) (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="mm2" min="0" start="0.22537"/>
+      <Real unit="mm2" min="0" start="0.216967"/>
     </ScalarVariable>
     <!-- 38 -->
     <ScalarVariable name="refrigerant_charge" valueReference="210" description="refrigerant charge of the two heat exchangers (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg" min="0" start="0.257496"/>
+      <Real unit="kg" min="0" start="0.313463"/>
     </ScalarVariable>
     <!-- 39 -->
     <ScalarVariable name="ua_shell" valueReference="211" description="compressor shell conductance to the surroundings" causality="parameter" variability="fixed" initial="exact">
@@ -235,7 +235,7 @@ only fmi2SetupExperiment gives a tolerance. -->
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="10" dependencies="6 7"/>
+      <Unknown index="10" dependencies=""/>
       <Unknown index="11" dependencies=""/>
       <Unknown index="12" dependencies=""/>
       <Unknown index="13" dependencies=""/>

@@ -35,13 +35,13 @@ REF = os.path.join(ROOT, "fmu-plant", "tests", "data")
 FLUID = "R404A"
 # Saturation grid: uniform in ln p. The 2-D grids use every STRIDE-th saturation node, so
 # h_g, h_f and the spans are exact at every 2-D node.
-P_MIN = 0.4e5
+P_MIN = 0.3e5
 DX_SAT = 0.005
-N_SAT = 881  # ln p from ln 0.4 bar to ln 0.4 bar + 4.4  (p_max = 32.6 bar)
+N_SAT = 945  # ln p from ln 0.3 bar to ln 0.3 bar + 4.72 (p_max = 33.7 bar); a starved evaporator reaches 0.4 bar
 STRIDE = 8
 NY_VAP = 81
 NY_LIQ = 41
-T_VAP_TOP = 480.0  # K: discharge at 25 bar from 1 bar with 60 K superheat reaches ~430 K at eta 0.7
+T_VAP_TOP = 500.0  # K: CoolProp's Tmax for R404A; a starved evaporator (Av near 10 %, N high) discharges near 480 K
 SUBCOOL_SPAN = 50.0  # K below the bubble line: a condenser full of liquid at a wide-open valve reaches 35 K
 T_LIQ_FLOOR = 201.0  # K, above CoolProp's Tmin = 200 K for R404A
 SOFT = 3.0  # K, smoothing width of the floor so span_l(p) stays smooth

@@ -16,7 +16,7 @@ use nalgebra::{SMatrix, SVector};
 const TARGET_TSEC: f64 = -22.18 + T_ZERO_CELSIUS;
 const TARGET_TSH: f64 = 14.65;
 const TARGET_PE: f64 = 1.0e5;
-const TARGET_SUBCOOLING: f64 = 8.0;
+const TARGET_SUBCOOLING: f64 = 5.0;
 
 type Theta = SVector<f64, 4>;
 
@@ -95,7 +95,7 @@ fn main() -> Result<(), String> {
     let mut easy = base;
     easy.evap.ua_sec = 100.0;
     easy.cond.ua_sec = 3000.0;
-    easy.charge = 0.30;
+    easy.charge = 0.32;
     // (continuation then brings ua_cond from 3000 W/K to the chosen value)
     let g = design_guess(&easy, &u).map_err(|e| e.to_string())?;
     let mut last = Solved(easy, steady_state(&easy, &u, &g)?);

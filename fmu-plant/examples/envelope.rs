@@ -21,7 +21,10 @@ fn main() {
             ),
         }
         if r.wet_suction_seconds > 0.0 {
-            println!("seed {seed}: {:.0} s with liquid at the suction", r.wet_suction_seconds);
+            println!(
+                "seed {seed}: {:.0} s with liquid at the suction",
+                r.wet_suction_seconds
+            );
         }
     }
     println!("{finished} of {runs} runs finished");

@@ -277,10 +277,7 @@ pub fn evaluate(
     }
     let (suction, t_suc) = if es.h_out > sat_e.h_g {
         let v = fluid::vapour(es.p, es.h_out)?;
-        (
-            compressor::Suction::vapour(es.p, es.h_out, v.rho, v.s),
-            v.t,
-        )
+        (compressor::Suction::vapour(es.p, es.h_out, v.rho, v.s), v.t)
     } else {
         // Wet suction from a flooded evaporator (see `compressor::Suction::wet`); the
         // temperature lies on the glide between bubble and dew, so TSH floors at 0.

@@ -93,7 +93,15 @@ pub fn run_envelope(seed: u64) -> EnvelopeRun {
         run.time = plant.time;
         match plant.outputs() {
             Ok(o) => {
-                let values = [o.tsec_evap_out, o.tsh, o.pe, o.pc, o.m_ref, o.q_evap, o.q_cond];
+                let values = [
+                    o.tsec_evap_out,
+                    o.tsh,
+                    o.pe,
+                    o.pc,
+                    o.m_ref,
+                    o.q_evap,
+                    o.q_cond,
+                ];
                 run.all_finite &= values.iter().all(|v| v.is_finite());
                 run.last = Some((o.pe, o.pc, o.cond_lengths));
             }

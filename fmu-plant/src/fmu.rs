@@ -36,6 +36,9 @@ pub struct RefrigerationPlant {
     tol_set: bool,
     /// Initialisation has ended: input changes no longer move the initial state.
     started: bool,
+    /// The compressor takes a two-phase suction and this episode has been logged (once per
+    /// episode: cleared when the suction is dry again).
+    wet_suction_warned: bool,
     /// The outputs last evaluated and what they came from: a master reads the outputs one by
     /// one, and each read would otherwise evaluate the cycle again. Not part of the FMU state.
     #[serde(skip)]
@@ -135,6 +138,7 @@ impl Model for RefrigerationPlant {
             setup_tolerance: None,
             tol_set: false,
             started: false,
+            wet_suction_warned: false,
             cache: None,
         })
     }
@@ -273,13 +277,28 @@ impl Model for RefrigerationPlant {
         Ok(())
     }
 
-    fn do_step(&mut self, t: f64, h: f64, _log: &mut dyn Log) -> StepOutcome {
+    fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> StepOutcome {
         if let Err(e) = self.ensure_initialized() {
             return StepOutcome::Error(e);
         }
         self.plant.time = t;
         match self.plant.step(h) {
-            Ok(()) => StepOutcome::Ok,
+            Ok(()) => {
+                let wet = self.plant.suction_is_wet();
+                if wet && !self.wet_suction_warned {
+                    log.log(
+                        Level::Warning,
+                        "logStatusWarning",
+                        &format!(
+                            "liquid at the compressor suction from t = {:.1} s (flooded \
+                             evaporator; TSH is 0 until it dries out)",
+                            t + h
+                        ),
+                    );
+                }
+                self.wet_suction_warned = wet;
+                StepOutcome::Ok
+            }
             Err(f) => {
                 let reason = f.to_string();
                 if is_out_of_validity(&f.cause) {
@@ -519,10 +538,11 @@ mod tests {
     }
 
     /// Held inputs until the step fails: (reason, last successful time, the step's start).
-    fn run_until_discard(av: f64, n: f64) -> (RefrigerationPlant, String, f64, f64) {
+    fn run_until_discard(av: f64, n: f64, tc: f64) -> (RefrigerationPlant, String, f64, f64) {
         let mut m = initialised();
         m.set_real(vr::AV, av).unwrap();
         m.set_real(vr::N, n).unwrap();
+        m.set_real(vr::TC_SEC_IN, tc).unwrap();
         let mut t = 0.0;
         let mut log = Messages::default();
         while t < 600.0 {
@@ -538,31 +558,60 @@ mod tests {
         panic!("Av {av} N {n}: no Discard within 600 s");
     }
 
+    /// Held inputs for `seconds`: the messages logged; panics on any outcome but Ok.
+    fn run_held(m: &mut RefrigerationPlant, av: f64, n: f64, seconds: usize) -> Messages {
+        m.set_real(vr::AV, av).unwrap();
+        m.set_real(vr::N, n).unwrap();
+        let mut log = Messages::default();
+        for k in 0..seconds {
+            assert_eq!(
+                m.do_step(k as f64, 1.0, &mut log),
+                StepOutcome::Ok,
+                "t = {k} s"
+            );
+            for v in [vr::TSH, vr::TSEC_EVAP_OUT, vr::PE, vr::PC, vr::M_REF] {
+                assert!(m.get_real(v).unwrap().is_finite(), "vr {v} at t = {k} s");
+            }
+        }
+        log
+    }
+
     #[test]
-    fn nearly_shut_valve_ends_the_step_with_discard_not_error() {
-        // The discharge leaves the vapour table: a region-of-validity end, like wet compression.
-        let (mut m, reason, last, t) = run_until_discard(10.0, 30.0);
-        assert!(
-            reason.contains("compressor discharge state beyond"),
-            "{reason}"
-        );
+    fn a_starved_evaporator_runs_and_a_state_beyond_the_tables_ends_with_discard() {
+        // A nearly shut valve: Pe falls near 0.45 bar, the superheat rises; the plant runs.
+        let mut m = initialised();
+        run_held(&mut m, 10.0, 30.0, 600);
+        assert!(m.get_real(vr::TSH).unwrap() > 30.0);
+        assert!(m.get_real(vr::PE).unwrap() < 0.6);
+        // With 60 °C air as well the condensing pressure leaves the property table: Discard.
+        let (mut m, reason, last, t) = run_until_discard(10.0, 50.0, 60.0);
+        assert!(reason.contains("outside the R404A table range"), "{reason}");
+        assert!(reason.contains("t = "), "{reason}");
         assert!(last >= t && last < t + 1.0 && t > 1.0);
         assert!(m.get_real(vr::TSH).unwrap().is_finite());
     }
 
     #[test]
-    fn flooding_to_wet_compression_ends_the_step_with_discard_naming_cause_and_time() {
-        let (mut m, reason, last_successful_time, t) = run_until_discard(100.0, 30.0);
-        // Superheat is lost within seconds; the evaporator floods (a zone switch) and then
-        // liquid reaches the compressor, which the model does not cover.
-        assert!(m.plant.switches >= 1, "{reason}");
-        assert!(
-            reason.contains("compressor") || reason.contains("zone"),
-            "{reason}"
+    fn a_wide_open_valve_floods_the_evaporator_and_warns_once_of_liquid_at_the_suction() {
+        let mut m = initialised();
+        let log = run_held(&mut m, 100.0, 30.0, 600);
+        // The evaporator floods (a zone switch), the compressor takes a two-phase suction
+        // (`compressor::Suction::wet`) and the run goes on; one warning for the episode.
+        assert!(m.plant.switches >= 1);
+        assert!(m.plant.suction_is_wet());
+        assert_eq!(m.get_real(vr::TSH).unwrap(), 0.0);
+        let warnings: Vec<_> = log.0.iter().filter(|(l, _)| *l == Level::Warning).collect();
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        assert!(warnings[0].1.contains("liquid at the compressor suction"));
+        // Back to the nominal inputs the evaporator dries out; a new episode warns again.
+        let log = run_held(&mut m, 48.79, 36.45, 300);
+        assert!(!m.plant.suction_is_wet());
+        assert!(m.get_real(vr::TSH).unwrap() > 5.0);
+        assert!(log.0.iter().all(|(l, _)| *l != Level::Warning));
+        let log = run_held(&mut m, 100.0, 30.0, 60);
+        assert_eq!(
+            log.0.iter().filter(|(l, _)| *l == Level::Warning).count(),
+            1
         );
-        assert!(reason.contains("t = "), "{reason}");
-        assert!(last_successful_time >= t && last_successful_time < t + 1.0);
-        // Outputs stay readable and finite at the last good state.
-        assert!(m.get_real(vr::TSH).unwrap().is_finite());
     }
 }

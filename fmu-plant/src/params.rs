@@ -40,6 +40,9 @@ pub struct Exchanger {
     pub alpha_sc: f64,
     /// Secondary-side conductance of the whole length, W/K (a zone gets its share L_k / L).
     pub ua_sec: f64,
+    /// Secondary fluid held in the exchanger, m³: its residence is a transport delay of the
+    /// outlet temperature (0: none).
+    pub sec_volume: f64,
 }
 
 impl Exchanger {
@@ -163,6 +166,7 @@ impl Params {
             // No subcooled zone in the evaporator; kept for a uniform exchanger description.
             alpha_sc: 300.0,
             ua_sec: CALIBRATED_EVAP_UA_SEC,
+            sec_volume: evap_glycol_volume(),
         };
         let cond = Exchanger {
             length: 12.0,
@@ -172,13 +176,15 @@ impl Params {
             alpha_sh: 160.0,
             alpha_sc: 300.0,
             ua_sec: COND_UA_AIR,
+            // About 1.5 L of air in the coil: 12 ms of residence, negligible.
+            sec_volume: 0.0,
         };
         let comp = Compressor {
             displacement: CALIBRATED_DISPLACEMENT,
             clearance: 0.030,
             kappa: 1.1,
             eta_is_max: 0.70,
-            eta_is_curv: 0.0833,
+            eta_is_curv: 0.05,
             pi_opt: 5.0,
             ua_shell: 0.3,
             tau_discharge: 5.0,
@@ -212,36 +218,181 @@ impl Params {
         };
         let (e, c, k) = (&self.evap, &self.cond, &self.comp);
         vec![
-            r("evap.length", e.length, "m", "free choice: a compact coaxial evaporator; with the calibrated conductance it gives the 440 W duty"),
-            r("evap.d_i", e.d_i, "m", "free choice: 12 mm copper tube, mass flux about 40 kg/(m² s) at 4.4 g/s"),
-            r("evap.annulus_d_o", EVAP_ANNULUS_D_O, "m", "free choice: 2 mm glycol gap; sets the glycol hold-up (0.50 L, 8 s of plug flow at 64.5 g/s)"),
-            r("evap.wall_capacity", e.wall_capacity, "J/K", "copper tube, 1 mm wall (8900 kg/m³, 385 J/(kg K)); the glycol is transport, not wall"),
-            r("evap.alpha_tp", e.alpha_tp, "W/(m² K)", "textbook order of flow boiling at about 40 kg/(m² s)"),
-            r("evap.alpha_sh", e.alpha_sh, "W/(m² K)", "Dittus-Boelter for the vapour, Re about 5e4"),
-            r("evap.ua_sec", e.ua_sec, "W/K", "calibrated to Tsec_evap_out -22.18 °C (Table 4's -22.15 ± 0.05, with CoolProp's MPG 60 % cp giving ≥ 440 W); 5.6 W/(m K): laminar 60 % glycol at -20 °C"),
-            r("evap.glycol_volume", evap_glycol_volume(), "m³", "the annulus; the glycol's residence is a plug-flow delay of this volume"),
-            r("cond.length", c.length, "m", "free choice: 12 m of tube in a finned coil (the desuperheating vapour needs about half of it)"),
+            r(
+                "evap.length",
+                e.length,
+                "m",
+                "free choice: a compact coaxial evaporator; with the calibrated conductance it gives the 440 W duty",
+            ),
+            r(
+                "evap.d_i",
+                e.d_i,
+                "m",
+                "free choice: 12 mm copper tube, mass flux about 40 kg/(m² s) at 4.4 g/s",
+            ),
+            r(
+                "evap.annulus_d_o",
+                EVAP_ANNULUS_D_O,
+                "m",
+                "free choice: 2 mm glycol gap; sets the glycol hold-up (0.50 L, 8 s of plug flow at 64.5 g/s)",
+            ),
+            r(
+                "evap.wall_capacity",
+                e.wall_capacity,
+                "J/K",
+                "copper tube, 1 mm wall (8900 kg/m³, 385 J/(kg K)); the glycol is transport, not wall",
+            ),
+            r(
+                "evap.alpha_tp",
+                e.alpha_tp,
+                "W/(m² K)",
+                "textbook order of flow boiling at about 40 kg/(m² s)",
+            ),
+            r(
+                "evap.alpha_sh",
+                e.alpha_sh,
+                "W/(m² K)",
+                "Dittus-Boelter for the vapour, Re about 5e4",
+            ),
+            r(
+                "evap.ua_sec",
+                e.ua_sec,
+                "W/K",
+                "calibrated to Tsec_evap_out -22.18 °C (Table 4's -22.15 ± 0.05, with CoolProp's MPG 60 % cp giving ≥ 440 W); 5.6 W/(m K): laminar 60 % glycol at -20 °C",
+            ),
+            r(
+                "evap.sec_volume",
+                e.sec_volume,
+                "m³",
+                "the glycol annulus; its residence (8 s at 64.5 g/s) delays Tsec_evap_out as plug flow",
+            ),
+            r(
+                "cond.length",
+                c.length,
+                "m",
+                "free choice: 12 m of tube in a finned coil (the desuperheating vapour needs about half of it)",
+            ),
             r("cond.d_i", c.d_i, "m", "free choice: 10 mm copper tube"),
-            r("cond.wall_capacity", c.wall_capacity, "J/K", "the fitted reconstruction's condenser wall (spec revision 2): copper tube plus aluminium fins of a finned coil"),
-            r("cond.alpha_tp", c.alpha_tp, "W/(m² K)", "textbook order of in-tube condensation"),
-            r("cond.alpha_sh", c.alpha_sh, "W/(m² K)", "Dittus-Boelter for the discharge vapour: G 56 kg/(m² s), Re 4e4, Nu 100, k 0.016 W/(m K)"),
-            r("cond.alpha_sc", c.alpha_sc, "W/(m² K)", "laminar-to-transitional subcooled liquid"),
-            r("cond.ua_sec", c.ua_sec, "W/K", "free choice: effective air-side conductance of the finned coil, about 14 m² at 60 W/(m² K), surface efficiency 0.95; counter-cross-flow circuiting"),
-            r("comp.displacement", k.displacement, "m³", "calibrated to Pe 1.0 bar at N 36.45 Hz (a small hermetic reciprocating compressor)"),
-            r("comp.clearance", k.clearance, "1", "free choice: 3 % clearance, η_v 0.64 at π 16.6"),
-            r("comp.kappa", k.kappa, "1", "polytropic re-expansion of R404A vapour"),
-            r("comp.eta_is_max", k.eta_is_max, "1", "free choice: catalogue order for small reciprocating compressors"),
-            r("comp.eta_is_curv", k.eta_is_curv, "1", "free choice: η_is 0.58 at π 16.6 (about 460 W shaft power, the fitted reconstruction's 485 W)"),
-            r("comp.pi_opt", k.pi_opt, "1", "free choice: efficiency peak at a pressure ratio of 5"),
-            r("comp.ua_shell", k.ua_shell, "W/K", "free choice: about 20 W lost from a shell near 100 °C"),
-            r("comp.tau_discharge", k.tau_discharge, "s", "free choice: discharge line and head lag; keeps the charge an exact invariant"),
-            r("valve.cv", self.valve.cv, "m²", "calibrated to TSH 14.65 K (Table 4)"),
-            r("charge", self.charge, "kg", "calibrated to 3 K of subcooling at the nominal point"),
-            r("numerics.tol", self.numerics.tol, "1", "integrator tolerance (relative)"),
-            r("numerics.min_zone_fraction", self.numerics.min_zone_fraction, "1", "smallest zone before the model switches or refuses"),
-            r("numerics.pseudo_wall_tracking", self.numerics.pseudo_wall_tracking, "s", "pseudo-state tracking of a vanished zone's wall (McKinley & Alleyne)"),
-            r("numerics.flood_fraction", self.numerics.flood_fraction, "1", "the evaporator floods below this superheated-zone share"),
-            r("numerics.dry_quality", self.numerics.dry_quality, "1", "a flooded evaporator dries out above this outlet quality (hysteresis)"),
+            r(
+                "cond.wall_capacity",
+                c.wall_capacity,
+                "J/K",
+                "the fitted reconstruction's condenser wall (spec revision 2): copper tube plus aluminium fins of a finned coil",
+            ),
+            r(
+                "cond.alpha_tp",
+                c.alpha_tp,
+                "W/(m² K)",
+                "textbook order of in-tube condensation",
+            ),
+            r(
+                "cond.alpha_sh",
+                c.alpha_sh,
+                "W/(m² K)",
+                "Dittus-Boelter for the discharge vapour: G 56 kg/(m² s), Re 4e4, Nu 100, k 0.016 W/(m K)",
+            ),
+            r(
+                "cond.alpha_sc",
+                c.alpha_sc,
+                "W/(m² K)",
+                "laminar-to-transitional subcooled liquid",
+            ),
+            r(
+                "cond.ua_sec",
+                c.ua_sec,
+                "W/K",
+                "free choice: effective air-side conductance of the finned coil, about 14 m² at 60 W/(m² K), surface efficiency 0.95; counter-cross-flow circuiting",
+            ),
+            r(
+                "comp.displacement",
+                k.displacement,
+                "m³",
+                "calibrated to Pe 1.0 bar at N 36.45 Hz (a small hermetic reciprocating compressor)",
+            ),
+            r(
+                "comp.clearance",
+                k.clearance,
+                "1",
+                "free choice: 3 % clearance, η_v 0.64 at π 16.6",
+            ),
+            r(
+                "comp.kappa",
+                k.kappa,
+                "1",
+                "polytropic re-expansion of R404A vapour",
+            ),
+            r(
+                "comp.eta_is_max",
+                k.eta_is_max,
+                "1",
+                "free choice: catalogue order for small reciprocating compressors",
+            ),
+            r(
+                "comp.eta_is_curv",
+                k.eta_is_curv,
+                "1",
+                "free choice: η_is 0.58 at π 16.6 (about 460 W shaft power, the fitted reconstruction's 485 W)",
+            ),
+            r(
+                "comp.pi_opt",
+                k.pi_opt,
+                "1",
+                "free choice: efficiency peak at a pressure ratio of 5",
+            ),
+            r(
+                "comp.ua_shell",
+                k.ua_shell,
+                "W/K",
+                "free choice: about 20 W lost from a shell near 100 °C",
+            ),
+            r(
+                "comp.tau_discharge",
+                k.tau_discharge,
+                "s",
+                "free choice: discharge line and head lag; keeps the charge an exact invariant",
+            ),
+            r(
+                "valve.cv",
+                self.valve.cv,
+                "m²",
+                "calibrated to TSH 14.65 K (Table 4)",
+            ),
+            r(
+                "charge",
+                self.charge,
+                "kg",
+                "calibrated to 3 K of subcooling at the nominal point",
+            ),
+            r(
+                "numerics.tol",
+                self.numerics.tol,
+                "1",
+                "integrator tolerance (relative)",
+            ),
+            r(
+                "numerics.min_zone_fraction",
+                self.numerics.min_zone_fraction,
+                "1",
+                "smallest zone before the model switches or refuses",
+            ),
+            r(
+                "numerics.pseudo_wall_tracking",
+                self.numerics.pseudo_wall_tracking,
+                "s",
+                "pseudo-state tracking of a vanished zone's wall (McKinley & Alleyne)",
+            ),
+            r(
+                "numerics.flood_fraction",
+                self.numerics.flood_fraction,
+                "1",
+                "the evaporator floods below this superheated-zone share",
+            ),
+            r(
+                "numerics.dry_quality",
+                self.numerics.dry_quality,
+                "1",
+                "a flooded evaporator dries out above this outlet quality (hysteresis)",
+            ),
         ]
     }
 }
@@ -250,9 +401,9 @@ impl Params {
 pub const COND_WALL_CAPACITY: f64 = 5400.0;
 
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_EVAP_UA_SEC: f64 = 23.9913;
+pub const CALIBRATED_EVAP_UA_SEC: f64 = 24.0978;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_VALVE_CV: f64 = 0.207316 / 1.0e6; // written in mm², as the FMU declares it
+pub const CALIBRATED_VALVE_CV: f64 = 0.216967 / 1.0e6; // written in mm², as the FMU declares it
 /// Effective air-side conductance of the condenser coil, W/K: about 14 m² of finned air-side
 /// surface at 60 W/(m² K) with a surface efficiency of 0.95 (a 1 kW coil at a face velocity
 /// near 1.5 m/s). A choice, not a calibration: the condensing pressure hardly depends on it
@@ -260,9 +411,9 @@ pub const CALIBRATED_VALVE_CV: f64 = 0.207316 / 1.0e6; // written in mm², as th
 /// wall, which stays below the dew point (see `plant` docs).
 pub const COND_UA_AIR: f64 = 800.0;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_DISPLACEMENT: f64 = 37.5300e-6;
+pub const CALIBRATED_DISPLACEMENT: f64 = 37.1708 / 1.0e6; // written in cm³, as the FMU declares it
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_CHARGE: f64 = 0.402354;
+pub const CALIBRATED_CHARGE: f64 = 0.313463;
 
 /// Plant inputs in SI units (the FMU binding converts from %, Hz, degC, g/s, bar).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

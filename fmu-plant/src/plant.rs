@@ -22,8 +22,26 @@ pub struct Plant {
     pub mode: Mode,
     /// Number of zone switches so far.
     pub switches: u64,
+    /// The glycol on its way through the evaporator (plug flow).
+    pub glycol: Transport,
     #[serde(skip)]
     pub stats: Stats,
+    /// Charge drift of the integrator's own results, before `project_charge` corrects it.
+    #[serde(skip)]
+    pub charge_drift: ChargeDrift,
+}
+
+/// Relative charge error (charge(x) - charge) / charge of each state the integrator returns at
+/// the end of a communication step or before a zone switch, before the projection: what the
+/// integrator alone would let accumulate.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ChargeDrift {
+    /// Largest |error| of one communication step.
+    pub max_step: f64,
+    /// Sum of |error| over the steps: the drift without any projection, at worst.
+    pub sum: f64,
+    /// Communication steps (and switches) measured.
+    pub count: u64,
 }
 
 /// A step that did not reach its end.
@@ -41,11 +59,11 @@ impl std::fmt::Display for StepFailure {
     }
 }
 
-/// The design-point guess of benchmark.md §1, revision 2 (Pe 1.0 bar, 14.65 K superheat, 8 K
-/// subcooling; Pc 18.1 bar, the calibrated plant's, see `params`).
+/// The design-point guess of benchmark.md §1, revision 2 (Pe 1.0 bar, 14.65 K superheat, 5 K
+/// subcooling; Pc 17.3 bar, the calibrated plant's, see `params`).
 pub fn design_guess(p: &Params, u: &Inputs) -> Result<StateVector, CycleError> {
     let pe = 1.0e5;
-    let pc = 18.1e5;
+    let pc = 17.3e5;
     let se = fluid::saturation(pe)?;
     let sc = fluid::saturation(pc)?;
     let mut x = StateVector::zeros();
@@ -54,13 +72,13 @@ pub fn design_guess(p: &Params, u: &Inputs) -> Result<StateVector, CycleError> {
     x[ix::E_H] = fluid::h_vapour_from_p_t(pe, se.t + 14.65)?;
     x[ix::E_TW1] = se.t + 1.5;
     x[ix::E_TW2] = u.te_sec_in - 7.0;
-    x[ix::C_L1] = 0.33 * p.cond.length;
-    x[ix::C_L2] = 0.42 * p.cond.length;
+    x[ix::C_L1] = 0.34 * p.cond.length;
+    x[ix::C_L2] = 0.54 * p.cond.length;
     x[ix::C_P] = pc;
-    x[ix::C_H] = fluid::h_liquid_from_p_t(pc, sc.t_f - 8.0)?;
-    x[ix::C_TW1] = sc.t - 1.8;
-    x[ix::C_TW2] = sc.t - 0.4;
-    x[ix::C_TW3] = u.tc_sec_in + 2.6;
+    x[ix::C_H] = fluid::h_liquid_from_p_t(pc, sc.t_f - 5.0)?;
+    x[ix::C_TW1] = sc.t - 2.3;
+    x[ix::C_TW2] = sc.t - 1.5;
+    x[ix::C_TW3] = u.tc_sec_in + 2.9;
     let suc = fluid::vapour(pe, x[ix::E_H])?;
     let suction = crate::compressor::Suction::vapour(pe, x[ix::E_H], suc.rho, suc.s);
     let c = crate::compressor::evaluate(&p.comp, u.n_sat(), &suction, &sc, u.t_surr)?;
@@ -92,7 +110,9 @@ impl Plant {
             solver: solver::Memory::new(0.1),
             mode: Mode::default(),
             switches: 0,
+            glycol: Transport::default(),
             stats: Stats::default(),
+            charge_drift: ChargeDrift::default(),
         }
     }
 
@@ -144,6 +164,8 @@ impl Plant {
         self.x.copy_from_slice(x.as_slice());
         self.solver = solver::Memory::new(0.1);
         self.mode = Mode::default();
+        let t_out = self.evaluation().map_err(|e| e.to_string())?.evap.t_sec_out;
+        self.glycol = Transport::steady(t_out);
         Ok(())
     }
 
@@ -247,6 +269,17 @@ impl Plant {
                 }
             }
             if done >= dt || switched {
+                let charge = match known {
+                    Some((c, _)) => Ok(c),
+                    None => cycle::evaluate(&p, &u, &x, self.mode).map(|e| e.charge()),
+                };
+                if let Ok(c) = charge {
+                    let d = ((c - p.charge) / p.charge).abs();
+                    let cd = &mut self.charge_drift;
+                    cd.max_step = cd.max_step.max(d);
+                    cd.sum += d;
+                    cd.count += 1;
+                }
                 // The accepted state is valid; should the projection's nudge (about 1e-9 of the
                 // charge) leave the region of validity, keep the state unprojected rather than
                 // fail a step that succeeded.
@@ -257,6 +290,7 @@ impl Plant {
                 }
             }
             if done >= dt {
+                self.advance_glycol(dt);
                 return Ok(());
             }
         }
@@ -272,8 +306,75 @@ impl Plant {
         cycle::evaluate(&self.params, &self.inputs, &self.state(), self.mode)
     }
 
+    /// Outputs at the current state; `tsec_evap_out` is the glycol reaching the outlet now.
     pub fn outputs(&self) -> Result<Outputs, CycleError> {
-        Ok(cycle::outputs(&self.evaluation()?))
+        let mut o = cycle::outputs(&self.evaluation()?);
+        if let Some(t) = self.glycol.outlet(self.params.evap.sec_volume) {
+            o.tsec_evap_out = t;
+        }
+        Ok(o)
+    }
+
+    /// Books `dt` seconds of glycol flow and the temperature leaving the heat exchange now.
+    fn advance_glycol(&mut self, dt: f64) {
+        let u = &self.inputs;
+        let flow = u.me_sec / fluid::secondary::glycol_rho(u.te_sec_in);
+        if let Ok(e) = self.evaluation() {
+            let v = self.params.evap.sec_volume;
+            self.glycol.push(flow * dt, e.evap.t_sec_out, v);
+        }
+    }
+}
+
+/// Plug flow of a secondary fluid through an exchanger: the temperature each parcel had when it
+/// left the heat exchange, by the volume that had passed then. The outlet shows the parcel that
+/// left one hold-up volume ago: a transport delay of ρ V / ṁ, which follows the flow when it
+/// changes. The heat exchange itself stays the static ε-NTU of the walls (the glycol's heat
+/// capacity in the annulus is transport, not storage). Samples are taken at communication
+/// points and interpolated linearly in volume.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Transport {
+    /// Volume passed since initialisation, m³.
+    passed: f64,
+    /// (volume passed, temperature) at each sample, oldest first.
+    history: std::collections::VecDeque<(f64, f64)>,
+}
+
+impl Transport {
+    /// At rest: every parcel in the exchanger left at `t`.
+    pub fn steady(t: f64) -> Self {
+        let mut history = std::collections::VecDeque::new();
+        history.push_back((0.0, t));
+        Self {
+            passed: 0.0,
+            history,
+        }
+    }
+
+    /// `dv` more volume passed; the parcel leaving the exchange now has temperature `t`.
+    pub fn push(&mut self, dv: f64, t: f64, hold_up: f64) {
+        self.passed += dv;
+        self.history.push_back((self.passed, t));
+        // Keep one sample at or before the parcel now at the outlet.
+        while self.history.len() > 2 && self.history[1].0 <= self.passed - hold_up {
+            self.history.pop_front();
+        }
+    }
+
+    /// Temperature at the outlet of a hold-up `hold_up` (m³); None before any sample.
+    pub fn outlet(&self, hold_up: f64) -> Option<f64> {
+        let at = self.passed - hold_up;
+        let h = &self.history;
+        let &(v0, t0) = h.front()?;
+        if at <= v0 {
+            return Some(t0);
+        }
+        for (&(va, ta), &(vb, tb)) in h.iter().zip(h.iter().skip(1)) {
+            if at <= vb {
+                return Some(ta + (tb - ta) * (at - va) / (vb - va));
+            }
+        }
+        h.back().map(|&(_, t)| t)
     }
 }
 
@@ -448,4 +549,38 @@ pub fn open_loop_poles(plant: &Plant) -> Result<Vec<(f64, f64)>, CycleError> {
         .collect();
     poles.sort_by(|a, b| b.0.total_cmp(&a.0));
     Ok(poles)
+}
+
+#[cfg(test)]
+mod transport_tests {
+    use super::Transport;
+
+    #[test]
+    fn plug_flow_delays_by_the_hold_up_and_follows_the_flow() {
+        // 0.5 L at 0.1 L/s: a step at the inlet of the outlet path shows 5 s later.
+        let v = 0.5e-3;
+        let mut tr = Transport::steady(250.0);
+        let mut seen = Vec::new();
+        for k in 1..=10 {
+            let t = if k >= 2 { 251.0 } else { 250.0 };
+            tr.push(0.1e-3, t, v);
+            seen.push(tr.outlet(v).unwrap());
+        }
+        // The 251 K parcel left at k = 2 (volume 0.2 L); it is out at volume 0.7 L: k = 7.
+        assert_eq!(&seen[..6], &[250.0; 6]);
+        assert!((seen[6] - 251.0).abs() < 1e-12, "{seen:?}");
+        // Halving the flow doubles the delay: after a new step, 10 samples for 0.5 L.
+        let mut tr = Transport::steady(250.0);
+        let mut k_out = None;
+        for k in 1..=20 {
+            tr.push(0.05e-3, if k >= 2 { 251.0 } else { 250.0 }, v);
+            if k_out.is_none() && tr.outlet(v).unwrap() > 250.999 {
+                k_out = Some(k);
+            }
+        }
+        assert_eq!(k_out, Some(12));
+        // Bounded memory: only what the hold-up needs is kept.
+        assert!(tr.history.len() <= 12, "{}", tr.history.len());
+        assert_eq!(Transport::default().outlet(v), None);
+    }
 }

@@ -415,12 +415,7 @@ fn secondary_fluids_match_coolprop() {
         let &[fl, t, cp, rho, mu, k] = r.as_slice() else {
             panic!("row")
         };
-        let at = || {
-            format!(
-                "{} T = {t:.3} K",
-                if fl == 1.0 { "air" } else { "glycol" }
-            )
-        };
+        let at = || format!("{} T = {t:.3} K", if fl == 1.0 { "air" } else { "glycol" });
         let s = if fl == 1.0 {
             secondary::air(t)
         } else {

@@ -38,16 +38,29 @@ fn scenario(tol: f64) -> Vec<(f64, f64, f64)> {
 }
 
 #[test]
-fn steady_state_at_the_nominal_point_meets_the_calibration_targets() {
+fn steady_state_at_the_nominal_point_meets_the_published_design_point() {
+    // benchmark.md §1, revision 2 (the benchmark's Table 4 and the fitted reconstruction).
     let o = nominal_plant().outputs().unwrap();
     let tsec = o.tsec_evap_out - T_ZERO_CELSIUS;
-    assert!((tsec - -22.6).abs() <= 0.1, "Tsec_evap_out {tsec}");
-    assert!((o.tsh - 14.7).abs() <= 0.3, "TSH {}", o.tsh);
-    // Near the spec's design point: Pe ≈ 1.5 bar, ≈ 4.7 g/s, ≈ 530 W cooling, ≈ 375 W power.
-    assert!((o.pe - 1.5e5).abs() < 0.1e5, "Pe {}", o.pe);
-    assert!((o.m_ref - 4.7e-3).abs() < 0.3e-3, "m {}", o.m_ref);
-    assert!((o.q_evap - 530.0).abs() < 30.0, "Q_evap {}", o.q_evap);
-    assert!((o.w_comp - 375.0).abs() < 30.0, "W {}", o.w_comp);
+    assert!((tsec - -22.15).abs() <= 0.05, "Tsec_evap_out {tsec}");
+    assert!((o.tsh - 14.65).abs() <= 0.2, "TSH {}", o.tsh);
+    assert!((0.8e5..=1.25e5).contains(&o.pe), "Pe {}", o.pe);
+    assert!((440.0..=470.0).contains(&o.q_evap), "Q_evap {}", o.q_evap);
+    // Refrigerant flow "near 5 g/s": CoolProp's enthalpies give 101 kJ/kg of cooling per kg
+    // here, so 444 W take 4.3 g/s (the fitted reconstruction's 5.1 g/s used 87 kJ/kg).
+    assert!((4.0e-3..=5.2e-3).contains(&o.m_ref), "m {}", o.m_ref);
+    // Condensing: the published 36 °C (16.6 bar) is out of reach of a counter- or cross-flow
+    // coil whose air leaves at 35.7 °C (params.rs); the calibrated plant condenses at 17.3 bar.
+    assert!((16.6e5..=17.6e5).contains(&o.pc), "Pc {}", o.pc);
+    // The air stream carries the condenser heat: ΔT = Q_cond / (ṁ cp), cp of air 1006 J/(kg K).
+    let u = Inputs::nominal();
+    let rise = o.tc_sec_out - u.tc_sec_in;
+    let by_hand = o.q_cond / (0.150 * 1006.0);
+    assert!(
+        (rise - by_hand).abs() < 0.01 * by_hand,
+        "{rise} vs {by_hand}"
+    );
+    assert!((5.0..=7.0).contains(&rise), "air rise {rise}");
     // Closed cycle in steady state: valve and compressor flows agree.
     assert!((o.m_valve - o.m_ref).abs() < 1e-9 * o.m_ref);
 }
@@ -300,6 +313,55 @@ fn charge_is_conserved_and_halving_the_tolerance_changes_little() {
     assert!(a[1200].0 < a[749].0);
 }
 
+/// benchmark.md §1: charge conservation measured on the integrator's own results, before
+/// `plant::project_charge` puts the state back on the charge (the figures the plant's
+/// documentation reports).
+#[test]
+fn the_integrators_own_charge_drift_is_small_before_the_projection() {
+    let mut plant = nominal_plant();
+    for k in 0..1200 {
+        let t = k as f64;
+        plant.inputs.tc_sec_in = if t >= 450.0 { 28.0 } else { 30.0 } + T_ZERO_CELSIUS;
+        plant.inputs.te_sec_in = if t >= 750.0 { -20.5 } else { -20.0 } + T_ZERO_CELSIUS;
+        plant.inputs.av = 48.79 + if t >= 300.0 { 3.0 } else { 0.0 };
+        plant.inputs.n = 36.45 + if t >= 100.0 { 2.0 } else { 0.0 };
+        plant.step(1.0).unwrap();
+    }
+    let d = plant.charge_drift;
+    println!(
+        "charge drift before the projection: largest per step {:e}, sum over {} steps {:e}",
+        d.max_step, d.count, d.sum
+    );
+    assert_eq!(d.count, 1200);
+    assert!(
+        d.max_step > 0.0,
+        "the measurement sees the integrator's error"
+    );
+    // Measured: 8.2e-10 per step at most, 1.2e-8 summed; the spec asks below 1e-6 for a run.
+    assert!(d.max_step < 1e-8, "per step {:e}", d.max_step);
+    assert!(d.sum < 1e-6, "over the run {:e}", d.sum);
+}
+
+/// benchmark.md revision 2: the published operating envelope runs. 50 seeded random
+/// piecewise-constant runs over Av 10-100 %, N 30-50 Hz and Table 1's disturbance ranges
+/// (`fmu_plant::envelope`); 95 % must finish their 600 s, none with a non-finite output, and
+/// the flooded evaporator's two-phase suction is visited (it is modelled, not refused).
+#[test]
+fn ninety_five_percent_of_random_runs_over_the_published_envelope_finish() {
+    let runs: Vec<_> = (0..50).map(fmu_plant::envelope::run_envelope).collect();
+    let finished = runs.iter().filter(|r| r.ended.is_none()).count();
+    for (seed, r) in runs.iter().enumerate() {
+        if let Some(why) = &r.ended {
+            println!("seed {seed} ended at {:.1} s: {why}", r.time);
+        }
+        assert!(r.all_finite, "seed {seed}: a non-finite output");
+    }
+    let wet = runs.iter().filter(|r| r.wet_suction_seconds > 0.0).count();
+    println!("{finished} of 50 finished; {wet} visited a two-phase suction");
+    assert!(finished >= 48, "{finished} of 50 finished");
+    assert!(wet >= 10, "{wet} runs with a wet suction");
+}
+
 /// 600 s under a discrete PI pair (TSH by Av, Tsec_evap_out by N, Ts = 1 s) with reference
 /// steps: the inputs change at every communication point, as in the benchmark's loops, where
 /// the integrator keeps its Jacobian across steps. Returns (Tsec_evap_out, TSH) per second.
@@ -348,32 +410,6 @@ fn in_closed_loop_the_outputs_hold_to_a_tight_reference_and_to_a_halved_toleranc
     assert!((a[599].1 - (a[0].1 - 2.5)).abs() < 0.3, "{}", a[599].1);
 }
 
-/// Dominant time constant of a step response, from its tail: the remaining fraction
-/// r(t) = (y∞ - y(t)) / (y∞ - y0) decays as e^(-t/τ) once the faster modes (including the
-/// inverse responses to N) have died out; τ = -1/slope of a least-squares line through ln r
-/// from the first time r falls to 0.3 to the first time it falls to 0.02 (a tiny overshoot
-/// after that does not matter).
-fn dominant_time_constant(y: &[f64], y0: f64, y_inf: f64, dt: f64) -> f64 {
-    let r: Vec<f64> = y.iter().map(|v| (y_inf - v) / (y_inf - y0)).collect();
-    let a = r
-        .iter()
-        .position(|v| *v <= 0.3)
-        .expect("response reaches 70 %");
-    let b = a + r[a..]
-        .iter()
-        .position(|v| *v <= 0.02)
-        .expect("response reaches 98 %");
-    let pts: Vec<(f64, f64)> = (a..b).map(|i| (i as f64 * dt, r[i].ln())).collect();
-    assert!(pts.len() >= 10, "tail too short to identify");
-    let n = pts.len() as f64;
-    let (st, sl) = pts.iter().fold((0.0, 0.0), |s, p| (s.0 + p.0, s.1 + p.1));
-    let (mt, ml) = (st / n, sl / n);
-    let num: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - ml)).sum();
-    let den: f64 = pts.iter().map(|p| (p.0 - mt).powi(2)).sum();
-    -den / num
-}
-
-/// First time the response covers 63.2 % of its final change.
 fn rise_time_63(y: &[f64], y0: f64, y_inf: f64, dt: f64) -> f64 {
     let k = y
         .iter()
@@ -383,7 +419,8 @@ fn rise_time_63(y: &[f64], y0: f64, y_inf: f64, dt: f64) -> f64 {
 }
 
 #[test]
-fn dominant_time_constants_are_between_10_and_400_s() {
+fn every_channel_settles_within_100_s_and_the_linearised_plant_is_stable() {
+    // benchmark.md §1, revision 2: every channel's dominant time constant below 100 s.
     type Change = fn(&mut Inputs);
     let cases: [(&str, Change); 2] = [
         ("Av +5 %", |u: &mut Inputs| u.av += 5.0),
@@ -395,55 +432,36 @@ fn dominant_time_constants_are_between_10_and_400_s() {
         change(&mut plant.inputs);
         let o_inf = steady_outputs(&plant.inputs);
         let (mut ys, mut yt) = (Vec::new(), Vec::new());
-        for _ in 0..3000 {
+        for _ in 0..1500 {
             plant.step(1.0).unwrap();
             let o = plant.outputs().unwrap();
             ys.push(o.tsec_evap_out);
             yt.push(o.tsh);
         }
-        let tau_s = dominant_time_constant(&ys, o0.tsec_evap_out, o_inf.tsec_evap_out, 1.0);
-        // TSH <- N is a fast response that reaches 98 % before a tail can be fitted, so its
-        // 63 % time is judged, and in 1-30 s, not the issue's 10-400 s: the superheat follows
-        // the dew temperature, and the evaporating pressure is held to the two-phase wall by the
-        // boiling conductance (about 300 W/K, nine times the compressor's own pressure
-        // sensitivity), so it settles with the wall in about 5 s. Tried and measured: a 4 L
-        // suction volume (5.0 s) and half the boiling coefficient (5 s) leave it there; a
-        // larger wall capacity slows Tsec_evap_out <- Av past 400 s first (STATUS.md).
-        let fast = name.starts_with('N');
-        let tau_t = if fast {
-            rise_time_63(&yt, o0.tsh, o_inf.tsh, 1.0)
-        } else {
-            dominant_time_constant(&yt, o0.tsh, o_inf.tsh, 1.0)
-        };
+        // The simulated response settles on the steady-state solver's answer.
+        assert!((ys[1499] - o_inf.tsec_evap_out).abs() < 2e-3);
+        assert!((yt[1499] - o_inf.tsh).abs() < 2e-3);
+        let tau_s = rise_time_63(&ys, o0.tsec_evap_out, o_inf.tsec_evap_out, 1.0);
+        let tau_t = rise_time_63(&yt, o0.tsh, o_inf.tsh, 1.0);
         println!(
-            "{name}: Tsec_evap_out gain {:+.4} K, τ {tau_s:.1} s; TSH gain {:+.4} K, τ {tau_t:.1} s",
+            "{name}: Tsec_evap_out gain {:+.4} K, 63 % at {tau_s} s; TSH gain {:+.4} K, 63 % at \
+             {tau_t} s",
             o_inf.tsec_evap_out - o0.tsec_evap_out,
             o_inf.tsh - o0.tsh
         );
-        // The simulated response settles on the steady-state solver's answer.
-        assert!((ys[2999] - o_inf.tsec_evap_out).abs() < 2e-3);
-        assert!((yt[2999] - o_inf.tsh).abs() < 2e-3);
-        assert!((10.0..=400.0).contains(&tau_s), "{name}: τ = {tau_s}");
-        if !fast {
-            // Two methods, one answer: the slow tail of Tsec_evap_out <- Av is the slowest pole
-            // of the linearised plant. One pole is zero (the charge invariant), the rest stable.
-            let poles = open_loop_poles(&nominal_plant()).unwrap();
-            assert_eq!(
-                poles.iter().filter(|p| p.0.abs() < 1e-6).count(),
-                1,
-                "{poles:?}"
-            );
-            let slowest = poles.iter().filter(|p| p.0 < -1e-6).map(|p| -1.0 / p.0);
-            let slowest = slowest.fold(0.0, f64::max);
-            assert!(poles.iter().all(|p| p.0 < 1e-6));
-            assert!(
-                (slowest - tau_s).abs() < 0.05 * tau_s,
-                "pole {slowest} s, tail {tau_s} s"
-            );
-        }
-        let range = if fast { 1.0..=30.0 } else { 10.0..=400.0 };
-        assert!(range.contains(&tau_t), "{name}: TSH τ = {tau_t}");
+        assert!(tau_s <= 100.0, "{name}: Tsec_evap_out 63 % at {tau_s} s");
+        assert!(tau_t <= 100.0, "{name}: TSH 63 % at {tau_t} s");
     }
+    // One pole is zero (the charge invariant), the rest stable and faster than 100 s.
+    let poles = open_loop_poles(&nominal_plant()).unwrap();
+    assert_eq!(
+        poles.iter().filter(|p| p.0.abs() < 1e-6).count(),
+        1,
+        "{poles:?}"
+    );
+    assert!(poles.iter().all(|p| p.0 < 1e-6));
+    let slowest = poles.iter().filter(|p| p.0 < -1e-6).map(|p| -1.0 / p.0);
+    assert!(slowest.fold(0.0, f64::max) < 100.0, "{poles:?}");
 }
 
 #[test]
@@ -513,14 +531,22 @@ fn wide_open_valve_at_low_speed_floods_the_evaporator_and_never_gives_nan() {
     }
 }
 
-/// The valve almost shut starves the evaporator: the superheat and with it the discharge
-/// temperature climb past the vapour table within seconds. The step must end with a message in
-/// words (not a debug dump) that says where and when, from a finite state.
+/// The valve almost shut starves the evaporator: Pe falls near 0.45 bar and the superheat
+/// climbs; the plant runs on. With 60 °C air as well the condensing pressure leaves the property
+/// table: the step ends with a message in words (not a debug dump) that says where and when,
+/// from a finite state.
 #[test]
-fn nearly_shut_valve_ends_with_a_readable_discharge_message() {
+fn nearly_shut_valve_runs_and_leaving_the_tables_ends_with_a_readable_message() {
     let mut plant = nominal_plant();
     plant.inputs.av = 10.0;
     plant.inputs.n = 30.0;
+    for _ in 0..600 {
+        plant.step(1.0).unwrap();
+        assert!(plant.outputs().unwrap().tsh.is_finite());
+    }
+    assert!(plant.outputs().unwrap().tsh > 30.0);
+    plant.inputs.n = 50.0;
+    plant.inputs.tc_sec_in = 60.0 + T_ZERO_CELSIUS;
     let mut failure = None;
     for _ in 0..600 {
         match plant.step(1.0) {
@@ -531,15 +557,14 @@ fn nearly_shut_valve_ends_with_a_readable_discharge_message() {
             }
         }
     }
-    let f = failure.expect("the discharge leaves the tables within 600 s at Av = 10 %, N = 30 Hz");
+    let f = failure.expect("the condensing pressure leaves the tables within 600 s");
     assert!(
-        f.message
-            .contains("compressor discharge state beyond the vapour property table"),
+        f.message.contains("outside the R404A table range"),
         "{}",
         f.message
     );
     assert!(!f.message.contains("FluidError {"), "{}", f.message);
-    assert!(f.time > 1.0 && f.time < 60.0, "t = {}", f.time);
+    assert!(f.time > 600.0, "t = {}", f.time);
     assert!(plant.x.iter().all(|v| v.is_finite()));
 }
 
@@ -635,15 +660,15 @@ fn small_valve_steps_give_monotone_near_symmetric_superheat_responses() {
     assert!(worst < 0.1, "asymmetry {worst}");
 }
 
-/// Cold water (Tc_sec_in 30 -> 20 °C at once) drops the condensing pressure faster than the
-/// 4 K-subcooled liquid cools: the condenser outlet flashes, the valve (two-phase inlet) passes
+/// Cold air (Tc_sec_in 30 -> 10 °C at once) drops the condensing pressure faster than the
+/// 5 K-subcooled liquid cools: the condenser outlet flashes, the valve (two-phase inlet) passes
 /// less, and the subcooling comes back. Mass and energy hold through the flashing zone.
 #[test]
-fn condenser_outlet_flashes_and_recovers_on_a_cold_water_step() {
+fn condenser_outlet_flashes_and_recovers_on_a_cold_air_step() {
     let mut plant = nominal_plant();
     let q0 = plant.params.charge;
     let m0 = plant.outputs().unwrap().m_valve;
-    plant.inputs.tc_sec_in = 20.0 + T_ZERO_CELSIUS;
+    plant.inputs.tc_sec_in = 10.0 + T_ZERO_CELSIUS;
     let mut x_max: f64 = 0.0;
     let mut m_min = f64::INFINITY;
     let mut checked = false;

@@ -109,10 +109,7 @@ pub fn air(t: f64) -> Result<SecondaryProps, FluidError> {
 /// Table temperature ranges (K): (glycol, air).
 pub fn ranges() -> ((f64, f64), (f64, f64)) {
     let t = tables();
-    (
-        (t.glycol.x0, t.glycol.x_max()),
-        (t.air.x0, t.air.x_max()),
-    )
+    ((t.glycol.x0, t.glycol.x_max()), (t.air.x0, t.air.x_max()))
 }
 
 /// Glycol cp, J/(kg K), T clamped to the table range.
