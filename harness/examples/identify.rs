@@ -43,9 +43,9 @@ use fmu_controller::tuning::{
     DefaultTuning, Fopdt, IDENTIFIED_MODELS, PlantModels, TauCRule, default_tuning,
     default_tuning_with,
 };
-use harness::indices::{self, Trial, Weights};
+use harness::cosim::scenario::Scenario;
 use harness::pid2018;
-use harness::scenario::Scenario;
+use harness::pid2018::indices::{self, Trial, Weights};
 use serde_json::json;
 
 /// Recording (communication) step of the open-loop experiments (s).
@@ -538,7 +538,7 @@ fn write_trace(tr: &Trial, controller: i32, dir: &Path) {
         ));
     }
     let path = dir.join(format!("identify_C{controller}.csv"));
-    if let Err(e) = harness::util::write_atomic(&path, out.as_bytes()) {
+    if let Err(e) = harness::cosim::util::write_atomic(&path, out.as_bytes()) {
         eprintln!("identify: could not write {}: {e}", path.display());
     }
 }
@@ -837,7 +837,7 @@ fn run() -> Result<bool> {
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    harness::util::write_atomic(&a.out, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    harness::cosim::util::write_atomic(&a.out, serde_json::to_string_pretty(&report)?.as_bytes())?;
     println!("\nwrote {}", a.out.display());
 
     if !a.check {

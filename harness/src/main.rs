@@ -6,11 +6,12 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 
-use harness::indices::Weights;
-use harness::master::{Algorithm, Options};
-use harness::scenario::Scenario;
-use harness::ssp::{Endpoint, Value};
-use harness::{campaign, learning, pid2018, score, ssp, sweep, system, tune};
+use harness::cosim::master::{Algorithm, Options};
+use harness::cosim::scenario::Scenario;
+use harness::cosim::ssp::{Endpoint, Value};
+use harness::cosim::{ssp, system};
+use harness::pid2018::indices::Weights;
+use harness::pid2018::{self, campaign, learning, score, sweep, tune};
 
 #[derive(Parser)]
 #[command(

@@ -8,7 +8,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use harness::ssp::{
+use harness::cosim::ssp::{
     self, Component, Connection, Connector, Endpoint, Kind, Parameter, System, Type, Value,
 };
 

@@ -4,9 +4,9 @@
 mod common;
 
 use common::{fmus, with_loop};
-use harness::learning::{Arm, run_arm, run_arms};
+use harness::cosim::scenario::Scenario;
 use harness::pid2018::Loop;
-use harness::scenario::Scenario;
+use harness::pid2018::learning::{Arm, run_arm, run_arms};
 
 fn short_scenario(lp: &Loop) -> Scenario {
     let (y1, y2) = lp.steady_outputs().unwrap();
@@ -97,8 +97,8 @@ fn scoring_recorded_runs_reproduces_the_learning_loops_indices() {
 }
 
 fn check_scores(lp: &Loop) {
-    use harness::indices::Weights;
-    use harness::score::{self, Role};
+    use harness::pid2018::indices::Weights;
+    use harness::pid2018::score::{self, Role};
     // the standard scenario: every ITAE window has errors in it
     let offsets = Scenario::read(&harness::pid2018::standard_scenario_path()).unwrap();
     let (y1, y2) = lp.steady_outputs().unwrap();
@@ -193,13 +193,13 @@ fn learn_writes_its_figures_with_every_iteration() {
     lpf.lffc = 2;
     lpf.gamma = 0.1;
     lpf.iterations = 3;
-    harness::learning::cli_learn(
+    harness::pid2018::learning::cli_learn(
         &fmus(),
         &offsets,
         &lpf,
         1,
         Some(dir.path()),
-        harness::indices::Weights::default(),
+        harness::pid2018::indices::Weights::default(),
     )
     .unwrap();
     let read = |n: &str| std::fs::read_to_string(dir.path().join(n)).unwrap();

@@ -6,11 +6,11 @@ use std::path::PathBuf;
 mod common;
 
 use common::{fmus, with_loop};
-use harness::indices::Weights;
-use harness::learning::{Arm, run_arm};
+use harness::cosim::scenario::Scenario;
+use harness::pid2018::indices::Weights;
+use harness::pid2018::learning::{Arm, run_arm};
+use harness::pid2018::sweep::{self, Grid, Setup, Sweep};
 use harness::pid2018::{self, Loop};
-use harness::scenario::Scenario;
-use harness::sweep::{self, Grid, Setup, Sweep};
 
 fn offsets() -> Scenario {
     Scenario::read(&pid2018::standard_scenario_path()).unwrap()

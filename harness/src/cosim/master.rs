@@ -32,8 +32,8 @@ use std::time::{Duration, Instant};
 
 use fmi2::model_description::{BaseType, Causality, ModelDescription, Variability};
 
-use crate::scenario::Scenario;
-use crate::ssp::{Endpoint, Value};
+use crate::cosim::scenario::Scenario;
+use crate::cosim::ssp::{Endpoint, Value};
 
 /// Outcome of a DoStep that did not fail.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -212,7 +212,7 @@ impl Table {
     }
 
     pub fn write_csv(&self, path: &std::path::Path) -> Result<(), MasterError> {
-        crate::util::write_atomic(path, self.to_csv().as_bytes()).map_err(|source| {
+        crate::cosim::util::write_atomic(path, self.to_csv().as_bytes()).map_err(|source| {
             MasterError::Io {
                 path: path.display().to_string(),
                 source,
@@ -611,10 +611,10 @@ impl Master {
         let e = Endpoint::parse(name);
         let (ui, v) = self.lookup_settable(&e)?;
         let ty = match base_type_of(v) {
-            BaseType::Real => crate::ssp::Type::Real,
-            BaseType::Integer => crate::ssp::Type::Integer,
-            BaseType::Boolean => crate::ssp::Type::Boolean,
-            BaseType::String => crate::ssp::Type::String,
+            BaseType::Real => crate::cosim::ssp::Type::Real,
+            BaseType::Integer => crate::cosim::ssp::Type::Integer,
+            BaseType::Boolean => crate::cosim::ssp::Type::Boolean,
+            BaseType::String => crate::cosim::ssp::Type::String,
         };
         let value = Value::parse_as(ty, text)
             .map_err(|m| MasterError::Config(format!("--set {name}: {m}")))?;

@@ -4,9 +4,9 @@ use std::sync::{Arc, Mutex};
 
 use fmi2::model_description::ModelDescription;
 
-use crate::master::*;
-use crate::scenario::Scenario;
-use crate::ssp::Value;
+use crate::cosim::master::*;
+use crate::cosim::scenario::Scenario;
+use crate::cosim::ssp::Value;
 
 const LAG_XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="Lag" guid="{lag}">
@@ -580,7 +580,7 @@ fn scenario_drives_inputs_like_fmpy_and_unknown_columns_fail() {
     let sc = Scenario::parse("time,u\n0,0\n1,0\n1,1\n3,1\n").unwrap();
     let routes = [InputRoute {
         column: "u".into(),
-        to: crate::ssp::Endpoint::parse("u"),
+        to: crate::cosim::ssp::Endpoint::parse("u"),
         factor: 1.0,
         offset: 0.0,
     }];
@@ -647,7 +647,7 @@ fn a_non_finite_output_stops_the_run() {
         &[],
         &[InputRoute {
             column: "u".into(),
-            to: crate::ssp::Endpoint::parse("u"),
+            to: crate::cosim::ssp::Endpoint::parse("u"),
             factor: 1.0,
             offset: 0.0,
         }],
@@ -805,7 +805,7 @@ fn scenarios_drive_inputs_and_tunable_parameters_only() {
 </fmiModelDescription>"#;
     let route = |c: &str| InputRoute {
         column: c.into(),
-        to: crate::ssp::Endpoint::parse(c),
+        to: crate::cosim::ssp::Endpoint::parse(c),
         factor: 1.0,
         offset: 0.0,
     };
@@ -856,7 +856,7 @@ fn inputs_are_set_in_initialization_mode_and_parameters_before() {
     let u = recorded(XML, &tr);
     let route = InputRoute {
         column: "u".into(),
-        to: crate::ssp::Endpoint::parse("u"),
+        to: crate::cosim::ssp::Endpoint::parse("u"),
         factor: 1.0,
         offset: 0.0,
     };
@@ -1078,7 +1078,7 @@ fn packaged(name: &str) -> std::path::PathBuf {
 /// when a learning trial ends early; before, the master dropped it.
 #[test]
 fn the_controllers_early_stop_warning_reaches_the_run_result() {
-    let mut loaded = crate::system::load_fmu(&packaged("PidLffcController"), None).unwrap();
+    let mut loaded = crate::cosim::system::load_fmu(&packaged("PidLffcController"), None).unwrap();
     loaded.master.set_text("lffc", "2").unwrap();
     loaded.master.set_text("trial_length", "200").unwrap();
     let r = loaded
@@ -1134,7 +1134,7 @@ fn a_call_returning_fmi2_warning_is_a_slave_warning() {
     let mut inst = fmu.instantiate("lag", false).unwrap();
     inst.set_debug_logging(true, &["noSuchCategory", "logStatusWarning"])
         .unwrap();
-    let mut s = crate::system::FmuSlave::new(inst);
+    let mut s = crate::cosim::system::FmuSlave::new(inst);
     let w = s.take_warnings();
     assert_eq!(w.len(), 1, "{w:?}");
     assert_eq!(w[0].call, "fmi2SetDebugLogging");

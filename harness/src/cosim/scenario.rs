@@ -242,7 +242,7 @@ impl Scenario {
             }
             out.push('\n');
         }
-        crate::util::write_atomic(path, out.as_bytes())
+        crate::cosim::util::write_atomic(path, out.as_bytes())
     }
 }
 

@@ -757,7 +757,7 @@ pub fn write(path: &Path, system: &System, fmus: &[PathBuf]) -> Result<(), SspEr
         }
         zip.finish().map_err(|e| err(e.to_string()))?;
     }
-    crate::util::readable(tmp.as_file()).map_err(|e| err(e.to_string()))?;
+    crate::cosim::util::readable(tmp.as_file()).map_err(|e| err(e.to_string()))?;
     tmp.persist(path).map_err(|e| err(e.error.to_string()))?;
     Ok(())
 }

@@ -6,9 +6,11 @@ use std::sync::Arc;
 use fmi2::import::{Fmu, FmuState, Instance};
 use fmi2::model_description::{Causality, ModelDescription, Variability};
 
-use crate::master::{InputRoute, Link, Master, MasterError, Slave, SlaveWarning, StepStatus, Unit};
-use crate::scenario::Scenario;
-use crate::ssp::{Endpoint, Ssp};
+use crate::cosim::master::{
+    InputRoute, Link, Master, MasterError, Slave, SlaveWarning, StepStatus, Unit,
+};
+use crate::cosim::scenario::Scenario;
+use crate::cosim::ssp::{Endpoint, Ssp};
 
 /// A [`Slave`] over an imported FMU instance, with one saved-state slot for rollback.
 pub struct FmuSlave {

@@ -5,13 +5,13 @@ use std::time::Instant;
 
 use serde_json::json;
 
-use crate::indices::{self, Absolute, Weights};
-use crate::learning::{Arm, TrialResult, run_arm, run_arms_partial};
-use crate::master::Options;
+use crate::cosim::master::Options;
+use crate::cosim::scenario::Scenario;
+use crate::pid2018::indices::{self, Absolute, Weights};
+use crate::pid2018::learning::{Arm, TrialResult, run_arm, run_arms_partial};
+use crate::pid2018::report::plots::{self, Panel, Series};
+use crate::pid2018::tune::{self, TuneResult};
 use crate::pid2018::{self, Loop};
-use crate::plots::{self, Panel, Series};
-use crate::scenario::Scenario;
-use crate::tune::{self, TuneResult};
 
 /// The paper's J values (spec §6): (controller, reference, J).
 pub const PAPER: [(&str, &str, f64); 4] = [
@@ -342,7 +342,7 @@ pub fn write(dir: &Path, c: &Campaign) -> anyhow::Result<()> {
         }
     }
     let summary = c.summary()?;
-    crate::util::write_atomic(
+    crate::cosim::util::write_atomic(
         &dir.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
@@ -383,7 +383,7 @@ pub fn write(dir: &Path, c: &Campaign) -> anyhow::Result<()> {
         )
         .map_err(|e| anyhow::anyhow!("j_iterations.svg: {e}"))?;
     }
-    crate::util::write_atomic(&dir.join("report.md"), report(c)?.as_bytes())?;
+    crate::cosim::util::write_atomic(&dir.join("report.md"), report(c)?.as_bytes())?;
     Ok(())
 }
 
@@ -523,7 +523,7 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
             .iter()
             .map(|t| t.j(&rf, &c.weights))
             .collect::<Result<Vec<_>, _>>()?;
-        let falls = crate::learning::falls_every_iteration(&js);
+        let falls = crate::pid2018::learning::falls_every_iteration(&js);
         writeln!(
             s,
             "- {l}: J vs {reference} from {:.4} (iteration 1) to {:.4} (iteration {}); falls at every iteration: {}",
@@ -629,7 +629,7 @@ pub fn cli_benchmark(
         .iter()
         .map(|a| a.iterations)
         .sum();
-    let pb = crate::util::progress_bar(total as u64);
+    let pb = crate::cosim::util::progress_bar(total as u64);
     let tick = |label: &str, i: usize| {
         pb.set_message(format!("{label} {i}"));
         pb.inc(1);
@@ -926,8 +926,8 @@ mod tests {
     }
 
     use super::*;
-    use crate::indices::Trial;
-    use crate::master::Table;
+    use crate::cosim::master::Table;
+    use crate::pid2018::indices::Trial;
 
     /// A synthetic trial: first-order responses to the standard reference steps with time
     /// constant `tau`, inputs proportional to the outputs.

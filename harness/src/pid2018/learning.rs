@@ -12,10 +12,10 @@ use std::path::Path;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::indices::{self, Absolute, Relative, Trial, Weights};
-use crate::master::{MasterError, Options, Table};
+use crate::cosim::master::{MasterError, Options, Table};
+use crate::cosim::scenario::Scenario;
+use crate::pid2018::indices::{self, Absolute, Relative, Trial, Weights};
 use crate::pid2018::{self, Loop, TS};
-use crate::scenario::Scenario;
 
 /// One controller and LFFC setting.
 #[derive(Debug, Clone, Serialize)]
@@ -322,7 +322,7 @@ pub fn cli_learn(
     let sc = pid2018::absolute_scenario(offsets, y0)?;
     // extra settings (e.g. C1 gains) apply to the reference controller as well
     let ref_arm = reference_arm(reference, &arm.extra);
-    let pb = crate::util::progress_bar(arm.iterations as u64 + 1);
+    let pb = crate::cosim::util::progress_bar(arm.iterations as u64 + 1);
     let tick = |_: &str, _: usize| pb.inc(1);
     let mut res = run_arms(&lp, &sc, &[ref_arm, arm.clone()], true, &tick)?;
     pb.finish_and_clear();
@@ -369,16 +369,22 @@ pub fn cli_learn(
             _ => "",
         };
         let name = format!("{base}{lffc}");
-        crate::campaign::write_trial_plots(dir, &reference_trial, &ref_name, &trials, &name)?;
+        crate::pid2018::campaign::write_trial_plots(
+            dir,
+            &reference_trial,
+            &ref_name,
+            &trials,
+            &name,
+        )?;
         let x: Vec<f64> = recs.iter().map(|r| r.iteration as f64).collect();
         let y: Vec<f64> = recs.iter().map(|r| r.j).collect();
-        crate::plots::panels(
+        crate::pid2018::report::plots::panels(
             &dir.join("j_iterations.svg"),
-            &[crate::plots::Panel {
+            &[crate::pid2018::report::plots::Panel {
                 title: format!("J against {ref_name} by iteration: {}", arm.label),
                 x_label: "iteration".into(),
                 y_label: "J".into(),
-                series: vec![crate::plots::Series::new("J", &x, &y)],
+                series: vec![crate::pid2018::report::plots::Series::new("J", &x, &y)],
             }],
         )
         .map_err(|e| anyhow::anyhow!("j_iterations.svg: {e}"))?;
@@ -389,7 +395,7 @@ pub fn cli_learn(
             "steady_outputs": [y0.0, y0.1],
             "iterations": recs,
         });
-        crate::util::write_atomic(
+        crate::cosim::util::write_atomic(
             &dir.join("learn.json"),
             serde_json::to_string_pretty(&json)?.as_bytes(),
         )?;

@@ -1,16 +1,24 @@
 //! The PID2018 closed loop: names, wiring and the system description, in one place that the
 //! campaign and `harness ssp-pack --pid2018` both use.
 
+pub mod campaign;
+pub mod indices;
+pub mod learning;
+pub mod report;
+pub mod score;
+pub mod sweep;
+pub mod tune;
+
 use std::path::{Path, PathBuf};
 
 use fmi2::model_description::{BaseType, Causality, ModelDescription};
 
-use crate::master::{InputRoute, Link, Master, MasterError};
-use crate::scenario::Scenario;
-use crate::ssp::{
+use crate::cosim::master::{InputRoute, Link, Master, MasterError};
+use crate::cosim::scenario::Scenario;
+use crate::cosim::ssp::{
     self, Component, Connection, Connector, Endpoint, Kind, Parameter, System, Value,
 };
-use crate::system;
+use crate::cosim::system;
 
 pub const PLANT: &str = "plant";
 pub const CONTROLLER: &str = "controller";
@@ -312,7 +320,7 @@ impl Loop {
     /// Steady outputs at the nominal point: the plant's outputs after initialization.
     pub fn steady_outputs(&self) -> Result<(f64, f64), MasterError> {
         let mut m = self.master("-steady", None)?;
-        let r = m.run(&crate::master::Options {
+        let r = m.run(&crate::cosim::master::Options {
             start: 0.0,
             stop: 0.0,
             step: TS,

@@ -11,8 +11,10 @@
 
 use std::path::Path;
 
-use crate::indices::{self, ABSOLUTE_NAMES, Absolute, IndexError, Relative, Trial, Weights};
-use crate::scenario::Scenario;
+use crate::cosim::scenario::Scenario;
+use crate::pid2018::indices::{
+    self, ABSOLUTE_NAMES, Absolute, IndexError, Relative, Trial, Weights,
+};
 
 /// A signal the indices need.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -537,8 +539,8 @@ pub fn cli_score(
             }
             let lp = crate::pid2018::Loop::open(fmus)?;
             let sc = crate::pid2018::absolute_scenario(offsets, lp.steady_outputs()?)?;
-            let arm = crate::learning::reference_arm(c, &[]);
-            let trial = crate::learning::run_arm(&lp, &sc, &arm, |_| {})?
+            let arm = crate::pid2018::learning::reference_arm(c, &[]);
+            let trial = crate::pid2018::learning::run_arm(&lp, &sc, &arm, |_| {})?
                 .pop()
                 .expect("one trial")
                 .signals;
@@ -565,7 +567,7 @@ pub fn cli_score(
         v["columns"] = serde_json::json!(used);
         v["weights"] = serde_json::json!(w.0);
         v["ts"] = serde_json::json!(ts);
-        crate::util::write_atomic(out, serde_json::to_string_pretty(&v)?.as_bytes())?;
+        crate::cosim::util::write_atomic(out, serde_json::to_string_pretty(&v)?.as_bytes())?;
         eprintln!("wrote {}", out.display());
     }
     let t = &run.trial.time;

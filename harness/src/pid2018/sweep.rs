@@ -17,12 +17,12 @@ use fmi2::model_description::{
 };
 use serde_json::json;
 
-use crate::indices::{self, Absolute, Relative, Weights};
-use crate::learning::{self, Arm};
+use crate::cosim::scenario::Scenario;
+use crate::cosim::ssp::{Type, Value};
+use crate::pid2018::indices::{self, Absolute, Relative, Weights};
+use crate::pid2018::learning::{self, Arm};
+use crate::pid2018::report::plots::{self, Panel, Series};
 use crate::pid2018::{self, Loop};
-use crate::plots::{self, Panel, Series};
-use crate::scenario::Scenario;
-use crate::ssp::{Type, Value};
 
 /// Controller parameters that the sweep sets itself, and what sets them.
 const RESERVED: [(&str, &str); 6] = [
@@ -664,9 +664,9 @@ impl Sweep {
         std::fs::create_dir_all(dir)?;
         let csv = self.csv()?;
         let json = serde_json::to_string_pretty(&self.summary(scenario))?;
-        crate::util::write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
+        crate::cosim::util::write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
         self.plot(&dir.join("j_iterations.svg"))?;
-        crate::util::write_atomic(&dir.join("sweep.json"), json.as_bytes())?;
+        crate::cosim::util::write_atomic(&dir.join("sweep.json"), json.as_bytes())?;
         Ok(())
     }
 }
@@ -716,7 +716,7 @@ pub fn cli_sweep(
     let mut base = base_arm(req.base, req.lffc, req.iterations, req.set, md, &grid)?;
     if req.base == 3 {
         // the same PI* as the campaign's C5; --set values and grid axes still win
-        let tuned: Vec<_> = crate::campaign::pistar_settings()?
+        let tuned: Vec<_> = crate::pid2018::campaign::pistar_settings()?
             .into_iter()
             .filter(|(n, _)| !grid.axes.iter().any(|a| &a.name == n))
             .collect();
@@ -732,7 +732,7 @@ pub fn cli_sweep(
         _ => None,
     };
     let n = grid.count();
-    let pb = crate::util::progress_bar((n * req.iterations + 1) as u64);
+    let pb = crate::cosim::util::progress_bar((n * req.iterations + 1) as u64);
     let tick = |label: &str, i: usize| {
         pb.set_message(format!("{label} it {i}"));
         pb.inc(1);

@@ -15,10 +15,10 @@ use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use serde::Serialize;
 
-use crate::indices::{self, Absolute, Weights};
-use crate::learning::{Arm, run_arm};
+use crate::cosim::scenario::Scenario;
+use crate::pid2018::indices::{self, Absolute, Weights};
+use crate::pid2018::learning::{Arm, run_arm};
 use crate::pid2018::{self, Loop};
-use crate::scenario::Scenario;
 
 /// The four tuned parameters of the controller FMU, in the optimizer's order.
 pub const GAINS: [&str; 4] = [
@@ -223,7 +223,7 @@ pub fn cli_tune(
     if let Some(d) = out.parent() {
         std::fs::create_dir_all(d)?;
     }
-    crate::util::write_atomic(out, serde_json::to_string_pretty(&r)?.as_bytes())?;
+    crate::cosim::util::write_atomic(out, serde_json::to_string_pretty(&r)?.as_bytes())?;
     println!("{:<16} {:>14} {:>14}", "parameter", "start", "PI*");
     for (n, s) in GAINS.iter().zip(start) {
         println!("{n:<16} {s:>14.6} {:>14.6}", r.gains[*n]);

@@ -104,7 +104,7 @@ pub fn panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
         }
         root.present().map_err(|e| e.to_string())?;
     }
-    crate::util::write_atomic(path, svg.as_bytes()).map_err(|e| e.to_string())
+    crate::cosim::util::write_atomic(path, svg.as_bytes()).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
