@@ -1,17 +1,14 @@
-//! `harness`: inspect and simulate FMUs and SSPs, and run the PID2018 campaign.
+//! `harness`: inspect and simulate FMUs and SSPs, and run the PID2018 campaign. This file only
+//! parses arguments; the work is in the library (`cosim::commands`, `pid2018::commands`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 
-use harness::cosim::master::{Algorithm, Options};
-use harness::cosim::scenario::Scenario;
-use harness::cosim::ssp::{Endpoint, Value};
-use harness::cosim::{ssp, system};
-use harness::pid2018::indices::Weights;
-use harness::pid2018::{self, campaign, learning, score, sweep, tune};
+use harness::cosim::{self, Algorithm};
+use harness::pid2018::{self, commands};
 
 #[derive(Parser)]
 #[command(
@@ -247,304 +244,34 @@ struct FmuArgs {
 }
 
 impl FmuArgs {
-    /// The FMU files, and the unpacked SSP that holds them when `--system` is given.
-    fn fmus(&self) -> Result<(pid2018::Fmus, Option<ssp::Ssp>)> {
-        let Some(sys) = &self.system else {
-            return Ok((
-                pid2018::Fmus {
-                    plant: self.plant.clone(),
-                    controller: self.controller.clone(),
-                },
-                None,
-            ));
-        };
-        let s = ssp::Ssp::open(sys)?;
-        let path = |name: &str| -> Result<PathBuf> {
-            let c = s
-                .system
-                .component(name)
-                .ok_or_else(|| anyhow!("{}: no component `{name}`", sys.display()))?;
-            Ok(s.fmu_path(c))
-        };
-        let f = pid2018::Fmus {
-            plant: path(pid2018::PLANT)?,
-            controller: path(pid2018::CONTROLLER)?,
-        };
-        Ok((f, Some(s)))
-    }
-    fn weights(&self) -> Result<Weights> {
-        let Some(text) = &self.weights else {
-            return Ok(Weights::default());
-        };
-        let v: Vec<f64> = text
-            .split(',')
-            .map(|x| {
-                x.trim()
-                    .parse::<f64>()
-                    .map_err(|_| anyhow!("--weights: `{x}` is not a number"))
-            })
-            .collect::<Result<_>>()?;
-        let w: [f64; 8] = v
-            .try_into()
-            .map_err(|v: Vec<f64>| anyhow!("--weights: 8 values needed, got {}", v.len()))?;
-        Ok(Weights::new(w)?)
-    }
-    fn scenario(&self) -> Result<Scenario> {
-        let p = self
-            .scenario
-            .clone()
-            .unwrap_or_else(pid2018::standard_scenario_path);
-        Ok(Scenario::read(&p)?)
-    }
-}
-
-fn split_eq(s: &str) -> Result<(&str, &str)> {
-    s.split_once('=')
-        .ok_or_else(|| anyhow!("`{s}`: expected NAME=VALUE"))
-}
-
-/// The `--set NAME=VALUE` pairs of a command.
-fn name_values(set: &[String]) -> Result<Vec<(String, String)>> {
-    set.iter()
-        .map(|s| split_eq(s).map(|(n, v)| (n.to_string(), v.to_string())))
-        .collect()
-}
-
-fn info(path: &Path) -> Result<()> {
-    let fmu = system::open_fmu(path)?;
-    let md = fmu.model_description();
-    println!("file            {}", path.display());
-    println!("model name      {}", md.model_name);
-    println!("FMI version     {}", md.fmi_version);
-    println!("GUID            {}", md.guid);
-    if let Some(d) = &md.description {
-        println!("description     {d}");
-    }
-    if let Some(t) = &md.generation_tool {
-        println!("generation tool {t}");
-    }
-    if let Some(cs) = &md.co_simulation {
-        println!("co-simulation   modelIdentifier {}", cs.model_identifier);
-        let f = |b: Option<bool>| if b.unwrap_or(false) { "yes" } else { "no" };
-        println!(
-            "capabilities    variable step {}, get/set state {}, serialize state {}, needs execution tool {}, one instance per process {}",
-            f(cs.can_handle_variable_communication_step_size),
-            f(cs.can_get_and_set_fmu_state),
-            f(cs.can_serialize_fmu_state),
-            f(cs.needs_execution_tool),
-            f(cs.can_be_instantiated_only_once_per_process),
-        );
-    }
-    if md.model_exchange.is_some() {
-        println!("model exchange  yes");
-    }
-    if let Some(de) = &md.default_experiment {
-        let o = |v: Option<f64>| v.map_or("-".to_string(), |x| x.to_string());
-        println!(
-            "default exp.    start {} stop {} step {} tolerance {}",
-            o(de.start_time),
-            o(de.stop_time),
-            o(de.step_size),
-            o(de.tolerance)
-        );
-    }
-    println!();
-    println!(
-        "{:<24} {:<20} {:<11} {:<10} {:<8} {:<8} start",
-        "name", "causality", "variability", "type", "unit", "vr"
-    );
-    use fmi2::model_description::VariableType as T;
-    for v in md.variables() {
-        let (ty, start) = match &v.kind {
-            T::Real(a) => ("Real", a.start.map(|x| x.to_string())),
-            T::Integer(a) => ("Integer", a.start.map(|x| x.to_string())),
-            T::Boolean(a) => ("Boolean", a.start.map(|x| x.to_string())),
-            T::String(a) => ("String", a.start.as_ref().map(|s| format!("{s:?}"))),
-            T::Enumeration(a) => ("Enum", a.start.map(|x| x.to_string())),
-        };
-        println!(
-            "{:<24} {:<20} {:<11} {:<10} {:<8} {:<8} {}",
-            v.name,
-            format!("{:?}", v.causality()).to_lowercase(),
-            format!("{:?}", v.variability()).to_lowercase(),
-            ty,
-            v.kind.unit().unwrap_or("-"),
-            v.value_reference,
-            start.unwrap_or_else(|| "-".into())
-        );
-    }
-    Ok(())
-}
-
-#[allow(clippy::too_many_arguments)]
-fn simulate(
-    file: &Path,
-    input: Option<&Path>,
-    set: &[String],
-    start: Option<f64>,
-    stop: Option<f64>,
-    step: Option<f64>,
-    alg: Alg,
-    min_step: f64,
-    rollback: bool,
-    output: &Path,
-) -> Result<()> {
-    let scenario = input.map(Scenario::read).transpose()?;
-    let mut loaded = system::load(file, scenario)?;
-    for s in set {
-        let (n, v) = split_eq(s)?;
-        loaded.master.set_text(n, v)?;
-    }
-    let start = start.or(loaded.start).unwrap_or(0.0);
-    let stop = stop.or(loaded.stop).unwrap_or(start + 1.0);
-    let step = step
-        .or(loaded.step)
-        .unwrap_or(((stop - start) / 500.0).max(1e-9));
-    let opts = Options {
-        start,
-        stop,
-        step,
-        algorithm: match alg {
-            Alg::GaussSeidel => Algorithm::GaussSeidel,
-            Alg::Jacobi => Algorithm::Jacobi,
-        },
-        min_step,
-        rollback,
-        ..Default::default()
-    };
-    let r = loaded.master.run(&opts)?;
-    r.table.write_csv(output)?;
-    if let Some((unit, t)) = r.terminated_early {
-        let why = r.end_messages.join(" | ");
-        eprintln!("note: `{unit}` ended the simulation at t = {t} s: {why}");
-    }
-    eprintln!(
-        "wrote {} ({} points, {} variables)",
-        output.display(),
-        r.table.time.len(),
-        r.table.names.len()
-    );
-    Ok(())
-}
-
-#[allow(clippy::too_many_arguments)]
-fn ssp_pack(
-    output: &Path,
-    pid: bool,
-    plant: &Path,
-    controller: &Path,
-    name: &str,
-    fmus: &[String],
-    connect: &[String],
-    params: &[String],
-    stop: Option<f64>,
-) -> Result<()> {
-    let parse_params = |mds: &[(String, fmi2::model_description::ModelDescription)]| {
-        params
-            .iter()
-            .map(|p| {
-                let (n, v) = split_eq(p)?;
-                let e = Endpoint::parse(n);
-                let comp = e
-                    .element
-                    .clone()
-                    .ok_or_else(|| anyhow!("--param {n}: use comp.var"))?;
-                let md = &mds
-                    .iter()
-                    .find(|(c, _)| *c == comp)
-                    .ok_or_else(|| anyhow!("--param {n}: no component `{comp}`"))?
-                    .1;
-                let var = md.variable(&e.connector).ok_or_else(|| {
-                    anyhow!("--param {n}: `{comp}` has no variable `{}`", e.connector)
-                })?;
-                use fmi2::model_description::BaseType as B;
-                let ty = match var.base_type() {
-                    B::Real => ssp::Type::Real,
-                    B::Integer => ssp::Type::Integer,
-                    B::Boolean => ssp::Type::Boolean,
-                    B::String => ssp::Type::String,
-                };
-                let value = Value::parse_as(ty, v).map_err(|m| anyhow!("--param {n}: {m}"))?;
-                Ok(ssp::Parameter { target: e, value })
-            })
-            .collect::<Result<Vec<_>>>()
-    };
-    if pid {
-        let p = system::open_fmu(plant)?;
-        let c = system::open_fmu(controller)?;
-        let mds = vec![
-            (pid2018::PLANT.to_string(), p.model_description().clone()),
-            (
-                pid2018::CONTROLLER.to_string(),
-                c.model_description().clone(),
-            ),
-        ];
-        let mut parameters = pid2018::default_parameters();
-        for extra in parse_params(&mds)? {
-            parameters.retain(|q| q.target != extra.target);
-            parameters.push(extra);
+    fn inputs(&self) -> commands::Inputs {
+        commands::Inputs {
+            plant: self.plant.clone(),
+            controller: self.controller.clone(),
+            system: self.system.clone(),
+            scenario: self.scenario.clone(),
+            weights: self.weights.clone(),
         }
-        let sys = pid2018::system_description(&mds[0].1, &mds[1].1, parameters)
-            .map_err(|e| anyhow!("{e}"))?;
-        ssp::write(
-            output,
-            &sys,
-            &[plant.to_path_buf(), controller.to_path_buf()],
-        )?;
-    } else {
-        if fmus.is_empty() {
-            bail!("give --pid2018 or at least one --fmu NAME=PATH");
-        }
-        let mut opened = Vec::new();
-        let mut paths = Vec::new();
-        for f in fmus {
-            let (n, p) = split_eq(f)?;
-            let fmu = system::open_fmu(Path::new(p))?;
-            opened.push((n.to_string(), fmu.model_description().clone()));
-            paths.push(PathBuf::from(p));
-        }
-        let mut links = Vec::new();
-        let mut inputs = Vec::new();
-        let mut outputs = Vec::new();
-        for c in connect {
-            let (a, b) = split_eq(c)?;
-            match (a.contains('.'), b.contains('.')) {
-                (true, true) => links.push((a.to_string(), b.to_string())),
-                (false, true) => inputs.push((a.to_string(), b.to_string())),
-                (true, false) => outputs.push((a.to_string(), b.to_string())),
-                (false, false) => bail!("--connect {c}: one side must be `component.variable`"),
-            }
-        }
-        let comps: Vec<(String, &fmi2::model_description::ModelDescription, String)> = opened
-            .iter()
-            .zip(&paths)
-            .map(|((n, md), p)| {
-                let file = p
-                    .file_name()
-                    .map(|f| f.to_string_lossy().to_string())
-                    .unwrap_or_default();
-                (n.clone(), md, format!("resources/{file}"))
-            })
-            .collect();
-        let sys = pid2018::describe(
-            name,
-            &comps,
-            &links,
-            &inputs,
-            &outputs,
-            parse_params(&opened)?,
-            stop,
-        )
-        .map_err(|e| anyhow!("{e}"))?;
-        ssp::write(output, &sys, &paths)?;
     }
-    eprintln!("wrote {}", output.display());
-    Ok(())
+}
+
+impl ArmArgs {
+    fn choice(&self) -> commands::ArmChoice {
+        commands::ArmChoice {
+            base: self.base,
+            lffc: self.lffc,
+            iterations: self.iterations,
+            reference: self.reference,
+        }
+    }
 }
 
 fn run(cli: Cli) -> Result<()> {
     match cli.cmd {
-        Cmd::Info { fmu } => info(&fmu),
+        Cmd::Info { fmu } => {
+            print!("{}", cosim::commands::info(&fmu)?);
+            Ok(())
+        }
         Cmd::Simulate {
             file,
             input,
@@ -556,172 +283,94 @@ fn run(cli: Cli) -> Result<()> {
             min_step,
             no_rollback,
             output,
-        } => simulate(
-            &file,
-            input.as_deref(),
-            &set,
+        } => cosim::commands::simulate(&cosim::commands::Simulate {
+            file,
+            input,
+            set,
             start,
             stop,
             step,
-            algorithm,
+            algorithm: match algorithm {
+                Alg::GaussSeidel => Algorithm::GaussSeidel,
+                Alg::Jacobi => Algorithm::Jacobi,
+            },
             min_step,
-            !no_rollback,
-            &output,
-        ),
+            rollback: !no_rollback,
+            output,
+        }),
         Cmd::SspPack {
             output,
-            pid2018,
+            pid2018: true,
             plant,
             controller,
+            params,
+            ..
+        } => commands::ssp_pack(&output, &plant, &controller, &params),
+        Cmd::SspPack {
+            output,
             name,
             fmus,
             connect,
             params,
             stop,
-        } => ssp_pack(
-            &output,
-            pid2018,
-            &plant,
-            &controller,
-            &name,
-            &fmus,
-            &connect,
-            &params,
-            stop,
-        ),
+            ..
+        } => cosim::commands::ssp_pack(&output, &name, &fmus, &connect, &params, stop),
         Cmd::AbsoluteScenario {
             plant,
             controller,
             scenario,
             output,
-        } => {
-            let lp = pid2018::Loop::open(&pid2018::Fmus { plant, controller })?;
-            let y0 = lp.steady_outputs()?;
-            let p = scenario.unwrap_or_else(pid2018::standard_scenario_path);
-            let abs = pid2018::absolute_scenario(&Scenario::read(&p)?, y0)?;
-            abs.write(&output)
-                .with_context(|| format!("cannot write {}", output.display()))?;
-            eprintln!(
-                "wrote {} (Tsec_evap_out(0) = {} degC, TSH(0) = {} K)",
-                output.display(),
-                y0.0,
-                y0.1
-            );
-            Ok(())
-        }
+        } => commands::absolute_scenario(
+            &pid2018::Fmus { plant, controller },
+            scenario.as_deref(),
+            &output,
+        ),
         Cmd::Learn {
             fmus,
-            arm:
-                ArmArgs {
-                    base: controller,
-                    lffc,
-                    iterations,
-                    reference,
-                },
+            arm,
             gamma,
             tau,
             bsn_m,
             set,
             out,
-        } => {
-            let mut extra = name_values(&set)?;
-            if controller == 3 {
-                // the same PI* as the campaign's C5; --set values still win
-                extra.splice(0..0, campaign::pistar_settings()?);
-            }
-            let arm = learning::Arm {
-                label: format!("controller {controller} lffc {lffc}"),
-                controller,
-                lffc,
+        } => commands::learn(
+            &fmus.inputs(),
+            &commands::Learn {
+                arm: arm.choice(),
                 gamma,
                 tau,
                 bsn_m,
-                iterations,
-                extra,
-            };
-            let (f, _keep) = fmus.fmus()?;
-            learning::cli_learn(
-                &f,
-                &fmus.scenario()?,
-                &arm,
-                reference,
-                out.as_deref(),
-                fmus.weights()?,
-            )
-        }
+                set,
+                out,
+            },
+        ),
         Cmd::Sweep {
             fmus,
-            arm:
-                ArmArgs {
-                    base,
-                    lffc,
-                    iterations,
-                    reference,
-                },
+            arm,
             grid,
             set,
             out,
             serial,
-        } => {
-            let set = name_values(&set)?;
-            let weights = fmus.weights()?;
-            let offsets = fmus.scenario()?;
-            let scenario = fmus
-                .scenario
-                .clone()
-                .unwrap_or_else(pid2018::standard_scenario_path);
-            let (f, _keep) = fmus.fmus()?;
-            sweep::cli_sweep(
-                &f,
-                &offsets,
-                &scenario.display().to_string(),
-                sweep::Request {
-                    base,
-                    lffc,
-                    iterations,
-                    reference,
-                    grid: &grid,
-                    set: &set,
-                    weights,
-                    parallel: !serial,
-                    out: out.as_deref(),
-                },
-            )
-        }
+        } => commands::sweep(
+            &fmus.inputs(),
+            arm.choice(),
+            &grid,
+            &set,
+            out.as_deref(),
+            !serial,
+        ),
         Cmd::Tune {
             fmus,
             max_iters,
             out,
             set,
-        } => {
-            let (f, _keep) = fmus.fmus()?;
-            let common = name_values(&set)?;
-            tune::cli_tune(
-                &f,
-                &fmus.scenario()?,
-                max_iters,
-                &out,
-                &common,
-                fmus.weights()?,
-            )
-        }
+        } => commands::tune(&fmus.inputs(), max_iters, &out, &set),
         Cmd::Benchmark {
             fmus,
             out,
             serial,
             set,
-        } => {
-            let (f, _keep) = fmus.fmus()?;
-            let common = name_values(&set)?;
-            campaign::cli_benchmark(
-                &f,
-                &fmus.scenario()?,
-                &out,
-                !serial,
-                &common,
-                fmus.weights()?,
-            )
-        }
+        } => commands::benchmark(&fmus.inputs(), &out, !serial, &set),
         Cmd::Score {
             run,
             reference,
@@ -731,43 +380,24 @@ fn run(cli: Cli) -> Result<()> {
             ts,
             json,
             fmus,
-        } => {
-            let (f, _keep) = fmus.fmus()?;
-            let source = match &reference_run {
-                Some(path) => score::ReferenceRun::Recorded {
-                    path,
-                    columns: &reference_columns,
-                },
-                None => score::ReferenceRun::Live {
-                    fmus: &f,
-                    controller: reference,
-                    // an SSP is unpacked to a temporary directory: name the file the user gave
-                    source: match &fmus.system {
-                        Some(sys) => sys.display().to_string(),
-                        None => f.plant.display().to_string(),
-                    },
-                },
-            };
-            score::cli_score(
-                &run,
-                source,
-                &fmus.scenario()?,
-                &columns,
+        } => commands::score(
+            &fmus.inputs(),
+            &commands::Score {
+                run,
+                reference,
+                reference_run,
+                columns,
+                reference_columns,
                 ts,
-                fmus.weights()?,
-                json.as_deref(),
-            )
-        }
+                json,
+            },
+        ),
         Cmd::Bench {
             fmus,
-            campaign: with_campaign,
+            campaign,
             repeat,
             set,
-        } => {
-            let (f, _keep) = fmus.fmus()?;
-            let common = name_values(&set)?;
-            campaign::cli_bench(&f, &fmus.scenario()?, with_campaign, repeat, &common)
-        }
+        } => commands::bench(&fmus.inputs(), campaign, repeat, &set),
     }
 }
 

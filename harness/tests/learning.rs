@@ -193,7 +193,7 @@ fn learn_writes_its_figures_with_every_iteration() {
     lpf.lffc = 2;
     lpf.gamma = 0.1;
     lpf.iterations = 3;
-    harness::pid2018::learning::cli_learn(
+    harness::pid2018::commands::run_learn(
         &fmus(),
         &offsets,
         &lpf,

@@ -1,4 +1,4 @@
-//! Small helpers shared by the writers and the long-running commands.
+//! File writing shared by the writers.
 
 use std::io::Write;
 use std::path::Path;
@@ -28,14 +28,4 @@ pub fn readable(f: &std::fs::File) -> std::io::Result<()> {
     #[cfg(not(unix))]
     let _ = f;
     Ok(())
-}
-
-/// The progress bar of the commands that run trials (on stderr, hidden when it is no terminal).
-pub fn progress_bar(trials: u64) -> indicatif::ProgressBar {
-    let pb = indicatif::ProgressBar::new(trials);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} trials {elapsed} {msg}")
-            .expect("template"),
-    );
-    pb
 }

@@ -7,8 +7,6 @@
 //! directory, so arms are independent and run in parallel (rayon) with results identical to a
 //! serial run: nothing is shared between arms but the read-only unpacked FMUs.
 
-use std::path::Path;
-
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -298,121 +296,12 @@ pub fn falls_every_iteration(js: &[f64]) -> bool {
     js.windows(2).all(|w| w[1] <= w[0] + 1e-9)
 }
 
-#[derive(Serialize)]
-struct IterRecord {
-    iteration: usize,
-    #[serde(rename = "J")]
-    j: f64,
-    indices: serde_json::Map<String, serde_json::Value>,
-    fb_norm: [f64; 2],
-    ff_norm: [f64; 2],
-}
-
-/// `harness learn`: print one line per iteration with J and the eight relative indices.
-pub fn cli_learn(
-    fmus: &pid2018::Fmus,
-    offsets: &Scenario,
-    arm: &Arm,
-    reference: i32,
-    out: Option<&Path>,
-    w: Weights,
-) -> anyhow::Result<()> {
-    let lp = Loop::open(fmus)?;
-    let y0 = lp.steady_outputs()?;
-    let sc = pid2018::absolute_scenario(offsets, y0)?;
-    // extra settings (e.g. C1 gains) apply to the reference controller as well
-    let ref_arm = reference_arm(reference, &arm.extra);
-    let pb = crate::cosim::util::progress_bar(arm.iterations as u64 + 1);
-    let tick = |_: &str, _: usize| pb.inc(1);
-    let mut res = run_arms(&lp, &sc, &[ref_arm, arm.clone()], true, &tick)?;
-    pb.finish_and_clear();
-    let trials = res.pop().expect("two arms");
-    let reference_trial = res.pop().expect("two arms").remove(0);
-    let reference_abs = reference_trial.absolute;
-    let mut recs = Vec::new();
-    let mut lines = Vec::new();
-    for t in &trials {
-        let rel = t.relative(&reference_abs)?;
-        let j = indices::combined(&rel, &w);
-        lines.push(format!(
-            "{:>4} {:>8.4} {}",
-            t.iteration,
-            j,
-            rel.0
-                .iter()
-                .map(|v| format!("{v:>15.4}"))
-                .collect::<String>()
-        ));
-        recs.push(IterRecord {
-            iteration: t.iteration,
-            j,
-            indices: rel.to_map(),
-            fb_norm: t.fb_norm,
-            ff_norm: t.ff_norm,
-        });
-        if let Some(dir) = out {
-            std::fs::create_dir_all(dir)?;
-            t.table
-                .write_csv(&dir.join(format!("iteration_{:02}.csv", t.iteration)))?;
-        }
-    }
-    if let Some(dir) = out {
-        let ref_name = format!("C{reference}");
-        let base = match arm.controller {
-            1 => "C1",
-            2 => "C2",
-            _ => "PI*",
-        };
-        let lffc = match arm.lffc {
-            1 => " + BSN",
-            2 => " + LPF",
-            _ => "",
-        };
-        let name = format!("{base}{lffc}");
-        crate::pid2018::campaign::write_trial_plots(
-            dir,
-            &reference_trial,
-            &ref_name,
-            &trials,
-            &name,
-        )?;
-        let x: Vec<f64> = recs.iter().map(|r| r.iteration as f64).collect();
-        let y: Vec<f64> = recs.iter().map(|r| r.j).collect();
-        crate::pid2018::report::plots::panels(
-            &dir.join("j_iterations.svg"),
-            &[crate::pid2018::report::plots::Panel {
-                title: format!("J against {ref_name} by iteration: {}", arm.label),
-                x_label: "iteration".into(),
-                y_label: "J".into(),
-                series: vec![crate::pid2018::report::plots::Series::new("J", &x, &y)],
-            }],
-        )
-        .map_err(|e| anyhow::anyhow!("j_iterations.svg: {e}"))?;
-        let json = serde_json::json!({
-            "arm": arm,
-            "reference": format!("C{reference}"),
-            "weights": w.0,
-            "steady_outputs": [y0.0, y0.1],
-            "iterations": recs,
-        });
-        crate::cosim::util::write_atomic(
-            &dir.join("learn.json"),
-            serde_json::to_string_pretty(&json)?.as_bytes(),
-        )?;
-        eprintln!("wrote {}", dir.display());
-    }
-    // the files first: a closed stdout ends the process at its first print
-    println!(
-        "{:>4} {:>8} {}",
-        "iter",
-        "J",
-        indices::RELATIVE_NAMES
-            .iter()
-            .map(|n| format!("{n:>15}"))
-            .collect::<String>()
+/// The progress bar of the commands that run trials (on stderr, hidden when it is no terminal).
+pub fn progress_bar(trials: u64) -> indicatif::ProgressBar {
+    let pb = indicatif::ProgressBar::new(trials);
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} trials {elapsed} {msg}")
+            .expect("template"),
     );
-    for l in lines {
-        println!("{l}");
-    }
-    Ok(())
+    pb
 }

@@ -716,7 +716,7 @@ pub fn cli_sweep(
     let mut base = base_arm(req.base, req.lffc, req.iterations, req.set, md, &grid)?;
     if req.base == 3 {
         // the same PI* as the campaign's C5; --set values and grid axes still win
-        let tuned: Vec<_> = crate::pid2018::campaign::pistar_settings()?
+        let tuned: Vec<_> = crate::pid2018::tune::pistar_settings()?
             .into_iter()
             .filter(|(n, _)| !grid.axes.iter().any(|a| &a.name == n))
             .collect();
@@ -732,7 +732,7 @@ pub fn cli_sweep(
         _ => None,
     };
     let n = grid.count();
-    let pb = crate::cosim::util::progress_bar((n * req.iterations + 1) as u64);
+    let pb = crate::pid2018::learning::progress_bar((n * req.iterations + 1) as u64);
     let tick = |label: &str, i: usize| {
         pb.set_message(format!("{label} it {i}"));
         pb.inc(1);

@@ -205,6 +205,41 @@ pub fn default_gains(lp: &Loop) -> anyhow::Result<[f64; 4]> {
     Ok(g)
 }
 
+/// PI*'s gains for the arms that run it: the tuned ones in `target/tune/pistar.json` when
+/// `harness tune` wrote it, else the controller's defaults; the text says which.
+pub fn load_pistar() -> anyhow::Result<(Option<TuneResult>, String)> {
+    load_pistar_from(Path::new(DEFAULT_RESULT))
+}
+
+/// PI*'s gains as settings for an arm that runs PI* (none: the controller's defaults), after
+/// saying on stderr which gains they are.
+pub fn pistar_settings() -> anyhow::Result<Vec<(String, String)>> {
+    let (pistar, src) = load_pistar()?;
+    eprintln!("PI* gains: {src}");
+    Ok(pistar.map(|t| t.extra()).unwrap_or_default())
+}
+
+/// As [`load_pistar`] from `p`. A file that exists but is not a tune result is an error, not
+/// a silent fall back to the defaults.
+pub fn load_pistar_from(p: &Path) -> anyhow::Result<(Option<TuneResult>, String)> {
+    if !p.exists() {
+        return Ok((
+            None,
+            format!(
+                "the controller's PIstar_* defaults ({} not found; run `harness tune`)",
+                p.display()
+            ),
+        ));
+    }
+    let t = TuneResult::read(p).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: not a `harness tune` result ({e}); delete it or run `harness tune` again",
+            p.display()
+        )
+    })?;
+    Ok((Some(t), format!("tuned, from {}", p.display())))
+}
+
 /// `harness tune`: run, print a table and write the JSON.
 pub fn cli_tune(
     fmus: &pid2018::Fmus,
@@ -234,4 +269,27 @@ pub fn cli_tune(
     );
     eprintln!("wrote {}", out.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pistar_gains_come_from_the_tune_file_and_a_broken_file_is_an_error() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("pistar.json");
+        let (none, why) = load_pistar_from(&p).unwrap();
+        assert!(none.is_none() && why.contains("not found"), "{why}");
+        std::fs::write(&p, "{\"gains\": {\"PIstar_TSH_Kp\": -2.5}, \"J\": 0.4, \"j_start\": 0.5, \"evaluations\": 3, \"iterations\": 1}").unwrap();
+        let (t, why) = load_pistar_from(&p).unwrap();
+        assert_eq!(
+            t.unwrap().extra(),
+            [("PIstar_TSH_Kp".to_string(), "-2.5".to_string())]
+        );
+        assert!(why.starts_with("tuned"), "{why}");
+        std::fs::write(&p, "{\"gains\": ").unwrap();
+        let e = load_pistar_from(&p).unwrap_err().to_string();
+        assert!(e.contains("not a `harness tune` result"), "{e}");
+    }
 }

@@ -1,3 +1,415 @@
-//! The campaign's and `harness learn --out`'s figures and report.
+//! The campaign's files (CSVs, `summary.json`, figures, `report.md`) and the figures of one
+//! learning arm, which `harness learn --out` writes too. [`plots`] draws the SVGs.
+
+use std::path::Path;
+
+use crate::cosim::util::write_atomic;
+use crate::pid2018::campaign::{C5_GAMMA, C5_TAU, Campaign, PAPER};
+use crate::pid2018::indices;
+use crate::pid2018::learning::TrialResult;
+use crate::pid2018::report::plots::{Panel, Series, panels};
 
 pub mod plots;
+
+fn series(t: &TrialResult, name: &str, label: &str) -> Series {
+    Series::new(label, &t.table.time, t.table.column(name).unwrap_or(&[]))
+}
+
+/// The learned controller shown in the tracking and feedback plots: C4, or the first learner
+/// that completed trials.
+fn showcase(c: &Campaign) -> Option<&[TrialResult]> {
+    ["C4", "C3", "C5"]
+        .iter()
+        .map(|l| c.by_label(l))
+        .find(|t| !t.is_empty())
+}
+
+fn label_of<'a>(c: &'a Campaign, trials: &[TrialResult]) -> &'a str {
+    c.results
+        .iter()
+        .position(|r| std::ptr::eq(r.as_slice(), trials))
+        .map_or("?", |i| c.arms[i].label.as_str())
+}
+
+/// The paper's figures of one learning arm: `tracking.svg` (the reference controller against
+/// the last iteration), `feedback.svg` (u_C at iterations 1, 2, 5, 10, 20 and the last) and
+/// `inputs.svg` (Av and N with the learned part).
+pub fn write_trial_plots(
+    dir: &Path,
+    reference: &TrialResult,
+    ref_name: &str,
+    learned: &[TrialResult],
+    name: &str,
+) -> anyhow::Result<()> {
+    let Some(last) = learned.last() else {
+        return Ok(());
+    };
+    let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
+        title: title.into(),
+        x_label: "t (s)".into(),
+        y_label: y.into(),
+        series,
+    };
+    let it = |t: &TrialResult| format!("{name} it {}", t.iteration);
+    panels(
+        &dir.join("tracking.svg"),
+        &[
+            panel(
+                &format!("Tsec_evap_out: {ref_name} and {name} (last iteration)"),
+                "degC",
+                vec![
+                    series(reference, "Tsec_evap_out_ref", "reference"),
+                    series(reference, "plant.Tsec_evap_out", ref_name),
+                    series(last, "plant.Tsec_evap_out", &it(last)),
+                ],
+            ),
+            panel(
+                &format!("TSH: {ref_name} and {name} (last iteration)"),
+                "K",
+                vec![
+                    series(reference, "TSH_ref", "reference"),
+                    series(reference, "plant.TSH", ref_name),
+                    series(last, "plant.TSH", &it(last)),
+                ],
+            ),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("tracking.svg: {e}"))?;
+    let want = [1usize, 2, 5, 10, 20];
+    let picks: Vec<&TrialResult> = learned
+        .iter()
+        .filter(|t| want.contains(&t.iteration) || std::ptr::eq(*t, last))
+        .collect();
+    panels(
+        &dir.join("feedback.svg"),
+        &[
+            panel(
+                &format!("{name}: feedback part of Av (u_C) over iterations"),
+                "%",
+                picks
+                    .iter()
+                    .map(|t| series(t, "controller.Av_fb", &format!("it {}", t.iteration)))
+                    .collect(),
+            ),
+            panel(
+                &format!("{name}: feedback part of N (u_C) over iterations"),
+                "Hz",
+                picks
+                    .iter()
+                    .map(|t| series(t, "controller.N_fb", &format!("it {}", t.iteration)))
+                    .collect(),
+            ),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("feedback.svg: {e}"))?;
+    panels(
+        &dir.join("inputs.svg"),
+        &[
+            panel(
+                "valve opening Av",
+                "%",
+                vec![
+                    series(reference, "controller.Av", ref_name),
+                    series(last, "controller.Av", &it(last)),
+                    series(last, "controller.Av_ff", &format!("{name} learned part")),
+                ],
+            ),
+            panel(
+                "compressor speed N",
+                "Hz",
+                vec![
+                    series(reference, "controller.N", ref_name),
+                    series(last, "controller.N", &it(last)),
+                    series(last, "controller.N_ff", &format!("{name} learned part")),
+                ],
+            ),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("inputs.svg: {e}"))
+}
+
+/// Write CSVs, summary.json, plots and report.md into `dir`.
+pub fn write(dir: &Path, c: &Campaign) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    for (arm, trials) in c.arms.iter().zip(&c.results) {
+        for t in trials {
+            let name = if t.iteration == 0 {
+                format!("{}.csv", arm.label)
+            } else {
+                format!("{}_iter{:02}.csv", arm.label, t.iteration)
+            };
+            t.table.write_csv(&dir.join(name))?;
+        }
+    }
+    let summary = c.summary()?;
+    write_atomic(
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+
+    let c1 = &c.by_label("C1")[0];
+    if let Some(learned) = showcase(c) {
+        write_trial_plots(dir, c1, "C1", learned, label_of(c, learned))?;
+    }
+
+    let mut jseries = Vec::new();
+    for (label, what, reference) in [
+        ("C3", "C3 (BSN)", "C1"),
+        ("C4", "C4 (LPF)", "C1"),
+        ("C5", "C5 (PI*+LPF)", "C1"),
+        ("C5", "C5 (PI*+LPF)", "C2"),
+    ] {
+        let trials = c.by_label(label);
+        if trials.is_empty() {
+            continue;
+        }
+        let r = c.reference(reference);
+        let x: Vec<f64> = trials.iter().map(|t| t.iteration as f64).collect();
+        let y = trials
+            .iter()
+            .map(|t| t.j(&r, &c.weights))
+            .collect::<Result<Vec<_>, _>>()?;
+        jseries.push(Series::new(format!("{what} vs {reference}"), &x, &y));
+    }
+    if !jseries.is_empty() {
+        panels(
+            &dir.join("j_iterations.svg"),
+            &[Panel {
+                title: "J against iteration".into(),
+                x_label: "iteration".into(),
+                y_label: "J".into(),
+                series: jseries,
+            }],
+        )
+        .map_err(|e| anyhow::anyhow!("j_iterations.svg: {e}"))?;
+    }
+    write_atomic(&dir.join("report.md"), report(c)?.as_bytes())?;
+    Ok(())
+}
+
+fn fmt_j(r: anyhow::Result<f64>) -> String {
+    match r {
+        Ok(j) => format!("{j:.4}"),
+        Err(_) => "n/a".into(),
+    }
+}
+
+fn report(c: &Campaign) -> anyhow::Result<String> {
+    use std::fmt::Write;
+    let mut s = String::new();
+    writeln!(
+        s,
+        "# PID2018 campaign: learning feedforward control on the rebuilt benchmark\n"
+    )?;
+    writeln!(
+        s,
+        "Reconstructed plant and scenario (see `shared/spec/benchmark.md`): the numbers cannot \
+         equal the paper's; the shape should hold. Steady outputs at the nominal point: \
+         Tsec_evap_out(0) = {:.4} degC, TSH(0) = {:.4} K. Weights of J ({}): {:?}. PI* gains: \
+         {}. Campaign wall time {:.1} s.\n",
+        c.steady.0,
+        c.steady.1,
+        indices::RELATIVE_NAMES.join(", "),
+        c.weights.0,
+        c.pistar_source,
+        c.wall_seconds
+    )?;
+    let common: Vec<String> = c.arms[0]
+        .extra
+        .iter()
+        .map(|(k, v)| format!("`{k} = {v}`"))
+        .collect();
+    if !common.is_empty() {
+        writeln!(
+            s,
+            "Controller settings given for every arm: {}.\n",
+            common.join(", ")
+        )?;
+    }
+    let failed: Vec<String> = c
+        .arms
+        .iter()
+        .zip(&c.failures)
+        .filter_map(|(a, f)| {
+            f.as_ref().map(|f| {
+                let done = c.by_label(&a.label).len();
+                format!(
+                    "- {} stopped after {done} of {} iterations: {f}",
+                    a.label, a.iterations
+                )
+            })
+        })
+        .collect();
+    if !failed.is_empty() {
+        writeln!(
+            s,
+            "**Arms that did not complete** (their completed trials are used):\n"
+        )?;
+        for f in failed {
+            writeln!(s, "{f}")?;
+        }
+        writeln!(s)?;
+    }
+    writeln!(s, "## Replication\n")?;
+    writeln!(
+        s,
+        "| controller | against | paper's J | our J | our iteration |"
+    )?;
+    writeln!(s, "|---|---|---|---|---|")?;
+    let desc = |l: &str| match l {
+        "C3" => "C3 = C1 + BSN LFFC (m 9, gamma 0.1), iteration 10".to_string(),
+        "C4" => "C4 = C1 + LPF LFFC (gamma 0.1, tau 0), iteration 20".to_string(),
+        _ => format!(
+            "C5 = PI* + LPF LFFC (gamma {C5_GAMMA}, tau {C5_TAU} s, our search), last iteration"
+        ),
+    };
+    for (ctl, r, pj) in PAPER {
+        let it = c
+            .by_label(ctl)
+            .last()
+            .map_or("-".into(), |t| t.iteration.to_string());
+        writeln!(
+            s,
+            "| {} | {r} | {pj:.4} | {} | {it} |",
+            desc(ctl),
+            fmt_j(c.j(ctl, r, None))
+        )?;
+    }
+    writeln!(
+        s,
+        "| C2 (multivariable PID) | C1 | - | {} | - |",
+        fmt_j(c.j("C2", "C1", None))
+    )?;
+    writeln!(
+        s,
+        "| PI* alone (C5 iteration 1, nothing learned yet) | C1 | - | {} | 1 |\n",
+        fmt_j(c.j("C5", "C1", Some(1)))
+    )?;
+
+    writeln!(s, "## Relative indices of the last iteration\n")?;
+    write!(s, "| controller | against | J |")?;
+    for n in indices::RELATIVE_NAMES {
+        write!(s, " {n} |")?;
+    }
+    writeln!(s)?;
+    writeln!(s, "|---|---|---|{}", "---|".repeat(8))?;
+    for (arm, trials) in c.arms.iter().zip(&c.results) {
+        let Some(t) = trials.last() else { continue };
+        for reference in ["C1", "C2"] {
+            let rel = t.relative(&c.reference(reference))?;
+            write!(
+                s,
+                "| {} (it {}) | {reference} | {:.4} |",
+                arm.label,
+                t.iteration,
+                indices::combined(&rel, &c.weights)
+            )?;
+            for v in rel.0 {
+                write!(s, " {v:.4} |")?;
+            }
+            writeln!(s)?;
+        }
+    }
+    writeln!(s, "\n## The shape of the paper's results\n")?;
+    // C5 is the paper's comparison with C2 (its table 3 and convergence figure), and with C1.
+    for (l, reference) in [("C3", "C1"), ("C4", "C1"), ("C5", "C2"), ("C5", "C1")] {
+        let t = c.by_label(l);
+        if t.is_empty() {
+            writeln!(s, "- {l}: no completed trial")?;
+            continue;
+        }
+        let rf = c.reference(reference);
+        let js = t
+            .iter()
+            .map(|t| t.j(&rf, &c.weights))
+            .collect::<Result<Vec<_>, _>>()?;
+        let falls = crate::pid2018::learning::falls_every_iteration(&js);
+        writeln!(
+            s,
+            "- {l}: J vs {reference} from {:.4} (iteration 1) to {:.4} (iteration {}); falls at every iteration: {}",
+            js[0],
+            js[js.len() - 1],
+            t[t.len() - 1].iteration,
+            if falls { "yes" } else { "no" }
+        )?;
+    }
+    if let (Ok(j3), Ok(j4)) = (c.j("C3", "C1", None), c.j("C4", "C1", None)) {
+        writeln!(
+            s,
+            "- LPF ends below BSN: {} (C4 {j4:.4}, C3 {j3:.4})",
+            if j4 < j3 { "yes" } else { "no" }
+        )?;
+    }
+    if let Some(learned) = showcase(c) {
+        let name = label_of(c, learned);
+        let (f, l) = (&learned[0], &learned[learned.len() - 1]);
+        writeln!(
+            s,
+            "- the learned feedforward takes over from the feedback ({name}, iteration {} to {}): \
+             ||Av_fb|| {:.3} -> {:.3}, ||N_fb|| {:.3} -> {:.3}; ||Av_ff|| {:.3} -> {:.3}, \
+             ||N_ff|| {:.3} -> {:.3}",
+            f.iteration,
+            l.iteration,
+            f.fb_norm[0],
+            l.fb_norm[0],
+            f.fb_norm[1],
+            l.fb_norm[1],
+            f.ff_norm[0],
+            l.ff_norm[0],
+            f.ff_norm[1],
+            l.ff_norm[1]
+        )?;
+        let rel = l.relative(&c.reference("C1"))?;
+        writeln!(
+            s,
+            "- RIAVU of {name} (last): RIAVU1 {:.4}, RIAVU2 {:.4}\n",
+            rel.0[6], rel.0[7]
+        )?;
+        writeln!(s, "## Plots\n")?;
+        writeln!(s, "![tracking](tracking.svg)\n")?;
+        writeln!(s, "![J against iteration](j_iterations.svg)\n")?;
+        writeln!(s, "![feedback over iterations](feedback.svg)\n")?;
+        writeln!(s, "![inputs](inputs.svg)\n")?;
+    }
+    writeln!(
+        s,
+        "Per-trial results: `C1.csv`, `C2.csv`, `C3_iterNN.csv`, `C4_iterNN.csv`, `C5_iterNN.csv` \
+         (fmpy's CSV format, with the references); every record in `summary.json`."
+    )?;
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pid2018::campaign::tests::campaign;
+
+    #[test]
+    fn report_and_plots_are_written_with_the_paper_numbers() {
+        let c = campaign();
+        let dir = tempfile::tempdir().unwrap();
+        write(dir.path(), &c).unwrap();
+        let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+        for (_, _, pj) in PAPER {
+            assert!(report.contains(&format!("{pj:.4}")), "{pj}");
+        }
+        assert!(report.contains("C3 stopped after 4 of 10 iterations"));
+        assert!(report.contains("falls at every iteration: yes"));
+        let j4 = c.j("C4", "C1", None).unwrap();
+        assert!(j4 < 1.0);
+        assert!(report.contains(&format!("{j4:.4}")));
+        for f in [
+            "summary.json",
+            "tracking.svg",
+            "j_iterations.svg",
+            "feedback.svg",
+            "inputs.svg",
+            "C1.csv",
+            "C4_iter20.csv",
+            "C3_iter04.csv",
+        ] {
+            assert!(dir.path().join(f).is_file(), "{f}");
+        }
+        assert!(!dir.path().join("C3_iter05.csv").exists());
+    }
+}

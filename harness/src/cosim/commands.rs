@@ -1,0 +1,247 @@
+//! The work of the general subcommands of the `harness` binary (`info`, `simulate`,
+//! `ssp-pack`): the binary only parses its arguments into these calls.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow, bail};
+use fmi2::model_description::ModelDescription;
+
+use crate::cosim::describe::{self, describe};
+use crate::cosim::master::{Algorithm, Options};
+use crate::cosim::scenario::Scenario;
+use crate::cosim::ssp::{self, Endpoint, Value};
+use crate::cosim::system;
+
+/// `NAME=VALUE` split at the first `=`.
+pub fn split_eq(s: &str) -> Result<(&str, &str)> {
+    s.split_once('=')
+        .ok_or_else(|| anyhow!("`{s}`: expected NAME=VALUE"))
+}
+
+/// The `--set NAME=VALUE` pairs of a command.
+pub fn name_values(set: &[String]) -> Result<Vec<(String, String)>> {
+    set.iter()
+        .map(|s| split_eq(s).map(|(n, v)| (n.to_string(), v.to_string())))
+        .collect()
+}
+
+/// `harness info`: identity, capabilities and variables of an FMU, as printed.
+pub fn info(path: &Path) -> Result<String> {
+    let fmu = system::open_fmu(path)?;
+    let md = fmu.model_description();
+    let mut s = String::new();
+    writeln!(s, "file            {}", path.display())?;
+    writeln!(s, "model name      {}", md.model_name)?;
+    writeln!(s, "FMI version     {}", md.fmi_version)?;
+    writeln!(s, "GUID            {}", md.guid)?;
+    if let Some(d) = &md.description {
+        writeln!(s, "description     {d}")?;
+    }
+    if let Some(t) = &md.generation_tool {
+        writeln!(s, "generation tool {t}")?;
+    }
+    if let Some(cs) = &md.co_simulation {
+        writeln!(s, "co-simulation   modelIdentifier {}", cs.model_identifier)?;
+        let f = |b: Option<bool>| if b.unwrap_or(false) { "yes" } else { "no" };
+        writeln!(
+            s,
+            "capabilities    variable step {}, get/set state {}, serialize state {}, needs execution tool {}, one instance per process {}",
+            f(cs.can_handle_variable_communication_step_size),
+            f(cs.can_get_and_set_fmu_state),
+            f(cs.can_serialize_fmu_state),
+            f(cs.needs_execution_tool),
+            f(cs.can_be_instantiated_only_once_per_process),
+        )?;
+    }
+    if md.model_exchange.is_some() {
+        writeln!(s, "model exchange  yes")?;
+    }
+    if let Some(de) = &md.default_experiment {
+        let o = |v: Option<f64>| v.map_or("-".to_string(), |x| x.to_string());
+        writeln!(
+            s,
+            "default exp.    start {} stop {} step {} tolerance {}",
+            o(de.start_time),
+            o(de.stop_time),
+            o(de.step_size),
+            o(de.tolerance)
+        )?;
+    }
+    writeln!(s)?;
+    writeln!(
+        s,
+        "{:<24} {:<20} {:<11} {:<10} {:<8} {:<8} start",
+        "name", "causality", "variability", "type", "unit", "vr"
+    )?;
+    use fmi2::model_description::VariableType as T;
+    for v in md.variables() {
+        let (ty, start) = match &v.kind {
+            T::Real(a) => ("Real", a.start.map(|x| x.to_string())),
+            T::Integer(a) => ("Integer", a.start.map(|x| x.to_string())),
+            T::Boolean(a) => ("Boolean", a.start.map(|x| x.to_string())),
+            T::String(a) => ("String", a.start.as_ref().map(|s| format!("{s:?}"))),
+            T::Enumeration(a) => ("Enum", a.start.map(|x| x.to_string())),
+        };
+        writeln!(
+            s,
+            "{:<24} {:<20} {:<11} {:<10} {:<8} {:<8} {}",
+            v.name,
+            format!("{:?}", v.causality()).to_lowercase(),
+            format!("{:?}", v.variability()).to_lowercase(),
+            ty,
+            v.kind.unit().unwrap_or("-"),
+            v.value_reference,
+            start.unwrap_or_else(|| "-".into())
+        )?;
+    }
+    Ok(s)
+}
+
+/// `harness simulate`: an FMU or an SSP, results as CSV in fmpy's format. Unset times come from
+/// the file's default experiment, then 0 to 1 s in 500 steps.
+#[derive(Debug, Clone)]
+pub struct Simulate {
+    /// An .fmu or an .ssp.
+    pub file: PathBuf,
+    /// Input CSV in fmpy's format (columns named after inputs).
+    pub input: Option<PathBuf>,
+    /// NAME=VALUE (`var` for one FMU, `component.var` in a system).
+    pub set: Vec<String>,
+    pub start: Option<f64>,
+    pub stop: Option<f64>,
+    pub step: Option<f64>,
+    pub algorithm: Algorithm,
+    /// Smallest step a Discard retry may use.
+    pub min_step: f64,
+    /// Save states before each step, so that a Discard can be retried.
+    pub rollback: bool,
+    pub output: PathBuf,
+}
+
+pub fn simulate(req: &Simulate) -> Result<()> {
+    let scenario = req.input.as_deref().map(Scenario::read).transpose()?;
+    let mut loaded = system::load(&req.file, scenario)?;
+    for s in &req.set {
+        let (n, v) = split_eq(s)?;
+        loaded.master.set_text(n, v)?;
+    }
+    let start = req.start.or(loaded.start).unwrap_or(0.0);
+    let stop = req.stop.or(loaded.stop).unwrap_or(start + 1.0);
+    let step = req
+        .step
+        .or(loaded.step)
+        .unwrap_or(((stop - start) / 500.0).max(1e-9));
+    let opts = Options {
+        start,
+        stop,
+        step,
+        algorithm: req.algorithm,
+        min_step: req.min_step,
+        rollback: req.rollback,
+        ..Default::default()
+    };
+    let r = loaded.master.run(&opts)?;
+    let output = &req.output;
+    r.table.write_csv(output)?;
+    if let Some((unit, t)) = r.terminated_early {
+        let why = r.end_messages.join(" | ");
+        eprintln!("note: `{unit}` ended the simulation at t = {t} s: {why}");
+    }
+    eprintln!(
+        "wrote {} ({} points, {} variables)",
+        output.display(),
+        r.table.time.len(),
+        r.table.names.len()
+    );
+    Ok(())
+}
+
+/// `comp.var=VALUE` parameter values, each checked against and typed by its component's
+/// variable; `mds` are the components (name, modelDescription).
+pub fn parse_parameters(
+    mds: &[(String, ModelDescription)],
+    params: &[String],
+) -> Result<Vec<ssp::Parameter>> {
+    params
+        .iter()
+        .map(|p| {
+            let (n, v) = split_eq(p)?;
+            let e = Endpoint::parse(n);
+            let comp = e
+                .element
+                .clone()
+                .ok_or_else(|| anyhow!("--param {n}: use comp.var"))?;
+            let md = &mds
+                .iter()
+                .find(|(c, _)| *c == comp)
+                .ok_or_else(|| anyhow!("--param {n}: no component `{comp}`"))?
+                .1;
+            let var = md.variable(&e.connector).ok_or_else(|| {
+                anyhow!("--param {n}: `{comp}` has no variable `{}`", e.connector)
+            })?;
+            let ty = describe::ssp_type(var.base_type());
+            let value = Value::parse_as(ty, v).map_err(|m| anyhow!("--param {n}: {m}"))?;
+            Ok(ssp::Parameter { target: e, value })
+        })
+        .collect()
+}
+
+/// `harness ssp-pack` (generic): an SSP of the FMUs (`NAME=PATH`), connections
+/// (`comp.out=comp.in`, `sysinput=comp.in`, `comp.out=sysoutput`) and parameter values.
+pub fn ssp_pack(
+    output: &Path,
+    name: &str,
+    fmus: &[String],
+    connect: &[String],
+    params: &[String],
+    stop: Option<f64>,
+) -> Result<()> {
+    if fmus.is_empty() {
+        bail!("give --pid2018 or at least one --fmu NAME=PATH");
+    }
+    let mut opened = Vec::new();
+    let mut paths = Vec::new();
+    for f in fmus {
+        let (n, p) = split_eq(f)?;
+        let fmu = system::open_fmu(Path::new(p))?;
+        opened.push((n.to_string(), fmu.model_description().clone()));
+        paths.push(PathBuf::from(p));
+    }
+    let mut links = Vec::new();
+    let mut inputs = Vec::new();
+    let mut outputs = Vec::new();
+    for c in connect {
+        let (a, b) = split_eq(c)?;
+        match (a.contains('.'), b.contains('.')) {
+            (true, true) => links.push((a.to_string(), b.to_string())),
+            (false, true) => inputs.push((a.to_string(), b.to_string())),
+            (true, false) => outputs.push((a.to_string(), b.to_string())),
+            (false, false) => bail!("--connect {c}: one side must be `component.variable`"),
+        }
+    }
+    let comps: Vec<(String, &ModelDescription, String)> = opened
+        .iter()
+        .zip(&paths)
+        .map(|((n, md), p)| {
+            let file = p
+                .file_name()
+                .map(|f| f.to_string_lossy().to_string())
+                .unwrap_or_default();
+            (n.clone(), md, format!("resources/{file}"))
+        })
+        .collect();
+    let sys = describe(
+        name,
+        &comps,
+        &links,
+        &inputs,
+        &outputs,
+        parse_parameters(&opened, params)?,
+        stop,
+    )
+    .map_err(|e| anyhow!("{e}"))?;
+    ssp::write(output, &sys, &paths)?;
+    eprintln!("wrote {}", output.display());
+    Ok(())
+}

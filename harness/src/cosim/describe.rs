@@ -1,0 +1,169 @@
+//! A system description (SSP) from FMUs and named connections, every name checked against its
+//! FMU's modelDescription.
+
+use fmi2::model_description::{BaseType, Causality, ModelDescription};
+
+use crate::cosim::ssp::{
+    self, Component, Connection, Connector, Endpoint, Kind, Parameter, System,
+};
+
+/// The SSP type of a variable of this base type.
+pub fn ssp_type(t: BaseType) -> ssp::Type {
+    match t {
+        BaseType::Real => ssp::Type::Real,
+        BaseType::Integer => ssp::Type::Integer,
+        BaseType::Boolean => ssp::Type::Boolean,
+        BaseType::String => ssp::Type::String,
+    }
+}
+
+fn connector_for(md: &ModelDescription, comp: &str, name: &str) -> Result<Connector, String> {
+    let v = md
+        .variable(name)
+        .ok_or_else(|| format!("component `{comp}` has no variable `{name}`"))?;
+    let kind = match v.causality() {
+        Causality::Input => Kind::Input,
+        Causality::Output => Kind::Output,
+        Causality::Parameter => Kind::Parameter,
+        Causality::CalculatedParameter => Kind::CalculatedParameter,
+        c => {
+            return Err(format!(
+                "`{comp}.{name}` has causality {c:?}; it cannot be a connector"
+            ));
+        }
+    };
+    Ok(Connector {
+        name: name.to_string(),
+        kind,
+        ty: Some(ssp_type(v.base_type())),
+    })
+}
+
+/// Build a system description from components (name, modelDescription), component-to-component
+/// links, system inputs and outputs, and parameters; every named variable is checked against
+/// its FMU and becomes a typed connector.
+pub fn describe(
+    name: &str,
+    comps: &[(String, &ModelDescription, String)],
+    links: &[(String, String)],
+    inputs: &[(String, String)],
+    outputs: &[(String, String)],
+    parameters: Vec<Parameter>,
+    stop: Option<f64>,
+) -> Result<System, String> {
+    let mut components: Vec<Component> = comps
+        .iter()
+        .map(|(n, _, src)| Component {
+            name: n.clone(),
+            source: src.clone(),
+            connectors: Vec::new(),
+        })
+        .collect();
+    let add = |components: &mut Vec<Component>, ep: &Endpoint| -> Result<(), String> {
+        let comp = ep
+            .element
+            .as_deref()
+            .ok_or_else(|| format!("`{ep}` must be `component.variable`"))?;
+        let i = comps
+            .iter()
+            .position(|(n, _, _)| n == comp)
+            .ok_or_else(|| format!("`{ep}`: no component `{comp}`"))?;
+        if components[i]
+            .connectors
+            .iter()
+            .any(|c| c.name == ep.connector)
+        {
+            return Ok(());
+        }
+        let c = connector_for(comps[i].1, comp, &ep.connector)?;
+        components[i].connectors.push(c);
+        Ok(())
+    };
+    let mut connections = Vec::new();
+    let mut sys_connectors = Vec::new();
+    for (a, b) in links {
+        let (s, e) = (Endpoint::parse(a), Endpoint::parse(b));
+        add(&mut components, &s)?;
+        add(&mut components, &e)?;
+        connections.push(Connection {
+            start: s,
+            end: e,
+            factor: 1.0,
+            offset: 0.0,
+        });
+    }
+    for (sys_in, b) in inputs {
+        let e = Endpoint::parse(b);
+        add(&mut components, &e)?;
+        let ty = components
+            .iter()
+            .flat_map(|c| c.connectors.iter().map(move |k| (c, k)))
+            .find(|(c, k)| Some(&c.name) == e.element.as_ref() && k.name == e.connector)
+            .and_then(|(_, k)| k.ty);
+        if !sys_connectors.iter().any(|c: &Connector| &c.name == sys_in) {
+            sys_connectors.push(Connector {
+                name: sys_in.clone(),
+                kind: Kind::Input,
+                ty,
+            });
+        }
+        connections.push(Connection {
+            start: Endpoint {
+                element: None,
+                connector: sys_in.clone(),
+            },
+            end: e,
+            factor: 1.0,
+            offset: 0.0,
+        });
+    }
+    for (a, sys_out) in outputs {
+        let s = Endpoint::parse(a);
+        add(&mut components, &s)?;
+        sys_connectors.push(Connector {
+            name: sys_out.clone(),
+            kind: Kind::Output,
+            ty: Some(ssp::Type::Real),
+        });
+        connections.push(Connection {
+            start: s,
+            end: Endpoint {
+                element: None,
+                connector: sys_out.clone(),
+            },
+            factor: 1.0,
+            offset: 0.0,
+        });
+    }
+    for p in &parameters {
+        add(&mut components, &p.target)?;
+        let i = comps
+            .iter()
+            .position(|(n, _, _)| Some(n) == p.target.element.as_ref())
+            .expect("added above");
+        let k = components[i]
+            .connectors
+            .iter()
+            .find(|c| c.name == p.target.connector)
+            .expect("added above");
+        if k.ty != Some(p.value.ty()) {
+            return Err(format!(
+                "parameter `{}`: the FMU variable is {:?}, the value is {:?}",
+                p.target,
+                k.ty,
+                p.value.ty()
+            ));
+        }
+    }
+    let sys = System {
+        name: name.to_string(),
+        connectors: sys_connectors,
+        components,
+        connections,
+        parameters,
+        start_time: Some(0.0),
+        stop_time: stop,
+    };
+    sys.check()?;
+    Ok(sys)
+}

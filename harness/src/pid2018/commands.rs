@@ -1,0 +1,474 @@
+//! The work of the benchmark's subcommands of the `harness` binary (`learn`, `sweep`, `tune`,
+//! `benchmark`, `score`, `bench`, `absolute-scenario`, `ssp-pack --pid2018`): the binary only
+//! parses its arguments into these calls.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow};
+use serde::Serialize;
+
+use crate::cosim::commands::{name_values, parse_parameters};
+use crate::cosim::scenario::Scenario;
+use crate::cosim::ssp;
+use crate::cosim::system;
+use crate::cosim::util::write_atomic;
+use crate::pid2018::bench;
+use crate::pid2018::campaign::{self, PAPER, Setup};
+use crate::pid2018::indices::{self, Weights};
+use crate::pid2018::learning::{Arm, progress_bar, reference_arm, run_arms};
+use crate::pid2018::report::plots::{self, Panel, Series};
+use crate::pid2018::report::{self};
+use crate::pid2018::score;
+use crate::pid2018::sweep;
+use crate::pid2018::tune::{self, load_pistar};
+use crate::pid2018::{self, Fmus, Loop};
+
+/// Where the FMUs, the scenario and the weights of J come from: the options every benchmark
+/// command shares.
+#[derive(Debug, Clone)]
+pub struct Inputs {
+    pub plant: PathBuf,
+    pub controller: PathBuf,
+    /// Take the plant and controller FMUs from this SSP (components `plant`, `controller`).
+    pub system: Option<PathBuf>,
+    /// Scenario with reference offsets (default scenarios/standard.csv).
+    pub scenario: Option<PathBuf>,
+    /// Weights of J, eight comma-separated numbers in the paper's order (default all 1).
+    pub weights: Option<String>,
+}
+
+impl Inputs {
+    /// The FMU files, and the unpacked SSP that holds them when `system` is given (keep it while
+    /// the files are used).
+    pub fn fmus(&self) -> Result<(Fmus, Option<ssp::Ssp>)> {
+        let Some(sys) = &self.system else {
+            return Ok((
+                Fmus {
+                    plant: self.plant.clone(),
+                    controller: self.controller.clone(),
+                },
+                None,
+            ));
+        };
+        let s = ssp::Ssp::open(sys)?;
+        let path = |name: &str| -> Result<PathBuf> {
+            let c = s
+                .system
+                .component(name)
+                .ok_or_else(|| anyhow!("{}: no component `{name}`", sys.display()))?;
+            Ok(s.fmu_path(c))
+        };
+        let f = Fmus {
+            plant: path(pid2018::PLANT)?,
+            controller: path(pid2018::CONTROLLER)?,
+        };
+        Ok((f, Some(s)))
+    }
+
+    pub fn weights(&self) -> Result<Weights> {
+        let Some(text) = &self.weights else {
+            return Ok(Weights::default());
+        };
+        let v: Vec<f64> = text
+            .split(',')
+            .map(|x| {
+                x.trim()
+                    .parse::<f64>()
+                    .map_err(|_| anyhow!("--weights: `{x}` is not a number"))
+            })
+            .collect::<Result<_>>()?;
+        let w: [f64; 8] = v
+            .try_into()
+            .map_err(|v: Vec<f64>| anyhow!("--weights: 8 values needed, got {}", v.len()))?;
+        Ok(Weights::new(w)?)
+    }
+
+    pub fn scenario_path(&self) -> PathBuf {
+        self.scenario
+            .clone()
+            .unwrap_or_else(pid2018::standard_scenario_path)
+    }
+
+    pub fn scenario(&self) -> Result<Scenario> {
+        Ok(Scenario::read(&self.scenario_path())?)
+    }
+}
+
+/// The learning arm of `harness learn` and `harness sweep`.
+#[derive(Debug, Clone, Copy)]
+pub struct ArmChoice {
+    /// Base controller: 1 = C1, 2 = C2, 3 = PI*.
+    pub base: i32,
+    /// 0 = none, 1 = BSN, 2 = LPF.
+    pub lffc: i32,
+    pub iterations: usize,
+    /// Reference controller of the relative indices (1 = C1, 2 = C2).
+    pub reference: i32,
+}
+
+/// `harness learn`.
+#[derive(Debug, Clone)]
+pub struct Learn {
+    pub arm: ArmChoice,
+    pub gamma: f64,
+    pub tau: f64,
+    pub bsn_m: i32,
+    /// Extra controller parameters NAME=VALUE.
+    pub set: Vec<String>,
+    pub out: Option<PathBuf>,
+}
+
+/// `harness learn`: PI* gets the campaign's C5 gains, `set` values still win.
+pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
+    let ArmChoice {
+        base: controller,
+        lffc,
+        iterations,
+        reference,
+    } = req.arm;
+    let mut extra = name_values(&req.set)?;
+    if controller == 3 {
+        // the same PI* as the campaign's C5; --set values still win
+        extra.splice(0..0, tune::pistar_settings()?);
+    }
+    let arm = Arm {
+        label: format!("controller {controller} lffc {lffc}"),
+        controller,
+        lffc,
+        gamma: req.gamma,
+        tau: req.tau,
+        bsn_m: req.bsn_m,
+        iterations,
+        extra,
+    };
+    let (f, _keep) = inputs.fmus()?;
+    run_learn(
+        &f,
+        &inputs.scenario()?,
+        &arm,
+        reference,
+        req.out.as_deref(),
+        inputs.weights()?,
+    )
+}
+
+#[derive(Serialize)]
+struct IterRecord {
+    iteration: usize,
+    #[serde(rename = "J")]
+    j: f64,
+    indices: serde_json::Map<String, serde_json::Value>,
+    fb_norm: [f64; 2],
+    ff_norm: [f64; 2],
+}
+
+/// `harness learn` on opened inputs: print one line per iteration with J and the eight
+/// relative indices; with `out`, write the CSVs, `learn.json` and the figures there.
+pub fn run_learn(
+    fmus: &pid2018::Fmus,
+    offsets: &Scenario,
+    arm: &Arm,
+    reference: i32,
+    out: Option<&Path>,
+    w: Weights,
+) -> anyhow::Result<()> {
+    let lp = Loop::open(fmus)?;
+    let y0 = lp.steady_outputs()?;
+    let sc = pid2018::absolute_scenario(offsets, y0)?;
+    // extra settings (e.g. C1 gains) apply to the reference controller as well
+    let ref_arm = reference_arm(reference, &arm.extra);
+    let pb = progress_bar(arm.iterations as u64 + 1);
+    let tick = |_: &str, _: usize| pb.inc(1);
+    let mut res = run_arms(&lp, &sc, &[ref_arm, arm.clone()], true, &tick)?;
+    pb.finish_and_clear();
+    let trials = res.pop().expect("two arms");
+    let reference_trial = res.pop().expect("two arms").remove(0);
+    let reference_abs = reference_trial.absolute;
+    let mut recs = Vec::new();
+    let mut lines = Vec::new();
+    for t in &trials {
+        let rel = t.relative(&reference_abs)?;
+        let j = indices::combined(&rel, &w);
+        lines.push(format!(
+            "{:>4} {:>8.4} {}",
+            t.iteration,
+            j,
+            rel.0
+                .iter()
+                .map(|v| format!("{v:>15.4}"))
+                .collect::<String>()
+        ));
+        recs.push(IterRecord {
+            iteration: t.iteration,
+            j,
+            indices: rel.to_map(),
+            fb_norm: t.fb_norm,
+            ff_norm: t.ff_norm,
+        });
+        if let Some(dir) = out {
+            std::fs::create_dir_all(dir)?;
+            t.table
+                .write_csv(&dir.join(format!("iteration_{:02}.csv", t.iteration)))?;
+        }
+    }
+    if let Some(dir) = out {
+        let ref_name = format!("C{reference}");
+        let base = match arm.controller {
+            1 => "C1",
+            2 => "C2",
+            _ => "PI*",
+        };
+        let lffc = match arm.lffc {
+            1 => " + BSN",
+            2 => " + LPF",
+            _ => "",
+        };
+        let name = format!("{base}{lffc}");
+        report::write_trial_plots(dir, &reference_trial, &ref_name, &trials, &name)?;
+        let x: Vec<f64> = recs.iter().map(|r| r.iteration as f64).collect();
+        let y: Vec<f64> = recs.iter().map(|r| r.j).collect();
+        plots::panels(
+            &dir.join("j_iterations.svg"),
+            &[Panel {
+                title: format!("J against {ref_name} by iteration: {}", arm.label),
+                x_label: "iteration".into(),
+                y_label: "J".into(),
+                series: vec![Series::new("J", &x, &y)],
+            }],
+        )
+        .map_err(|e| anyhow::anyhow!("j_iterations.svg: {e}"))?;
+        let json = serde_json::json!({
+            "arm": arm,
+            "reference": format!("C{reference}"),
+            "weights": w.0,
+            "steady_outputs": [y0.0, y0.1],
+            "iterations": recs,
+        });
+        write_atomic(
+            &dir.join("learn.json"),
+            serde_json::to_string_pretty(&json)?.as_bytes(),
+        )?;
+        eprintln!("wrote {}", dir.display());
+    }
+    // the files first: a closed stdout ends the process at its first print
+    println!(
+        "{:>4} {:>8} {}",
+        "iter",
+        "J",
+        indices::RELATIVE_NAMES
+            .iter()
+            .map(|n| format!("{n:>15}"))
+            .collect::<String>()
+    );
+    for l in lines {
+        println!("{l}");
+    }
+    Ok(())
+}
+
+/// `harness sweep`: every combination of the `grid` axes (`NAME=V1,V2,...`) over the arm.
+pub fn sweep(
+    inputs: &Inputs,
+    arm: ArmChoice,
+    grid: &[String],
+    set: &[String],
+    out: Option<&Path>,
+    parallel: bool,
+) -> Result<()> {
+    let set = name_values(set)?;
+    let weights = inputs.weights()?;
+    let offsets = inputs.scenario()?;
+    let scenario = inputs.scenario_path();
+    let (f, _keep) = inputs.fmus()?;
+    sweep::cli_sweep(
+        &f,
+        &offsets,
+        &scenario.display().to_string(),
+        sweep::Request {
+            base: arm.base,
+            lffc: arm.lffc,
+            iterations: arm.iterations,
+            reference: arm.reference,
+            grid,
+            set: &set,
+            weights,
+            parallel,
+            out,
+        },
+    )
+}
+
+/// `harness tune`: PI*'s gains into `out`.
+pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
+    let (f, _keep) = inputs.fmus()?;
+    let common = name_values(set)?;
+    tune::cli_tune(
+        &f,
+        &inputs.scenario()?,
+        max_iters,
+        out,
+        &common,
+        inputs.weights()?,
+    )
+}
+
+/// `harness benchmark`: the campaign into `out`.
+pub fn benchmark(inputs: &Inputs, out: &Path, parallel: bool, set: &[String]) -> Result<()> {
+    let (f, _keep) = inputs.fmus()?;
+    let common = name_values(set)?;
+    run_benchmark(
+        &f,
+        &inputs.scenario()?,
+        out,
+        parallel,
+        &common,
+        inputs.weights()?,
+    )
+}
+
+/// `harness benchmark` on opened inputs: run the campaign, write its files, print the J table.
+pub fn run_benchmark(
+    fmus: &pid2018::Fmus,
+    offsets: &Scenario,
+    out: &Path,
+    parallel: bool,
+    common: &[(String, String)],
+    weights: Weights,
+) -> anyhow::Result<()> {
+    let lp = Loop::open(fmus)?;
+    let (pistar, src) = load_pistar()?;
+    let total: usize = campaign::arms(pistar.as_ref(), common)
+        .iter()
+        .map(|a| a.iterations)
+        .sum();
+    let pb = crate::pid2018::learning::progress_bar(total as u64);
+    let tick = |label: &str, i: usize| {
+        pb.set_message(format!("{label} {i}"));
+        pb.inc(1);
+    };
+    let setup = Setup {
+        pistar: pistar.as_ref(),
+        pistar_source: src,
+        common,
+        weights,
+    };
+    let c = campaign::run(&lp, offsets, setup, parallel, &tick)?;
+    pb.finish_and_clear();
+    report::write(out, &c)?;
+    println!("{:<44} {:>8} {:>8}", "controller", "against", "J");
+    for (ctl, r, pj) in PAPER {
+        println!(
+            "{:<44} {:>8} {:>8.4}   (paper {pj:.4})",
+            format!("{ctl} last iteration"),
+            r,
+            c.j(ctl, r, None)?
+        );
+    }
+    println!("{:<44} {:>8} {:>8.4}", "C2", "C1", c.j("C2", "C1", None)?);
+    println!(
+        "wrote {} (campaign {:.1} s wall)",
+        out.join("report.md").display(),
+        c.wall_seconds
+    );
+    Ok(())
+}
+
+/// `harness score`.
+#[derive(Debug, Clone)]
+pub struct Score {
+    /// The run: a CSV with `time` first.
+    pub run: PathBuf,
+    /// Reference controller run now on the FMUs (1 = C1, 2 = C2), unless `reference_run`.
+    pub reference: i32,
+    /// A recorded run of the reference controller.
+    pub reference_run: Option<PathBuf>,
+    /// ROLE=COLUMN options for the run and for the reference run.
+    pub columns: Vec<String>,
+    pub reference_columns: Vec<String>,
+    /// Sampling time of the indices, s.
+    pub ts: f64,
+    /// Also write the scores as JSON here.
+    pub json: Option<PathBuf>,
+}
+
+/// `harness score`: the indices of a recorded run against C1 or C2.
+pub fn score(inputs: &Inputs, req: &Score) -> Result<()> {
+    let (f, _keep) = inputs.fmus()?;
+    let source = match &req.reference_run {
+        Some(path) => score::ReferenceRun::Recorded {
+            path,
+            columns: &req.reference_columns,
+        },
+        None => score::ReferenceRun::Live {
+            fmus: &f,
+            controller: req.reference,
+            // an SSP is unpacked to a temporary directory: name the file the user gave
+            source: match &inputs.system {
+                Some(sys) => sys.display().to_string(),
+                None => f.plant.display().to_string(),
+            },
+        },
+    };
+    score::cli_score(
+        &req.run,
+        source,
+        &inputs.scenario()?,
+        &req.columns,
+        req.ts,
+        inputs.weights()?,
+        req.json.as_deref(),
+    )
+}
+
+/// `harness bench`: timings, printed.
+pub fn bench(inputs: &Inputs, with_campaign: bool, repeat: usize, set: &[String]) -> Result<()> {
+    let (f, _keep) = inputs.fmus()?;
+    let common = name_values(set)?;
+    bench::cli_bench(&f, &inputs.scenario()?, with_campaign, repeat, &common)
+}
+
+/// `harness absolute-scenario`: the scenario's reference offsets plus this plant's steady
+/// outputs, written to `output`.
+pub fn absolute_scenario(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
+    let lp = Loop::open(fmus)?;
+    let y0 = lp.steady_outputs()?;
+    let p = scenario.map_or_else(pid2018::standard_scenario_path, Path::to_path_buf);
+    let abs = pid2018::absolute_scenario(&Scenario::read(&p)?, y0)?;
+    abs.write(output)
+        .with_context(|| format!("cannot write {}", output.display()))?;
+    eprintln!(
+        "wrote {} (Tsec_evap_out(0) = {} degC, TSH(0) = {} K)",
+        output.display(),
+        y0.0,
+        y0.1
+    );
+    Ok(())
+}
+
+/// `harness ssp-pack --pid2018`: the benchmark's system with its default parameters, `params`
+/// (`comp.var=VALUE`) added or replacing them.
+pub fn ssp_pack(output: &Path, plant: &Path, controller: &Path, params: &[String]) -> Result<()> {
+    let p = system::open_fmu(plant)?;
+    let c = system::open_fmu(controller)?;
+    let mds = vec![
+        (pid2018::PLANT.to_string(), p.model_description().clone()),
+        (
+            pid2018::CONTROLLER.to_string(),
+            c.model_description().clone(),
+        ),
+    ];
+    let mut parameters = pid2018::default_parameters();
+    for extra in parse_parameters(&mds, params)? {
+        parameters.retain(|q| q.target != extra.target);
+        parameters.push(extra);
+    }
+    let sys = pid2018::system_description(&mds[0].1, &mds[1].1, parameters)
+        .map_err(|e| anyhow!("{e}"))?;
+    ssp::write(
+        output,
+        &sys,
+        &[plant.to_path_buf(), controller.to_path_buf()],
+    )?;
+    eprintln!("wrote {}", output.display());
+    Ok(())
+}
