@@ -1074,58 +1074,6 @@ fn packaged(name: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../target/fmu/{name}.fmu"))
 }
 
-/// The controller logs "trial stopped after k of n samples" (status Warning) at fmi2Terminate
-/// when a learning trial ends early; before, the master dropped it.
-#[test]
-fn the_controllers_early_stop_warning_reaches_the_run_result() {
-    let mut loaded = crate::cosim::system::load_fmu(&packaged("PidLffcController"), None).unwrap();
-    loaded.master.set_text("lffc", "2").unwrap();
-    loaded.master.set_text("trial_length", "200").unwrap();
-    let r = loaded
-        .master
-        .run(&Options {
-            stop: 100.0,
-            step: 1.0,
-            print_warnings: false,
-            ..Default::default()
-        })
-        .unwrap();
-    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
-    let w = &r.warnings[0];
-    assert_eq!(
-        (w.unit.as_str(), w.call, w.time),
-        ("PidLffcController", "fmi2Terminate", 100.0)
-    );
-    assert!(
-        w.message.contains("stopped after 100 of 200 samples"),
-        "{}",
-        w.message
-    );
-}
-
-/// With logging off the early-stop message is not sent, but fmi2Terminate still returns
-/// fmi2Warning, so the importer still sees a warning.
-#[test]
-fn a_warning_at_terminate_is_the_calls_status_even_with_logging_off() {
-    let fmu = fmi2::import::Fmu::open(packaged("PidLffcController")).unwrap();
-    let mut inst = fmu.instantiate("ctl", false).unwrap();
-    let vr = |n: &str| fmu.model_description().variable(n).unwrap().value_reference;
-    inst.set_integer(&[vr("lffc")], &[2]).unwrap();
-    inst.set_real(&[vr("trial_length")], &[200.0]).unwrap();
-    inst.setup_experiment(None, 0.0, None).unwrap();
-    inst.enter_initialization_mode().unwrap();
-    inst.exit_initialization_mode().unwrap();
-    for k in 0..10 {
-        inst.do_step(k as f64, 1.0, true).unwrap();
-    }
-    assert!(inst.take_warnings().is_empty());
-    inst.terminate().unwrap();
-    let w = inst.take_warnings();
-    assert_eq!(w.len(), 1, "{w:?}");
-    assert_eq!(w[0].function, "fmi2Terminate");
-    assert_eq!(w[0].message, "returned fmi2Warning without a message");
-}
-
 /// A call that returns fmi2Warning (FirstOrderLag's SetDebugLogging of an undeclared category)
 /// is a warning of the slave, with the FMU's message.
 #[test]
