@@ -1,7 +1,7 @@
 //! A general FMI 2.0 co-simulation master.
 //!
 //! Units are FMU instances behind the [`Slave`] trait (implemented over `fmi2::import` in
-//! [`crate::fmu`], and by plain Rust models in tests); the master knows each unit's
+//! [`crate::cosim::system`], and by plain Rust models in tests); the master knows each unit's
 //! modelDescription, the connections and the external inputs (a [`Scenario`]).
 //!
 //! - Communication points are `t_k = t0 + k h` (multiplied, never accumulated), recorded at every
@@ -9,10 +9,11 @@
 //!   that would need one otherwise is refused before any FMU call.
 //! - Gauss-Seidel (default): a unit whose connected outputs depend directly on inputs that other
 //!   units drive (per `ModelStructure/Outputs` dependencies) steps before the units it feeds,
-//!   which then see its new outputs; connections out of units without feedthrough carry the value at `t_k`, which is
-//!   exact for the start of the step. For the PID2018 loop this is controller first: y(t_k) into
-//!   the controller, DoStep, u into the plant, DoStep. A cycle of feedthrough is an algebraic
-//!   loop and is refused. Jacobi (option) sets every input from the values at `t_k`.
+//!   which then see its new outputs; connections out of units without feedthrough carry the
+//!   value at `t_k`, which is exact for the start of the step. For a plant and a controller
+//!   with feedthrough this is controller first: y(t_k) into the controller, DoStep, u into the
+//!   plant, DoStep. A cycle of feedthrough is an algebraic loop and is refused. Jacobi (option)
+//!   sets every input from the values at `t_k`.
 //! - Initialization follows `InitialUnknowns` dependencies: outputs and inputs are visited in
 //!   topological order, each input set from its source once that source is known; nodes on a
 //!   cycle get their outputs seeded from the inputs' start values and then one sweep in step
@@ -973,7 +974,7 @@ impl Master {
         // A cycle (absent dependencies mean "all inputs", so declared structures often claim
         // one): seed the cycle's outputs from the inputs' start values, then one Gauss-Seidel
         // sweep in step order. Iterating to a fixed point would diverge whenever the static
-        // loop gain exceeds one, as the PID2018 loop's does (steady-state plant, P action).
+        // loop gain exceeds one, as a plant's steady state under P action often does.
         let mut rest: Vec<Node> = Vec::new();
         for &ui in &self.order {
             for (ni, n) in nodes.iter().enumerate() {
@@ -1274,7 +1275,10 @@ impl Master {
                 eprintln!("{line}");
             }
         }
-        let (terminated_early, end_messages) = outcome?;
+        let Ending {
+            terminated_early,
+            end_messages,
+        } = outcome?;
         Ok(RunResult {
             table,
             terminated_early,
@@ -1287,7 +1291,6 @@ impl Master {
 
     /// Initialize, take `n_full` steps and the `partial` one to `opts.stop`, recording each
     /// point, terminate. `t` follows the communication point reached.
-    #[allow(clippy::type_complexity)]
     fn simulate(
         &mut self,
         opts: &Options,
@@ -1295,7 +1298,7 @@ impl Master {
         partial: bool,
         t: &mut f64,
         table: &mut Table,
-    ) -> Result<(Option<(String, f64)>, Vec<String>), MasterError> {
+    ) -> Result<Ending, MasterError> {
         let record = |table: &mut Table, t: f64, values: &[f64]| {
             table.time.push(t);
             for (c, v) in table.columns.iter_mut().zip(values) {
@@ -1327,8 +1330,18 @@ impl Master {
         for ui in 0..self.units.len() {
             self.call(ui, *t, "fmi2Terminate", |s| s.terminate())?;
         }
-        Ok((terminated_early, end_messages))
+        Ok(Ending {
+            terminated_early,
+            end_messages,
+        })
     }
+}
+
+/// How [`Master::simulate`] ended: as [`RunResult::terminated_early`] and
+/// [`RunResult::end_messages`] say.
+struct Ending {
+    terminated_early: Option<(String, f64)>,
+    end_messages: Vec<String>,
 }
 
 /// Seconds for a message: a few significant decimals, without float noise.
