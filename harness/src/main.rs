@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 
 use harness::cosim::{self, Algorithm};
@@ -306,6 +306,9 @@ fn run(cli: Cli) -> Result<()> {
             params,
             ..
         } => commands::ssp_pack(&output, &plant, &controller, &params),
+        Cmd::SspPack { fmus, .. } if fmus.is_empty() => {
+            bail!("give --pid2018 or at least one --fmu NAME=PATH")
+        }
         Cmd::SspPack {
             output,
             name,

@@ -198,7 +198,7 @@ pub fn ssp_pack(
     stop: Option<f64>,
 ) -> Result<()> {
     if fmus.is_empty() {
-        bail!("give --pid2018 or at least one --fmu NAME=PATH");
+        bail!("a system needs at least one FMU");
     }
     let mut opened = Vec::new();
     let mut paths = Vec::new();

@@ -9,10 +9,8 @@
 //!
 //! The `csv` crate reads the file (quoted headers as fmpy writes them).
 //!
-//! The standard PID2018 scenario (`scenarios/standard.csv`) holds the disturbances in absolute
-//! values and the references as OFFSETS from the steady outputs (`Tsec_evap_out_ref`, `TSH_ref`,
-//! zero at t = 0): the steady outputs depend on the plant, so the campaign adds them at t = 0
-//! ([`Scenario::with_offsets`]); `harness absolute-scenario` writes the absolute file for fmpy.
+//! [`Scenario::with_offsets`] adds constants to columns: a scenario may give references as
+//! offsets from a steady state that is known only once the models are loaded.
 
 use std::path::Path;
 

@@ -186,6 +186,11 @@ impl Loop {
 }
 
 /// The standard scenario with absolute references: offsets plus the steady outputs.
+///
+/// The standard scenario (`scenarios/standard.csv`) holds the disturbances in absolute values
+/// and the references as OFFSETS from the steady outputs (`Tsec_evap_out_ref`, `TSH_ref`, zero
+/// at t = 0): the steady outputs depend on the plant, so they are added here at run time;
+/// `harness absolute-scenario` writes the absolute file for fmpy.
 pub fn absolute_scenario(offsets: &Scenario, y0: (f64, f64)) -> Result<Scenario, MasterError> {
     offsets
         .with_offsets(&[
