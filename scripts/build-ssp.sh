@@ -3,7 +3,7 @@
 # plant and the controller with the benchmark's wiring (plant Tsec_evap_out, TSH -> controller
 # measurements; controller Av, N -> plant), the system inputs Tsec_evap_out_ref, TSH_ref,
 # Tc_sec_in, Te_sec_in, and the default parameter values (C1, no learning, Ts = 1 s) in
-# resources/PID2018.ssv. The wiring is defined once, in harness/src/pid2018.rs.
+# resources/PID2018.ssv. The wiring is defined once, in harness/src/pid2018/mod.rs.
 # Extra arguments are passed on, e.g. --param controller.lffc=2.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -3,7 +3,7 @@ for checks that need a master fmpy does not ship.
 
 fmpy's own masters for a coupled system are both Jacobi (fmpy.ssp and fmpy's container FMU); the
 harness's default is controller-first Gauss-Seidel, and `harness learn` always uses it. This loop
-makes the same FMI calls the harness documents in harness/src/master.rs, written independently:
+makes the same FMI calls the harness documents in harness/src/cosim/master.rs, written independently:
 - SetupExperiment(start, stop), parameters in Instantiated, external inputs at t0 (the value
   before any event at t0, as fmpy applies inputs before initialization);
 - Initialization Mode: the plant's outputs (no feedthrough) to the controller's measurements,
