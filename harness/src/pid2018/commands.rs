@@ -118,7 +118,7 @@ pub struct Learn {
     pub out: Option<PathBuf>,
 }
 
-/// `harness learn`: PI* gets the campaign's C5 gains, `set` values still win.
+/// `harness learn`: one arm of N iterations against its reference controller.
 pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
     let ArmChoice {
         base: controller,
