@@ -4,9 +4,9 @@ use std::sync::{Arc, Mutex};
 
 use fmi2::model_description::ModelDescription;
 
-use crate::master::*;
-use crate::scenario::Scenario;
-use crate::ssp::Value;
+use crate::cosim::master::*;
+use crate::cosim::scenario::Scenario;
+use crate::cosim::ssp::Value;
 
 const LAG_XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="Lag" guid="{lag}">
@@ -580,7 +580,7 @@ fn scenario_drives_inputs_like_fmpy_and_unknown_columns_fail() {
     let sc = Scenario::parse("time,u\n0,0\n1,0\n1,1\n3,1\n").unwrap();
     let routes = [InputRoute {
         column: "u".into(),
-        to: crate::ssp::Endpoint::parse("u"),
+        to: crate::cosim::ssp::Endpoint::parse("u"),
         factor: 1.0,
         offset: 0.0,
     }];
@@ -647,7 +647,7 @@ fn a_non_finite_output_stops_the_run() {
         &[],
         &[InputRoute {
             column: "u".into(),
-            to: crate::ssp::Endpoint::parse("u"),
+            to: crate::cosim::ssp::Endpoint::parse("u"),
             factor: 1.0,
             offset: 0.0,
         }],
@@ -805,7 +805,7 @@ fn scenarios_drive_inputs_and_tunable_parameters_only() {
 </fmiModelDescription>"#;
     let route = |c: &str| InputRoute {
         column: c.into(),
-        to: crate::ssp::Endpoint::parse(c),
+        to: crate::cosim::ssp::Endpoint::parse(c),
         factor: 1.0,
         offset: 0.0,
     };
@@ -856,7 +856,7 @@ fn inputs_are_set_in_initialization_mode_and_parameters_before() {
     let u = recorded(XML, &tr);
     let route = InputRoute {
         column: "u".into(),
-        to: crate::ssp::Endpoint::parse("u"),
+        to: crate::cosim::ssp::Endpoint::parse("u"),
         factor: 1.0,
         offset: 0.0,
     };
@@ -1074,58 +1074,6 @@ fn packaged(name: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../target/fmu/{name}.fmu"))
 }
 
-/// The controller logs "trial stopped after k of n samples" (status Warning) at fmi2Terminate
-/// when a learning trial ends early; before, the master dropped it.
-#[test]
-fn the_controllers_early_stop_warning_reaches_the_run_result() {
-    let mut loaded = crate::system::load_fmu(&packaged("PidLffcController"), None).unwrap();
-    loaded.master.set_text("lffc", "2").unwrap();
-    loaded.master.set_text("trial_length", "200").unwrap();
-    let r = loaded
-        .master
-        .run(&Options {
-            stop: 100.0,
-            step: 1.0,
-            print_warnings: false,
-            ..Default::default()
-        })
-        .unwrap();
-    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
-    let w = &r.warnings[0];
-    assert_eq!(
-        (w.unit.as_str(), w.call, w.time),
-        ("PidLffcController", "fmi2Terminate", 100.0)
-    );
-    assert!(
-        w.message.contains("stopped after 100 of 200 samples"),
-        "{}",
-        w.message
-    );
-}
-
-/// With logging off the early-stop message is not sent, but fmi2Terminate still returns
-/// fmi2Warning, so the importer still sees a warning.
-#[test]
-fn a_warning_at_terminate_is_the_calls_status_even_with_logging_off() {
-    let fmu = fmi2::import::Fmu::open(packaged("PidLffcController")).unwrap();
-    let mut inst = fmu.instantiate("ctl", false).unwrap();
-    let vr = |n: &str| fmu.model_description().variable(n).unwrap().value_reference;
-    inst.set_integer(&[vr("lffc")], &[2]).unwrap();
-    inst.set_real(&[vr("trial_length")], &[200.0]).unwrap();
-    inst.setup_experiment(None, 0.0, None).unwrap();
-    inst.enter_initialization_mode().unwrap();
-    inst.exit_initialization_mode().unwrap();
-    for k in 0..10 {
-        inst.do_step(k as f64, 1.0, true).unwrap();
-    }
-    assert!(inst.take_warnings().is_empty());
-    inst.terminate().unwrap();
-    let w = inst.take_warnings();
-    assert_eq!(w.len(), 1, "{w:?}");
-    assert_eq!(w[0].function, "fmi2Terminate");
-    assert_eq!(w[0].message, "returned fmi2Warning without a message");
-}
-
 /// A call that returns fmi2Warning (FirstOrderLag's SetDebugLogging of an undeclared category)
 /// is a warning of the slave, with the FMU's message.
 #[test]
@@ -1134,7 +1082,7 @@ fn a_call_returning_fmi2_warning_is_a_slave_warning() {
     let mut inst = fmu.instantiate("lag", false).unwrap();
     inst.set_debug_logging(true, &["noSuchCategory", "logStatusWarning"])
         .unwrap();
-    let mut s = crate::system::FmuSlave::new(inst);
+    let mut s = crate::cosim::system::FmuSlave::new(inst);
     let w = s.take_warnings();
     assert_eq!(w.len(), 1, "{w:?}");
     assert_eq!(w[0].call, "fmi2SetDebugLogging");

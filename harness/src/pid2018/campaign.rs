@@ -1,0 +1,352 @@
+//! The PID2018 campaign: C1..C5 on the standard scenario and its summary. [`crate::pid2018::report`]
+//! writes its files; [`crate::pid2018::bench`] times it.
+
+use std::time::Instant;
+
+use serde_json::json;
+
+use crate::cosim::scenario::Scenario;
+use crate::pid2018::indices::{self, Absolute, Weights};
+use crate::pid2018::learning::{Arm, TrialResult, run_arms_partial};
+use crate::pid2018::tune::TuneResult;
+use crate::pid2018::{self, Loop};
+
+/// The paper's J values (spec §6): (controller, reference, J).
+pub const PAPER: [(&str, &str, f64); 4] = [
+    ("C3", "C1", 0.6536),
+    ("C4", "C1", 0.4902),
+    ("C5", "C2", 0.6947),
+    ("C5", "C1", 0.3744),
+];
+
+/// Learning iterations of C5 (the paper does not say; as many as C4).
+pub const C5_ITERATIONS: usize = 20;
+
+/// C5's LPF settings. The paper tuned gamma and tau "by trial and error in the direction that
+/// reduces the overall index" and does not give them; ours is the same search, J against C2 at
+/// iteration 20 over gamma {0.05, 0.1, 0.2} x tau {0, 5, 10, 20, 50, 100} s, then gamma {0.07,
+/// 0.1, 0.15} x tau {7, 10, 14} s (`harness learn --base 3 --lffc 2 --reference 2 -n 20`,
+/// 2026-12-13): gamma 0.1, tau 10 s gives 0.817 and falls at every iteration. One call runs
+/// both grids (their union, 40 combinations; gamma 0.1, tau 10 s ranks first):
+/// `harness sweep --base 3 --lffc 2 --reference 2 -n 20 --grid gamma=0.05,0.07,0.1,0.15,0.2
+/// --grid tau=0,5,7,10,14,20,50,100`. With C4's tau = 0 the learned valve input gathers the
+/// fast PI* TSH loop's motion trial after trial (RIAVU1 2.0 -> 6.2, J 1.045 -> 1.219): the
+/// low-pass is the paper's guard against that.
+pub const C5_GAMMA: f64 = 0.1;
+pub const C5_TAU: f64 = 10.0;
+
+/// C1..C5; C5 uses the tuned PI* gains when given, the controller's defaults otherwise;
+/// `common` controller settings go to every arm first.
+pub fn arms(pistar: Option<&TuneResult>, common: &[(String, String)]) -> Vec<Arm> {
+    let learner = |label: &str, controller, lffc, gamma, tau, iterations| Arm {
+        label: label.into(),
+        controller,
+        lffc,
+        gamma,
+        tau,
+        bsn_m: 9,
+        iterations,
+        extra: Vec::new(),
+    };
+    let mut c5 = learner("C5", 3, 2, C5_GAMMA, C5_TAU, C5_ITERATIONS);
+    if let Some(t) = pistar {
+        c5.extra = t.extra();
+    }
+    let mut all = vec![
+        Arm::fixed("C1", 1),
+        Arm::fixed("C2", 2),
+        learner("C3", 1, 1, 0.1, 0.0, 10),
+        learner("C4", 1, 2, 0.1, 0.0, 20),
+        c5,
+    ];
+    for a in &mut all {
+        let own = std::mem::take(&mut a.extra);
+        a.extra = common.iter().cloned().chain(own).collect();
+    }
+    all
+}
+
+pub struct Campaign {
+    pub steady: (f64, f64),
+    pub arms: Vec<Arm>,
+    pub results: Vec<Vec<TrialResult>>,
+    /// Why an arm stopped before its last iteration (the trials before are kept).
+    pub failures: Vec<Option<String>>,
+    pub wall_seconds: f64,
+    pub pistar_source: String,
+    /// Weights of J.
+    pub weights: Weights,
+}
+
+impl Campaign {
+    pub fn by_label(&self, label: &str) -> &[TrialResult] {
+        let i = self
+            .arms
+            .iter()
+            .position(|a| a.label == label)
+            .expect("known arm");
+        &self.results[i]
+    }
+    pub fn failure(&self, label: &str) -> String {
+        self.arms
+            .iter()
+            .position(|a| a.label == label)
+            .and_then(|i| self.failures[i].clone())
+            .unwrap_or_default()
+    }
+    pub fn reference(&self, label: &str) -> Absolute {
+        self.by_label(label)[0].absolute
+    }
+    pub fn j(&self, label: &str, reference: &str, iteration: Option<usize>) -> anyhow::Result<f64> {
+        let trials = self.by_label(label);
+        let t = match iteration {
+            Some(i) => trials
+                .iter()
+                .find(|t| t.iteration == i)
+                .ok_or_else(|| anyhow::anyhow!("{label} has no iteration {i}"))?,
+            None => trials.last().ok_or_else(|| {
+                anyhow::anyhow!("{label} completed no trial: {}", self.failure(label))
+            })?,
+        };
+        Ok(t.j(&self.reference(reference), &self.weights)?)
+    }
+
+    /// `summary.json`: one flat record per (controller, reference, iteration).
+    pub fn summary(&self) -> anyhow::Result<serde_json::Value> {
+        let mut runs = Vec::new();
+        for (arm, trials) in self.arms.iter().zip(&self.results) {
+            for reference in ["C1", "C2"] {
+                let r = self.reference(reference);
+                for t in trials {
+                    let rel = t.relative(&r)?;
+                    runs.push(json!({
+                        "controller": arm.label,
+                        "reference": reference,
+                        "iteration": t.iteration,
+                        "J": indices::combined(&rel, &self.weights),
+                        "indices": rel.to_map(),
+                        "fb_norm": t.fb_norm,
+                        "ff_norm": t.ff_norm,
+                    }));
+                }
+            }
+        }
+        let abs: serde_json::Map<String, serde_json::Value> = self
+            .arms
+            .iter()
+            .zip(&self.results)
+            .filter_map(|(a, t)| {
+                let last = t.last()?;
+                Some((
+                    a.label.clone(),
+                    json!({
+                        "iteration": last.iteration,
+                        "IAE": last.absolute.iae,
+                        "ITAE": last.absolute.itae,
+                        "IAVU": last.absolute.iavu,
+                    }),
+                ))
+            })
+            .collect();
+        let failures: serde_json::Map<String, serde_json::Value> = self
+            .arms
+            .iter()
+            .zip(&self.failures)
+            .filter_map(|(a, f)| f.as_ref().map(|f| (a.label.clone(), json!(f))))
+            .collect();
+        Ok(json!({
+            "scenario": "scenarios/standard.csv",
+            "steady_outputs": {"Tsec_evap_out": self.steady.0, "TSH": self.steady.1},
+            "weights": self.weights.0,
+            "arms": self.arms,
+            "pistar": self.pistar_source,
+            "absolute_last": abs,
+            "failures": failures,
+            "wall_seconds": self.wall_seconds,
+            "runs": runs,
+        }))
+    }
+}
+
+/// What a campaign is run with besides the FMUs and the scenario.
+pub struct Setup<'a> {
+    /// Tuned PI* gains, if any, and where they came from (for the report).
+    pub pistar: Option<&'a TuneResult>,
+    pub pistar_source: String,
+    /// Controller settings for every arm.
+    pub common: &'a [(String, String)],
+    pub weights: Weights,
+}
+
+/// Run the campaign on the standard scenario (offsets added to this plant's steady outputs).
+pub fn run(
+    lp: &Loop,
+    offsets: &Scenario,
+    setup: Setup,
+    parallel: bool,
+    progress: &(dyn Fn(&str, usize) + Sync),
+) -> anyhow::Result<Campaign> {
+    let t0 = Instant::now();
+    let steady = lp.steady_outputs()?;
+    let sc = pid2018::absolute_scenario(offsets, steady)?;
+    let arms = arms(setup.pistar, setup.common);
+    let outcomes = run_arms_partial(lp, &sc, &arms, parallel, progress)?;
+    let (results, failures): (Vec<_>, Vec<_>) = outcomes.into_iter().unzip();
+    // the reference controllers must complete: every index is relative to them
+    for (arm, f) in arms.iter().zip(&failures) {
+        if let (Some(f), true) = (f, arm.lffc == 0) {
+            anyhow::bail!("reference controller failed: {f}");
+        }
+    }
+    Ok(Campaign {
+        steady,
+        arms,
+        results,
+        failures,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        pistar_source: setup.pistar_source,
+        weights: setup.weights,
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::cosim::master::Table;
+    use crate::pid2018::indices::Trial;
+
+    /// A synthetic trial: first-order responses to the standard reference steps with time
+    /// constant `tau`, inputs proportional to the outputs.
+    pub(crate) fn trial(iteration: usize, tau: f64) -> TrialResult {
+        let n = 1201;
+        let time: Vec<f64> = (0..n).map(|k| k as f64).collect();
+        let step = |t: f64, at: &[(f64, f64)]| {
+            at.iter()
+                .rev()
+                .find(|(s, _)| t >= *s)
+                .map_or(0.0, |(_, v)| *v)
+        };
+        let r1: Vec<f64> = time
+            .iter()
+            .map(|t| -22.6 + step(*t, &[(100.0, -0.3)]))
+            .collect();
+        let r2: Vec<f64> = time
+            .iter()
+            .map(|t| 14.7 + step(*t, &[(300.0, -2.5), (600.0, -5.0), (900.0, -2.5)]))
+            .collect();
+        let lag = |r: &[f64]| {
+            let mut y = vec![r[0]; n];
+            for k in 1..n {
+                y[k] = y[k - 1] + (r[k - 1] - y[k - 1]) / tau;
+            }
+            y
+        };
+        let (y1, y2) = (lag(&r1), lag(&r2));
+        let u1: Vec<f64> = y2.iter().map(|v| 48.79 + 2.0 * (v - 14.7)).collect();
+        let u2: Vec<f64> = y1.iter().map(|v| 36.45 - 9.0 * (v + 22.6)).collect();
+        let signals = Trial {
+            ts: 1.0,
+            time: time.clone(),
+            r: [r1.clone(), r2.clone()],
+            y: [y1.clone(), y2.clone()],
+            u: [u1.clone(), u2.clone()],
+        };
+        let absolute = signals.absolute().unwrap();
+        let names = [
+            "plant.Tsec_evap_out",
+            "plant.TSH",
+            "controller.Av",
+            "controller.N",
+            "controller.Av_fb",
+            "controller.N_fb",
+            "controller.Av_ff",
+            "controller.N_ff",
+            "Tsec_evap_out_ref",
+            "TSH_ref",
+        ];
+        let zeros = vec![0.0; n];
+        let columns = vec![
+            y1,
+            y2,
+            u1.clone(),
+            u2.clone(),
+            u1,
+            u2,
+            zeros.clone(),
+            zeros,
+            r1,
+            r2,
+        ];
+        TrialResult {
+            iteration,
+            table: Table {
+                names: names.iter().map(|s| s.to_string()).collect(),
+                time,
+                columns,
+            },
+            signals,
+            absolute,
+            fb_norm: [1.0 / iteration.max(1) as f64, 1.0],
+            ff_norm: [0.0, 0.0],
+            seconds: 0.0,
+        }
+    }
+
+    pub(crate) fn campaign() -> Campaign {
+        let arms = arms(None, &[]);
+        // learners get faster each iteration; C3 stopped after 4 trials
+        let results = vec![
+            vec![trial(0, 20.0)],
+            vec![trial(0, 10.0)],
+            (1..=4).map(|i| trial(i, 20.0 - i as f64)).collect(),
+            (1..=20).map(|i| trial(i, 20.0 - 0.5 * i as f64)).collect(),
+            (1..=C5_ITERATIONS)
+                .map(|i| trial(i, 8.0 - 0.2 * i as f64))
+                .collect(),
+        ];
+        Campaign {
+            steady: (-22.6, 14.7),
+            arms,
+            results,
+            failures: vec![None, None, Some("C3: trial 5 failed".into()), None, None],
+            wall_seconds: 1.0,
+            pistar_source: "test".into(),
+            weights: Weights::default(),
+        }
+    }
+
+    #[test]
+    fn summary_has_one_flat_record_per_controller_reference_iteration() {
+        let c = campaign();
+        let s = c.summary().unwrap();
+        let runs = s["runs"].as_array().unwrap();
+        // (1 + 1 + 4 + 20 + 20) trials, each against C1 and C2
+        assert_eq!(runs.len(), 2 * 46);
+        for r in runs {
+            let idx = r["indices"].as_object().unwrap();
+            assert_eq!(idx.len(), 8);
+            for n in indices::RELATIVE_NAMES {
+                assert!(idx[n].is_number(), "{n}");
+            }
+            assert!(["C1", "C2"].contains(&r["reference"].as_str().unwrap()));
+            let ctl = r["controller"].as_str().unwrap();
+            let it = r["iteration"].as_u64().unwrap();
+            assert_eq!(it == 0, ctl == "C1" || ctl == "C2", "{ctl} {it}");
+            // J is the plain mean of the eight ratios
+            let mean = idx.values().map(|v| v.as_f64().unwrap()).sum::<f64>() / 8.0;
+            assert!((r["J"].as_f64().unwrap() - mean).abs() < 1e-12);
+        }
+        let self_ref = runs
+            .iter()
+            .find(|r| r["controller"] == "C1" && r["reference"] == "C1")
+            .unwrap();
+        assert_eq!(self_ref["J"].as_f64().unwrap(), 1.0);
+        // a faster controller than the reference scores below 1
+        let c2 = runs
+            .iter()
+            .find(|r| r["controller"] == "C2" && r["reference"] == "C1")
+            .unwrap();
+        assert!(c2["indices"]["RIAE2"].as_f64().unwrap() < 1.0);
+        assert_eq!(s["failures"]["C3"], "C3: trial 5 failed");
+    }
+}
