@@ -99,6 +99,60 @@ pub fn steady_state(p: &Params, u: &Inputs, guess: &StateVector) -> Result<State
     Ok(x)
 }
 
+/// The inputs (Av, N) whose steady state meets the outputs `tsec` (K) and `tsh` (K) at the
+/// disturbances of `u` (its Av and N are the starting guess): Newton on the two inputs with
+/// finite-difference sensitivities, each evaluation a steady state warm-started from the last.
+/// The plant saturates Av and N, so a target that needs inputs beyond the limits ends with an
+/// error (the sensitivity vanishes there). Returns the inputs and the steady state.
+pub fn steady_inputs_for(
+    p: &Params,
+    u: &Inputs,
+    tsec: f64,
+    tsh: f64,
+    guess: &StateVector,
+) -> Result<(Inputs, StateVector), String> {
+    let mut u = *u;
+    let mut x = *guess;
+    let outputs = |u: &Inputs, x: &mut StateVector| -> Result<[f64; 2], String> {
+        *x = steady_state(p, u, x)?;
+        let e = cycle::evaluate(p, u, x, Mode::default()).map_err(|e| e.to_string())?;
+        let o = cycle::outputs(&e);
+        Ok([o.tsec_evap_out - tsec, o.tsh - tsh])
+    };
+    for _ in 0..30 {
+        let r = outputs(&u, &mut x)?;
+        if r[0].abs() < 1e-7 && r[1].abs() < 1e-6 {
+            return Ok((u, x));
+        }
+        let (da, dn) = (0.05, 0.02);
+        let mut xa = x;
+        let mut ua = u;
+        ua.av += da;
+        let ra = outputs(&ua, &mut xa)?;
+        let mut xn = x;
+        let mut un = u;
+        un.n += dn;
+        let rn = outputs(&un, &mut xn)?;
+        let j = nalgebra::Matrix2::new(
+            (ra[0] - r[0]) / da,
+            (rn[0] - r[0]) / dn,
+            (ra[1] - r[1]) / da,
+            (rn[1] - r[1]) / dn,
+        );
+        let d = j
+            .lu()
+            .solve(&nalgebra::Vector2::new(-r[0], -r[1]))
+            .ok_or("singular input sensitivity")?;
+        // Moves of at most 5 % and 2 Hz: the steady-state solves stay warm.
+        u.av += d[0].clamp(-5.0, 5.0);
+        u.n += d[1].clamp(-2.0, 2.0);
+    }
+    Err(format!(
+        "no inputs found for Tsec_evap_out {:.3} K, TSH {tsh:.3} K",
+        tsec
+    ))
+}
+
 impl Plant {
     /// Plant at the nominal parameters and inputs, not yet initialised.
     pub fn new(params: Params, inputs: Inputs) -> Self {
