@@ -146,11 +146,11 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 24 -->
     <ScalarVariable name="C1_Tsec_Kp" valueReference="17" description="C1 loop Tsec_evap_out: proportional gain" causality="parameter" variability="tunable">
-      <Real unit="Hz/K" start="-4.92359348737068"/>
+      <Real unit="Hz/K" start="-10.933420391417087"/>
     </ScalarVariable>
     <!-- 25 -->
     <ScalarVariable name="C1_Tsec_Ti" valueReference="18" description="C1 loop Tsec_evap_out: integral time" causality="parameter" variability="tunable">
-      <Real unit="s" min="0" start="161.9"/>
+      <Real unit="s" min="0" start="20.17"/>
     </ScalarVariable>
     <!-- 26 -->
     <ScalarVariable name="C1_Tsec_Td" valueReference="19" description="C1 loop Tsec_evap_out: derivative time" causality="parameter" variability="tunable">
@@ -162,7 +162,7 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 28 -->
     <ScalarVariable name="C1_Tsec_b" valueReference="21" description="C1 loop Tsec_evap_out: proportional set-point weight" causality="parameter" variability="tunable">
-      <Real start="0.6"/>
+      <Real start="1"/>
     </ScalarVariable>
     <!-- 29 -->
     <ScalarVariable name="C1_Tsec_c" valueReference="22" description="C1 loop Tsec_evap_out: derivative set-point weight" causality="parameter" variability="tunable">
@@ -170,11 +170,11 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 30 -->
     <ScalarVariable name="C1_TSH_Kp" valueReference="23" description="C1 loop TSH: proportional gain" causality="parameter" variability="tunable">
-      <Real unit="%/K" start="-0.5534646889528448"/>
+      <Real unit="%/K" start="-0.26011861408802417"/>
     </ScalarVariable>
     <!-- 31 -->
     <ScalarVariable name="C1_TSH_Ti" valueReference="24" description="C1 loop TSH: integral time" causality="parameter" variability="tunable">
-      <Real unit="s" min="0" start="14.1"/>
+      <Real unit="s" min="0" start="9.923"/>
     </ScalarVariable>
     <!-- 32 -->
     <ScalarVariable name="C1_TSH_Td" valueReference="25" description="C1 loop TSH: derivative time" causality="parameter" variability="tunable">
@@ -186,7 +186,7 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 34 -->
     <ScalarVariable name="C1_TSH_b" valueReference="27" description="C1 loop TSH: proportional set-point weight" causality="parameter" variability="tunable">
-      <Real start="0.6"/>
+      <Real start="1"/>
     </ScalarVariable>
     <!-- 35 -->
     <ScalarVariable name="C1_TSH_c" valueReference="28" description="C1 loop TSH: derivative set-point weight" causality="parameter" variability="tunable">
@@ -194,11 +194,11 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 36 -->
     <ScalarVariable name="C2_Tsec_Kp" valueReference="29" description="C2 decoupled loop Tsec_evap_out: proportional gain" causality="parameter" variability="tunable">
-      <Real unit="1" start="0.32142148104030177"/>
+      <Real unit="1" start="0.2731581798483207"/>
     </ScalarVariable>
     <!-- 37 -->
     <ScalarVariable name="C2_Tsec_Ti" valueReference="30" description="C2 decoupled loop Tsec_evap_out: integral time" causality="parameter" variability="tunable">
-      <Real unit="s" min="0" start="161.9"/>
+      <Real unit="s" min="0" start="20.17"/>
     </ScalarVariable>
     <!-- 38 -->
     <ScalarVariable name="C2_Tsec_Td" valueReference="31" description="C2 decoupled loop Tsec_evap_out: derivative time" causality="parameter" variability="tunable">
@@ -218,11 +218,11 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 42 -->
     <ScalarVariable name="C2_TSH_Kp" valueReference="35" description="C2 decoupled loop TSH: proportional gain" causality="parameter" variability="tunable">
-      <Real unit="1" start="0.3135276698956892"/>
+      <Real unit="1" start="0.2719090930793287"/>
     </ScalarVariable>
     <!-- 43 -->
     <ScalarVariable name="C2_TSH_Ti" valueReference="36" description="C2 decoupled loop TSH: integral time" causality="parameter" variability="tunable">
-      <Real unit="s" min="0" start="4.214"/>
+      <Real unit="s" min="0" start="1.139"/>
     </ScalarVariable>
     <!-- 44 -->
     <ScalarVariable name="C2_TSH_Td" valueReference="37" description="C2 decoupled loop TSH: derivative time" causality="parameter" variability="tunable">
@@ -242,43 +242,43 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 48 -->
     <ScalarVariable name="PIstar_Tsec_Kp" valueReference="41" description="PI* loop Tsec_evap_out: proportional gain" causality="parameter" variability="tunable">
-      <Real unit="Hz/K" start="-0.002170237285596429"/>
+      <Real unit="Hz/K" start="-10.933420391417087"/>
     </ScalarVariable>
     <!-- 49 -->
     <ScalarVariable name="PIstar_Tsec_Ti" valueReference="42" description="PI* loop Tsec_evap_out: integral time" causality="parameter" variability="tunable">
-      <Real unit="s" min="0" start="462.5638512295009"/>
+      <Real unit="s" min="0" start="20.17"/>
     </ScalarVariable>
     <!-- 50 -->
     <ScalarVariable name="PIstar_Tsec_b" valueReference="43" description="PI* loop Tsec_evap_out: proportional set-point weight" causality="parameter" variability="tunable">
-      <Real start="0.6"/>
+      <Real start="1"/>
     </ScalarVariable>
     <!-- 51 -->
     <ScalarVariable name="PIstar_TSH_Kp" valueReference="44" description="PI* loop TSH: proportional gain" causality="parameter" variability="tunable">
-      <Real unit="%/K" start="-2.9896067166629625"/>
+      <Real unit="%/K" start="-0.26011861408802417"/>
     </ScalarVariable>
     <!-- 52 -->
     <ScalarVariable name="PIstar_TSH_Ti" valueReference="45" description="PI* loop TSH: integral time" causality="parameter" variability="tunable">
-      <Real unit="s" min="0" start="8.571024524247687"/>
+      <Real unit="s" min="0" start="9.923"/>
     </ScalarVariable>
     <!-- 53 -->
     <ScalarVariable name="PIstar_TSH_b" valueReference="46" description="PI* loop TSH: proportional set-point weight" causality="parameter" variability="tunable">
-      <Real start="0.6"/>
+      <Real start="1"/>
     </ScalarVariable>
     <!-- 54 -->
     <ScalarVariable name="C2_D_Av_Tsec" valueReference="47" description="C2 static decoupler (inverse steady-state gain): Av per unit of the Tsec loop output" causality="parameter" variability="fixed">
-      <Real unit="%/K" start="-16.86740128949401"/>
+      <Real unit="%/K" start="-23.29253879961411"/>
     </ScalarVariable>
     <!-- 55 -->
     <ScalarVariable name="C2_D_Av_TSH" valueReference="48" description="C2 static decoupler (inverse steady-state gain): Av per unit of the TSH loop output" causality="parameter" variability="fixed">
-      <Real unit="%/K" start="-0.299705578703868"/>
+      <Real unit="%/K" start="-0.3354698224110141"/>
     </ScalarVariable>
     <!-- 56 -->
     <ScalarVariable name="C2_D_N_Tsec" valueReference="49" description="C2 static decoupler (inverse steady-state gain): N per unit of the Tsec loop output" causality="parameter" variability="fixed">
-      <Real unit="Hz/K" start="-20.24177779613295"/>
+      <Real unit="Hz/K" start="-50.95938775394746"/>
     </ScalarVariable>
     <!-- 57 -->
     <ScalarVariable name="C2_D_N_TSH" valueReference="50" description="C2 static decoupler (inverse steady-state gain): N per unit of the TSH loop output" causality="parameter" variability="fixed">
-      <Real unit="Hz/K" start="2.297085520986883"/>
+      <Real unit="Hz/K" start="1.5424082715246403"/>
     </ScalarVariable>
     <!-- 58 -->
     <ScalarVariable name="gamma_Av_factor" valueReference="51" description="per-channel factor on gamma for the valve channel (learning gain of Av = gamma * gamma_Av_factor)" causality="parameter" variability="fixed">

@@ -189,9 +189,16 @@ def _at(res, name, t):
 
 def test_plant_under_fmpy_starts_at_the_calibrated_point_and_responds_with_the_right_signs(runs_dir):
     res = _run("RefrigerationPlant", "fmpy", runs_dir)
-    # benchmark.md §1: steady state at the nominal point.
-    assert abs(_at(res, "Tsec_evap_out", 0.0) - (-22.6)) <= 0.1
-    assert abs(_at(res, "TSH", 0.0) - 14.7) <= 0.3
+    # benchmark.md §1, revision 2: the published Table 4 point and design point.
+    assert abs(_at(res, "Tsec_evap_out", 0.0) - (-22.15)) <= 0.05
+    assert abs(_at(res, "TSH", 0.0) - 14.65) <= 0.2
+    assert 0.8 <= _at(res, "Pe", 0.0) <= 1.25
+    # Condensing: 17.3 bar, the published 16.6 bar plus what an air coil needs (params.rs).
+    assert 16.6 <= _at(res, "Pc", 0.0) <= 17.6
+    assert 440.0 <= _at(res, "Q_evap", 0.0) <= 470.0
+    # The air stream carries the condenser heat: rise = Q_cond / (0.150 kg/s * 1006 J/(kg K)).
+    rise = _at(res, "Tc_sec_out", 0.0) - 30.0
+    assert rise == pytest.approx(_at(res, "Q_cond", 0.0) / (0.150 * 1006.0), rel=0.01)
     # Started in steady state with nominal inputs: nothing moves before the first step at 50 s.
     for name in ("Tsec_evap_out", "TSH", "Pe", "Pc"):
         assert abs(_at(res, name, 48.0) - _at(res, name, 0.0)) < 1e-6 * max(1.0, abs(_at(res, name, 0.0)))

@@ -151,5 +151,5 @@ def test_standard_scenario_is_an_fmpy_input_file_with_the_spec_events():
     steps = {float(t) for t, dt in zip(s["time"][1:], np.diff(s["time"])) if dt == 0}
     assert steps == {100.0, 300.0, 450.0, 600.0, 750.0, 900.0}
     last = s[-1]
-    assert (last["Tc_sec_in"], last["Te_sec_in"]) == (28.0, -20.5)
-    assert (last["Tsec_evap_out_ref"], last["TSH_ref"]) == (-0.3, -2.5)
+    assert (last["Tc_sec_in"], last["Te_sec_in"]) == (28.0, -19.8)
+    assert (last["Tsec_evap_out_ref"], last["TSH_ref"]) == (-0.1, -2.5)

@@ -933,10 +933,10 @@ mod tests {
         let before = m.get_real(vr::AV).unwrap();
         m.do_step(0.0, 1.0, &mut Captured::default());
         assert_eq!(m.get_real(vr::AV).unwrap(), before);
-        // Kp e with the SIMC PI gain of the TSH loop by hand from IDENTIFIED_MODELS (K = -0.4517
-        // K/%, tau = 14.1 s, theta = 0 s, tau_c = 4 tau = 56.4 s), times e = -1 K; the bumpless
-        // start makes v(0) = Kp e(0) whatever b.
-        let kp = 14.1 / (-0.4517 * 56.4);
+        // Kp e with the SIMC PI gain of the TSH loop by hand from IDENTIFIED_MODELS (K = -0.9611
+        // K/%, tau = 9.923 s, theta = 0 s, tau_c = 4 tau = 39.692 s), times e = -1 K; the
+        // bumpless start makes v(0) = Kp e(0) whatever b.
+        let kp = 9.923 / (-0.9611 * 39.692);
         assert!((before - (48.79 - kp)).abs() < 1e-9, "{before}");
     }
 

@@ -28,15 +28,10 @@
 //!   of the path carrying the larger share (here Tsec_evap_out <- Av, `1 - lambda` = 0.86), as for
 //!   C2's decoupled loops. Tuned on the direct path's `tau` (5 s) the integral time was 30 times
 //!   shorter than the response the loop actually sees.
-//! - Proportional set-point weight `b = 0.6` on the C1 and PI* loops ([`DECENTRALIZED_B`]), `c = 0`:
-//!   the learning feedforward accumulates, trial after trial, `gamma` times the feedback's
-//!   proportional kick at every reference step; a smaller kick keeps the learned input's variation
-//!   down. Measured with the paper's learning settings (`harness learn`, C3: BSN m 9, gamma 0.1,
-//!   10 iterations; C4: LPF gamma 0.1, tau 0, 20 iterations; 2026-12-13 21:14 UTC) for b in
-//!   {0, 0.25, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1}: J of both falls at every iteration only for
-//!   b = 0.6 and 0.7; with b >= 0.8 J of C4 rises at iteration 5 (b = 1: 0.881, 0.888, 0.892 at
-//!   iterations 4-6), with b <= 0.5 it stalls after iteration 16. `b = 0.6`: C4 ends at 0.8424,
-//!   C3 at 0.8602.
+//! - Set-point weights `b = 1`, `c = 0` on the C1 and PI* loops ([`DECENTRALIZED_B`]): plain
+//!   SIMC, fixed before any learning result (benchmark.md §4, revision 2). Revision 1 chose
+//!   b = 0.6 by the learning controllers' J, which made C1 a baseline tuned on the outcome it is
+//!   compared with; that choice is withdrawn.
 //! - C2 tunes each decoupled loop with unit gain (the static decoupler `G(0)^-1` makes every
 //!   decoupled channel's static gain 1) on the `tau` and `theta` of the channel that carries the
 //!   larger share of it (the larger relative gain of its row), `tau_c = max(theta, 3 tau)`, `b = 1`.
@@ -64,42 +59,45 @@ pub struct PlantModels {
 }
 
 /// Plant models identified from the plant's own open-loop steps at the nominal point, produced
-/// on 2026-12-13 from `target/fmu/RefrigerationPlant.fmu` (built 20:59 UTC) by
+/// on 2026-12-18 from `target/fmu/RefrigerationPlant.fmu` (revision 2: air-cooled condenser,
+/// glycol transport) by
 ///
 /// ```text
 /// cargo run --release -p harness --example identify
 /// ```
 ///
 /// (steps Av +-2 % of nominal, N +-1 Hz; FOPDT least-squares fit of the odd part of the two
-/// signs' responses; rounded to 4 significant digits). `identify -- --check` fails when the plant
-/// no longer matches them within 5 %. All four responses are monotone here; the two signs differ
-/// by less than 5 % in gain and 16 % in `tau` (TSH <- Av).
+/// signs' responses; rounded to 4 significant digits). `identify -- --check` (run by
+/// `scripts/test.sh`) fails when the plant no longer matches them within 5 %. Tsec_evap_out <- Av
+/// carries the glycol's 8 s of plug flow in its dead time; TSH <- N starts inverse (-10 %) and
+/// overshoots to 115 % (the evaporating pressure's fast mode); the two signs differ by less than
+/// 6 % in gain and 7 % in `tau`.
 pub const IDENTIFIED_MODELS: PlantModels = PlantModels {
     channel: [
         // Tsec_evap_out <- [Av, N]
         [
             Fopdt {
-                k: -0.05126,
-                tau: 161.9,
-                theta: 18.0,
+                k: -0.02909,
+                tau: 20.17,
+                theta: 13.33,
             },
             Fopdt {
-                k: -0.006688,
-                tau: 4.92,
-                theta: 0.1916,
+                k: -0.006327,
+                tau: 20.92,
+                theta: 0.0,
             },
         ],
         // TSH <- [Av, N]
         [
             Fopdt {
-                k: -0.4517,
-                tau: 14.1,
+                k: -0.9611,
+                tau: 9.923,
                 theta: 0.0,
             },
             Fopdt {
-                k: 0.3764,
-                tau: 4.214,
-                theta: 0.7986,
+                k: 0.4393,
+                tau: 1.139,
+                theta: 0.7719,
             },
         ],
     ],
@@ -149,9 +147,8 @@ pub const DEFAULT_FILTER_N: f64 = 10.0;
 pub const DEFAULT_B: f64 = 1.0;
 /// Derivative set-point weight of the defaults (0: derivative on measurement, no kick).
 pub const DEFAULT_C: f64 = 0.0;
-/// Proportional set-point weight of the C1 and PI* loops: half the proportional kick, which the
-/// learning feedforward would otherwise accumulate (module doc).
-pub const DECENTRALIZED_B: f64 = 0.6;
+/// Proportional set-point weight of the C1 and PI* loops: plain SIMC (module doc).
+pub const DECENTRALIZED_B: f64 = 1.0;
 
 fn check(model: &Fopdt, tau_c: f64) -> Result<(), String> {
     let ok = model.k.is_finite()
@@ -255,36 +252,9 @@ pub fn default_tuning(models: &PlantModels) -> Result<DefaultTuning, String> {
     Ok(t)
 }
 
-/// PI* as `harness tune` found it on the plant of [`IDENTIFIED_MODELS`] (2026-12-13 21:15 UTC):
-///
-/// ```text
-/// harness tune --max-iters 200   # from the PIstar start values = the C1 gains: J 1 -> 0.46159
-///                                # (57 iterations); restarted twice from the optimum found
-///                                # (Nelder-Mead restarts): 0.44764, then 0.44752 (converged)
-/// ```
-///
-/// J is against C1 with the default C1 gains. `b` stays [`DECENTRALIZED_B`] (the optimiser varies
-/// Kp and Ti only). The optimum nearly switches the Tsec_evap_out loop's proportional action off
-/// (Kp -0.002 Hz/K) and makes the TSH loop about five times stiffer than C1's: N, which barely
-/// moves Tsec_evap_out, then hardly moves (RIAVU2 near 0), and TSH tracks closely.
-pub const OPTIMIZED_PI_STAR: Option<[PidGains; 2]> = Some([
-    PidGains {
-        kp: -0.002170237285596429,
-        ti: 462.5638512295009,
-        td: 0.0,
-        n: DEFAULT_FILTER_N,
-        b: DECENTRALIZED_B,
-        c: DEFAULT_C,
-    },
-    PidGains {
-        kp: -2.9896067166629625,
-        ti: 8.571024524247687,
-        td: 0.0,
-        n: DEFAULT_FILTER_N,
-        b: DECENTRALIZED_B,
-        c: DEFAULT_C,
-    },
-]);
+/// PI* as `harness tune` found it on the plant of [`IDENTIFIED_MODELS`] (None: not tuned yet, PI*
+/// starts from the C1 gains).
+pub const OPTIMIZED_PI_STAR: Option<[PidGains; 2]> = None;
 
 /// Relative gain `lambda` of the C1 pairing (Tsec_evap_out with N, TSH with Av) at steady state:
 /// `g_TN g_HA / (g_TN g_HA - g_TA g_HN)`. Below 1 the loops help each other at steady state: with
@@ -469,10 +439,10 @@ mod tests {
             t.c1[TSEC]
         );
         assert!((t.c1[TSEC].ti - 100.0).abs() < 1e-12);
-        // Half the proportional kick on C1, full on C2 (module doc).
+        // Full proportional response to the reference on every loop (module doc).
         assert_eq!(
             [t.c1[0].b, t.c1[1].b, t.c2[0].b, t.c2[1].b],
-            [0.6, 0.6, 1.0, 1.0]
+            [1.0, 1.0, 1.0, 1.0]
         );
         assert_eq!([t.c1[0].td, t.c1[1].td, t.c2[0].td, t.c2[1].td], [0.0; 4]);
         assert_eq!(t.pi_star, t.c1);

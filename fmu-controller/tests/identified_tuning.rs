@@ -1,6 +1,6 @@
 //! The committed default gains are what SIMC gives on the committed `IDENTIFIED_MODELS`, and the
 //! XML that other tools read carries them. The expected values are recomputed here from the
-//! formulas in `tuning`'s doc (PI, `tau_c = max(theta, 4 tau)` and `b = 0.6` for C1, Tsec loop on
+//! formulas in `tuning`'s doc (PI, `tau_c = max(theta, 4 tau)` and `b = 1` for C1, Tsec loop on
 //! `K / lambda` with the dynamics of the path carrying the larger share, C2 loops `tau_c =
 //! max(theta, 3 tau)`, `b = 1`, on the channel with the larger relative gain), independently of
 //! the crate's own functions. PI* is not a formula: the XML must carry `OPTIMIZED_PI_STAR`.
@@ -54,9 +54,9 @@ fn expected() -> Vec<(String, f64)> {
         None => [c1_tsec, c1_tsh],
     };
     for (ctl, loops, b) in [
-        ("C1", [c1_tsec, c1_tsh], 0.6),
+        ("C1", [c1_tsec, c1_tsh], 1.0),
         ("C2", [c2_tsec, c2_tsh], 1.0),
-        ("PIstar", pi_star, 0.6),
+        ("PIstar", pi_star, 1.0),
     ] {
         for (name, (kp, ti)) in [("Tsec", loops[0]), ("TSH", loops[1])] {
             v.push((format!("{ctl}_{name}_Kp"), kp));

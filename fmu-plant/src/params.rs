@@ -10,16 +10,18 @@
 //! Four values are calibrated, not chosen (`cargo run --release -p fmu-plant --example
 //! calibrate`, Newton with finite-difference sensitivities around the steady-state solver):
 //! the evaporator's glycol-side conductance (to Tsec_evap_out), the valve coefficient (to TSH),
-//! the compressor displacement (to Pe 1.0 bar) and the charge (to 3 K of subcooling). The
+//! the compressor displacement (to Pe 1.0 bar) and the charge (to 5 K of subcooling). The
 //! constants below are the example's printed result, rounded to six digits (the steady state
 //! then misses the targets by less than 1e-4 K).
 //!
-//! The condensing pressure is not a target: it comes out at 17.1 bar (bubble point 37.2 °C,
-//! the published 36 °C plus 1.2 K). In a counter-flow coil the air leaves past the
-//! desuperheating zone, whose lumped wall sits below the dew point; at 886 W the air leaves at
-//! 35.9 °C, so a dew point of 36.35 °C (16.6 bar) would leave the wall an approach of 0.45 K,
-//! which no finite coil reaches (17.07 bar at 800 W/K of air-side conductance, 17.07 at 1100,
-//! also with 16 m of tube instead of 12).
+//! The condensing pressure is not a target: it comes out at 17.3 bar (bubble point about
+//! 37.7 °C, the published 36 °C plus 1.7 K). The air carries Q_cond / (ṁ cp) = 5.7 K away, so
+//! it leaves at 35.7 °C on average, and no zone's air leaves warmer than that zone's wall,
+//! which for the condensing and desuperheating zones must sit below the dew point: a dew point
+//! of 36.35 °C (16.6 bar) would leave the coil an approach of 0.6 K. Measured: the condensing
+//! pressure stays at 17.07 bar with 3 K of subcooling whatever the air-side conductance (800 or
+//! 1100 W/K) or the tube length (12 or 16 m); the 5 K of subcooling the envelope needs adds the
+//! rest.
 
 use serde::{Deserialize, Serialize};
 
@@ -228,7 +230,7 @@ impl Params {
                 "evap.d_i",
                 e.d_i,
                 "m",
-                "free choice: 12 mm copper tube, mass flux about 40 kg/(m² s) at 4.4 g/s",
+                "free choice: 12 mm copper tube, mass flux about 38 kg/(m² s) at 4.3 g/s",
             ),
             r(
                 "evap.annulus_d_o",
@@ -258,7 +260,7 @@ impl Params {
                 "evap.ua_sec",
                 e.ua_sec,
                 "W/K",
-                "calibrated to Tsec_evap_out -22.18 °C (Table 4's -22.15 ± 0.05, with CoolProp's MPG 60 % cp giving ≥ 440 W); 5.6 W/(m K): laminar 60 % glycol at -20 °C",
+                "calibrated to Tsec_evap_out -22.18 °C (Table 4's -22.15 ± 0.05; with CoolProp's MPG 60 % cp that gives 444 W, inside 440-470 W); 4.8 W/(m K): laminar 60 % glycol at -20 °C",
             ),
             r(
                 "evap.sec_volume",
@@ -270,7 +272,7 @@ impl Params {
                 "cond.length",
                 c.length,
                 "m",
-                "free choice: 12 m of tube in a finned coil (the desuperheating vapour needs about half of it)",
+                "free choice: 12 m of tube in a finned coil (desuperheating takes a third of it)",
             ),
             r("cond.d_i", c.d_i, "m", "free choice: 10 mm copper tube"),
             r(
@@ -307,13 +309,13 @@ impl Params {
                 "comp.displacement",
                 k.displacement,
                 "m³",
-                "calibrated to Pe 1.0 bar at N 36.45 Hz (a small hermetic reciprocating compressor)",
+                "calibrated to Pe 1.0 bar at N 36.45 Hz (37 cm³: a small hermetic reciprocating compressor)",
             ),
             r(
                 "comp.clearance",
                 k.clearance,
                 "1",
-                "free choice: 3 % clearance, η_v 0.64 at π 16.6",
+                "free choice: 3 % clearance, η_v 0.63 at the nominal π 17.3",
             ),
             r(
                 "comp.kappa",
@@ -331,7 +333,7 @@ impl Params {
                 "comp.eta_is_curv",
                 k.eta_is_curv,
                 "1",
-                "free choice: η_is 0.58 at π 16.6 (about 460 W shaft power, the fitted reconstruction's 485 W)",
+                "free choice: η_is 0.62 at π 17.3, 431 W shaft power (the fitted reconstruction: 485 W); flat enough that a starved evaporator (π near 40) stays inside the vapour table",
             ),
             r(
                 "comp.pi_opt",
@@ -343,7 +345,7 @@ impl Params {
                 "comp.ua_shell",
                 k.ua_shell,
                 "W/K",
-                "free choice: about 20 W lost from a shell near 100 °C",
+                "free choice: about 22 W lost from a shell near 100 °C",
             ),
             r(
                 "comp.tau_discharge",
@@ -361,7 +363,7 @@ impl Params {
                 "charge",
                 self.charge,
                 "kg",
-                "calibrated to 3 K of subcooling at the nominal point",
+                "calibrated to 5 K of subcooling at the nominal point: with 3 K the subcooled zone is 0.5 m and a flooding evaporator drains it (the commonest end of the envelope runs then)",
             ),
             r(
                 "numerics.tol",
@@ -394,6 +396,49 @@ impl Params {
                 "a flooded evaporator dries out above this outlet quality (hysteresis)",
             ),
         ]
+    }
+}
+
+/// Markers around the parameter table in the plant's documentation page.
+pub const TABLE_BEGIN: &str =
+    "<!-- parameter table: generated by `cargo run -p fmu-plant --example parameter_table` -->";
+pub const TABLE_END: &str = "<!-- end of parameter table -->";
+
+/// A value as the table prints it: six significant digits, no trailing zeros.
+fn table_value(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if (1e-3..1e6).contains(&a) {
+        let digits = (5 - a.log10().floor() as i32).max(0) as usize;
+        let t = format!("{v:.digits$}");
+        if t.contains('.') {
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            t
+        }
+    } else {
+        format!("{v:.5e}")
+    }
+}
+
+impl Params {
+    /// The parameter table as HTML, between [`TABLE_BEGIN`] and [`TABLE_END`].
+    pub fn table_html(&self) -> String {
+        let mut h = format!(
+            "{TABLE_BEGIN}\n<table>\n<tr><th>parameter</th><th>value</th><th>unit</th><th>source or reason</th></tr>\n"
+        );
+        for r in self.table() {
+            h += &format!(
+                "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                r.name,
+                table_value(r.value),
+                r.unit,
+                r.source
+            );
+        }
+        h + "</table>\n" + TABLE_END
     }
 }
 

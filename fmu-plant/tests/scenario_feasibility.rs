@@ -13,7 +13,13 @@ fn levels() -> Vec<[f64; 4]> {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(
         header,
-        ["time", "Tc_sec_in", "Te_sec_in", "Tsec_evap_out_ref", "TSH_ref"]
+        [
+            "time",
+            "Tc_sec_in",
+            "Te_sec_in",
+            "Tsec_evap_out_ref",
+            "TSH_ref"
+        ]
     );
     let mut out: Vec<[f64; 4]> = Vec::new();
     for l in lines {
@@ -60,5 +66,27 @@ fn every_level_of_the_standard_scenario_is_reachable_well_inside_the_limits() {
             ui.n
         );
         (u, x) = (ui, xi);
+    }
+}
+
+/// The parameter table of the plant's documentation page is the one in the code.
+#[test]
+fn the_documentation_page_carries_the_parameter_table_of_the_code() {
+    use fmu_plant::params::{TABLE_BEGIN, TABLE_END};
+    let page = include_str!("../../docs/fmu/RefrigerationPlant/overview.html");
+    let (a, b) = (page.find(TABLE_BEGIN), page.find(TABLE_END));
+    let (Some(a), Some(b)) = (a, b) else {
+        panic!("overview.html has no parameter table markers");
+    };
+    let in_page = &page[a..b + TABLE_END.len()];
+    let table = Params::nominal().table_html();
+    assert_eq!(
+        in_page, table,
+        "regenerate it: cargo run -p fmu-plant --example parameter_table"
+    );
+    // Every parameter has a unit and a stated source.
+    for r in Params::nominal().table() {
+        assert!(!r.unit.is_empty() && r.source.len() > 10, "{}", r.name);
+        assert!(r.value.is_finite(), "{}", r.name);
     }
 }

@@ -56,8 +56,8 @@ const DURATION: f64 = 2400.0;
 const STEP: [f64; 2] = [0.02 * NOMINAL_INPUTS[AV], 1.0];
 /// Tolerance of `--check`.
 const CHECK_TOL: f64 = 0.05;
-/// "Under C1 no input sits on a limit for more than 20 s in all" (benchmark.md §2).
-const LIMIT_BUDGET_S: f64 = 20.0;
+/// "Under C1 no input may sit on a limit at all" (benchmark.md §2, revision 2).
+const LIMIT_BUDGET_S: f64 = 0.0;
 
 const INPUTS: [&str; 2] = ["Av", "N"];
 const OUTPUTS: [&str; 2] = ["Tsec_evap_out", "TSH"];

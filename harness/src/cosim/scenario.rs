@@ -335,8 +335,8 @@ mod tests {
             close(at("Tc_sec_in", t), 30.0);
             close(at("Te_sec_in", t), -20.0);
         }
-        close(at("Tsec_evap_out_ref", 100.0), -0.3);
-        close(at("Tsec_evap_out_ref", 1200.0), -0.3);
+        close(at("Tsec_evap_out_ref", 100.0), -0.1);
+        close(at("Tsec_evap_out_ref", 1200.0), -0.1);
         close(at("TSH_ref", 299.0), 0.0);
         close(at("TSH_ref", 300.0), -2.5);
         close(at("TSH_ref", 599.0), -2.5);
@@ -347,7 +347,7 @@ mod tests {
         close(at("Tc_sec_in", 449.0), 30.0);
         close(at("Tc_sec_in", 450.0), 28.0);
         close(at("Te_sec_in", 749.0), -20.0);
-        close(at("Te_sec_in", 750.0), -20.5);
-        close(at("Te_sec_in", 1200.0), -20.5);
+        close(at("Te_sec_in", 750.0), -19.8);
+        close(at("Te_sec_in", 1200.0), -19.8);
     }
 }
