@@ -242,11 +242,11 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 48 -->
     <ScalarVariable name="PIstar_Tsec_Kp" valueReference="41" description="PI* loop Tsec_evap_out: proportional gain" causality="parameter" variability="tunable">
-      <Real unit="Hz/K" start="-10.933420391417087"/>
+      <Real unit="Hz/K" start="-15.08522262030711"/>
     </ScalarVariable>
     <!-- 49 -->
     <ScalarVariable name="PIstar_Tsec_Ti" valueReference="42" description="PI* loop Tsec_evap_out: integral time" causality="parameter" variability="tunable">
-      <Real unit="s" min="0" start="20.17"/>
+      <Real unit="s" min="0" start="12.866836427444774"/>
     </ScalarVariable>
     <!-- 50 -->
     <ScalarVariable name="PIstar_Tsec_b" valueReference="43" description="PI* loop Tsec_evap_out: proportional set-point weight" causality="parameter" variability="tunable">
@@ -254,11 +254,11 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 51 -->
     <ScalarVariable name="PIstar_TSH_Kp" valueReference="44" description="PI* loop TSH: proportional gain" causality="parameter" variability="tunable">
-      <Real unit="%/K" start="-0.26011861408802417"/>
+      <Real unit="%/K" start="-1.2183331548768823"/>
     </ScalarVariable>
     <!-- 52 -->
     <ScalarVariable name="PIstar_TSH_Ti" valueReference="45" description="PI* loop TSH: integral time" causality="parameter" variability="tunable">
-      <Real unit="s" min="0" start="9.923"/>
+      <Real unit="s" min="0" start="3.072103568753986"/>
     </ScalarVariable>
     <!-- 53 -->
     <ScalarVariable name="PIstar_TSH_b" valueReference="46" description="PI* loop TSH: proportional set-point weight" causality="parameter" variability="tunable">

@@ -21,6 +21,11 @@ bash scripts/build-ssp.sh
 step "cargo test (release)"
 cargo test --workspace --release
 
+# The committed plant models and C1/C2 gains against the plant FMU as built now (benchmark.md
+# §4): gains cannot drift from the plant, C1 never touches a limit, C2 beats C1.
+step "identify --check"
+cargo run --release --quiet -p harness --example identify -- --check --out target/identify-check.json
+
 if command -v valgrind >/dev/null; then
     step "valgrind: fmi2 importer + export runtime"
     exe="$(cargo test --workspace --release --no-run 2>&1 \

@@ -11,21 +11,21 @@
 //! J. Process Control 70 (2018) 36-46) but the defaults are PI on every loop: on the plant of
 //! 20:33 UTC, whose `theta` was the effective delay of an inverse start, `tau_D = theta/3` moved
 //! the inputs more for no gain (C1: IAVU of Av 40.5 against 16.7 with PI, same IAE) and C2's N
-//! chattered on its 30 Hz limit; on the current plant `theta` is below 1 s on three channels, so
-//! `tau_D = theta/3` is below one sample and would do nothing at Ts = 1 s.
+//! chattered on its 30 Hz limit; on the revision-2 plant `theta` is below 1 s on three channels,
+//! so `tau_D = theta/3` is below one sample and would do nothing at Ts = 1 s.
 
 //! Choices on top of SIMC, each for this plant:
 //! - `tau_c = max(theta, 4 tau)` on both C1 (and default PI*) loops ([`TauCRule`]). Tight SIMC
 //!   (`tau_c = theta`) asks for an arbitrarily fast loop when `theta` is near zero, as it is for
-//!   TSH <- Av. The factor is the smallest that keeps C1 off the input limits on the standard
-//!   scenario (the spec allows 20 s in all): measured through both FMUs on the plant of
-//!   2026-12-13 20:59 UTC, the Tsec_evap_out loop with factor 3 holds N on 30 Hz for 47 s after
-//!   the Te_sec_in step, with 3.5 for 0 s (N down to 30.19 Hz), with 4 for 0 s (30.66 Hz).
+//!   TSH <- Av. The factor was fixed by C1's own closed-loop behaviour alone, as the smallest
+//!   that kept C1 off the input limits (revision 1: factor 3 held N on 30 Hz for 47 s, 4 for
+//!   0 s), and kept for revision 2, where it is re-checked (`identify --check`: C1 never on a
+//!   limit; measured N within [33.4, 45.7] Hz, Av within [48.8, 56.6] %).
 //! - C1 and PI* are tuned sequentially, fast loop first: TSH on its channel, Tsec_evap_out with
 //!   the TSH loop closed. With that loop closed, a step in N reaches Tsec_evap_out directly
 //!   (static share `lambda`, [`pairing_rga`]) and through the valve the TSH loop moves (share
 //!   `1 - lambda`); the model of the closed channel has gain `K / lambda` and the `tau`, `theta`
-//!   of the path carrying the larger share (here Tsec_evap_out <- Av, `1 - lambda` = 0.86), as for
+//!   of the path carrying the larger share (here Tsec_evap_out <- Av, `1 - lambda` = 0.68), as for
 //!   C2's decoupled loops. Tuned on the direct path's `tau` (5 s) the integral time was 30 times
 //!   shorter than the response the loop actually sees.
 //! - Set-point weights `b = 1`, `c = 0` on the C1 and PI* loops ([`DECENTRALIZED_B`]): plain
@@ -252,9 +252,35 @@ pub fn default_tuning(models: &PlantModels) -> Result<DefaultTuning, String> {
     Ok(t)
 }
 
-/// PI* as `harness tune` found it on the plant of [`IDENTIFIED_MODELS`] (None: not tuned yet, PI*
-/// starts from the C1 gains).
-pub const OPTIMIZED_PI_STAR: Option<[PidGains; 2]> = None;
+/// PI* as `harness tune` found it on the plant of [`IDENTIFIED_MODELS`] (2026-12-18 00:42 UTC):
+///
+/// ```text
+/// harness tune --max-iters 200   # from the PIstar start values = the C1 gains: J 1 -> 0.53536
+///                                # (168 evaluations, 99 iterations: Nelder-Mead converged)
+/// ```
+///
+/// J is against C1 with the default C1 gains, on the feasible standard scenario of revision 2.
+/// `b` stays [`DECENTRALIZED_B`] (the optimiser varies Kp and Ti only). Both loops end stiffer
+/// than C1's: the Tsec_evap_out loop by 1.4 in Kp and 1.6 in integral action, the TSH loop by
+/// 4.7 in Kp with a third of the integral time.
+pub const OPTIMIZED_PI_STAR: Option<[PidGains; 2]> = Some([
+    PidGains {
+        kp: -15.08522262030711,
+        ti: 12.866836427444774,
+        td: 0.0,
+        n: DEFAULT_FILTER_N,
+        b: DECENTRALIZED_B,
+        c: DEFAULT_C,
+    },
+    PidGains {
+        kp: -1.2183331548768823,
+        ti: 3.072103568753986,
+        td: 0.0,
+        n: DEFAULT_FILTER_N,
+        b: DECENTRALIZED_B,
+        c: DEFAULT_C,
+    },
+]);
 
 /// Relative gain `lambda` of the C1 pairing (Tsec_evap_out with N, TSH with Av) at steady state:
 /// `g_TN g_HA / (g_TN g_HA - g_TA g_HN)`. Below 1 the loops help each other at steady state: with

@@ -3,9 +3,9 @@
 //! with a repeated reference and disturbance pattern. The expectations are the paper's shape:
 //! the error falls from trial to trial and the feedforward takes over from the feedback, also
 //! when the feedback saturates. Measured (10 trials, gamma 0.1, default C1 from the identified
-//! models, N limits narrowed to [33, 36.8] Hz): IAE falls by 19 % (LPF, tau 0; BSN, m 9 alike)
-//! while the feedback's share falls by about 41 %; the slow Tsec_evap_out loop (tau_c = 4 x
-//! 162 s) leaves most of the error in the long tail after its step, within the 400-sample trial.
+//! models of the revision-2 plant, N limits narrowed to [33, 37.5] Hz, where N saturates in about
+//! 160 of the 400 samples of every trial): IAE falls by 33 % (LPF, tau 0; BSN, m 9 alike) while
+//! the feedback's share falls by 65 %.
 
 use fmu_controller::bspline::BSplineNetwork;
 use fmu_controller::feedback::{ControllerKind, Feedback};
@@ -16,12 +16,13 @@ use fmu_controller::operating_point::{AV, InputLimits, N, NOMINAL_INPUTS, TSEC, 
 use fmu_controller::tuning::{IDENTIFIED_MODELS, default_tuning};
 
 const SAMPLES: usize = 400;
-const Y0: [f64; 2] = [250.55, 14.7];
-/// Narrower than the plant's limits so that the smooth default C1 saturates N in the transient
-/// after the Tsec_evap_out step (a kick of b Kp 0.2 K = 0.59 Hz) and the saturated case is exercised.
+const Y0: [f64; 2] = [250.97, 14.65];
+/// Narrower than the plant's limits so that the default C1 saturates N in the transient after the
+/// Tsec_evap_out step (a kick of b Kp 0.1 K = 1.09 Hz, then the integral) and the saturated case
+/// is exercised.
 const LIMITS: InputLimits = InputLimits {
     min: [30.0, 33.0],
-    max: [70.0, 36.8],
+    max: [70.0, 37.5],
 };
 
 /// Exact ZOH discretisation of the four channels with integer-sample dead times.
@@ -66,10 +67,10 @@ impl Plant {
     }
 }
 
-/// Feasible at steady state: through G(0)^-1 the final inputs are about Av 52.9 %, N 34.8 Hz.
+/// Feasible at steady state: through G(0)^-1 the final inputs are about Av 52.1 %, N 36.9 Hz.
 fn reference(k: usize) -> [f64; 2] {
     [
-        Y0[TSEC] - if k >= 50 { 0.2 } else { 0.0 },
+        Y0[TSEC] - if k >= 50 { 0.1 } else { 0.0 },
         Y0[TSH] - if k >= 100 { 2.5 } else { 0.0 },
     ]
 }
