@@ -54,19 +54,19 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
   <ModelVariables>
     <!-- 1 -->
     <ScalarVariable name="Tsec_evap_out" valueReference="1" description="measured outlet temperature of the evaporator secondary flux" causality="input" variability="discrete">
-      <Real declaredType="Temperature" unit="degC" start="-22.6"/>
+      <Real declaredType="Temperature" unit="degC" start="-22.18"/>
     </ScalarVariable>
     <!-- 2 -->
     <ScalarVariable name="TSH" valueReference="2" description="measured superheat at the evaporator outlet" causality="input" variability="discrete">
-      <Real declaredType="TemperatureDifference" unit="K" start="14.7"/>
+      <Real declaredType="TemperatureDifference" unit="K" start="14.65"/>
     </ScalarVariable>
     <!-- 3 -->
     <ScalarVariable name="Tsec_evap_out_ref" valueReference="3" description="reference of Tsec_evap_out" causality="input" variability="discrete">
-      <Real declaredType="Temperature" unit="degC" start="-22.6"/>
+      <Real declaredType="Temperature" unit="degC" start="-22.18"/>
     </ScalarVariable>
     <!-- 4 -->
     <ScalarVariable name="TSH_ref" valueReference="4" description="reference of TSH" causality="input" variability="discrete">
-      <Real declaredType="TemperatureDifference" unit="K" start="14.7"/>
+      <Real declaredType="TemperatureDifference" unit="K" start="14.65"/>
     </ScalarVariable>
     <!-- 5 -->
     <ScalarVariable name="Av" valueReference="5" description="valve opening command Av = Av_nominal + Av_fb + Av_ff, within [10, 100]" causality="output" variability="discrete">

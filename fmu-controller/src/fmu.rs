@@ -522,8 +522,8 @@ impl Model for PidLffcController {
     fn instantiate(_ctx: &InstanceContext) -> Result<Self, String> {
         Ok(Self {
             params: Parameters::default(),
-            y: [-22.6 + ZERO_CELSIUS_K, 14.7],
-            r: [-22.6 + ZERO_CELSIUS_K, 14.7],
+            y: [-22.18 + ZERO_CELSIUS_K, 14.65],
+            r: [-22.18 + ZERO_CELSIUS_K, 14.65],
             start_time: 0.0,
             stop_time: None,
             initialized: false,
@@ -929,7 +929,7 @@ mod tests {
         assert_eq!(m.get_real(vr::AV).unwrap(), 48.79);
         assert_eq!(m.get_real(vr::N).unwrap(), 36.45);
         assert_eq!(m.get_integer(vr::ITERATION).unwrap(), 1);
-        m.set_real(vr::TSH, 15.7).unwrap();
+        m.set_real(vr::TSH, 15.65).unwrap();
         let before = m.get_real(vr::AV).unwrap();
         m.do_step(0.0, 1.0, &mut Captured::default());
         assert_eq!(m.get_real(vr::AV).unwrap(), before);

@@ -23,17 +23,16 @@ pub const PAPER: [(&str, &str, f64); 4] = [
 pub const C5_ITERATIONS: usize = 20;
 
 /// C5's LPF settings. The paper tuned gamma and tau "by trial and error in the direction that
-/// reduces the overall index" and does not give them; ours is the same search, J against C2 at
-/// iteration 20 over gamma {0.05, 0.1, 0.2} x tau {0, 5, 10, 20, 50, 100} s, then gamma {0.07,
-/// 0.1, 0.15} x tau {7, 10, 14} s (`harness learn --base 3 --lffc 2 --reference 2 -n 20`,
-/// 2026-12-13): gamma 0.1, tau 10 s gives 0.817 and falls at every iteration. One call runs
-/// both grids (their union, 40 combinations; gamma 0.1, tau 10 s ranks first):
-/// `harness sweep --base 3 --lffc 2 --reference 2 -n 20 --grid gamma=0.05,0.07,0.1,0.15,0.2
-/// --grid tau=0,5,7,10,14,20,50,100`. With C4's tau = 0 the learned valve input gathers the
-/// fast PI* TSH loop's motion trial after trial (RIAVU1 2.0 -> 6.2, J 1.045 -> 1.219): the
-/// low-pass is the paper's guard against that.
-pub const C5_GAMMA: f64 = 0.1;
-pub const C5_TAU: f64 = 10.0;
+/// reduces the overall index" and does not give them; ours is the same search, lowest J against
+/// C2 at iteration 20, on the revision-2 plant (2026-12-18):
+/// `harness sweep --base 3 --lffc 2 --reference 2 -n 20 --grid gamma=0.02,0.05,0.1,0.2
+/// --grid tau=0,5,10,20,50,100`. PI* alone starts at J 1.639 against C2, and every setting of
+/// revision 1's grid (gamma 0.05 to 0.2) ends above that (1.666 to 4.204): the learned input
+/// gathers variation faster than it removes error. The axis was extended down to gamma 0.02,
+/// where tau 0 ends lowest (1.5005; tau 5 s: 1.5199, the only one falling at every iteration).
+/// Revision 1's search gave gamma 0.1, tau 10 s (now 2.078).
+pub const C5_GAMMA: f64 = 0.02;
+pub const C5_TAU: f64 = 0.0;
 
 /// C1..C5; C5 uses the tuned PI* gains when given, the controller's defaults otherwise;
 /// `common` controller settings go to every arm first.
