@@ -178,7 +178,7 @@ only fmi2SetupExperiment gives a tolerance. -->
     </ScalarVariable>
     <!-- 29 -->
     <ScalarVariable name="ua_evap_sec" valueReference="201" description="evaporator glycol-side conductance, whole length (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="W/K" min="0" start="24.0978"/>
+      <Real unit="W/K" min="0" start="24.0977716636921"/>
     </ScalarVariable>
     <!-- 30 -->
     <ScalarVariable name="ua_cond_sec" valueReference="202" description="condenser air-side conductance, whole coil (effective, finned)" causality="parameter" variability="fixed" initial="exact">
@@ -206,15 +206,15 @@ only fmi2SetupExperiment gives a tolerance. -->
     </ScalarVariable>
     <!-- 36 -->
     <ScalarVariable name="displacement" valueReference="208" description="compressor displacement per revolution (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="cm3" min="0" start="37.1708"/>
+      <Real unit="cm3" min="0" start="37.170838794266044"/>
     </ScalarVariable>
     <!-- 37 -->
     <ScalarVariable name="valve_cv" valueReference="209" description="valve flow coefficient of m = Cv (Av/100) sqrt(rho (Pc - Pe)) (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="mm2" min="0" start="0.216967"/>
+      <Real unit="mm2" min="0" start="0.2169669722786503"/>
     </ScalarVariable>
     <!-- 38 -->
     <ScalarVariable name="refrigerant_charge" valueReference="210" description="refrigerant charge of the two heat exchangers (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg" min="0" start="0.313463"/>
+      <Real unit="kg" min="0" start="0.3134631837554777"/>
     </ScalarVariable>
     <!-- 39 -->
     <ScalarVariable name="ua_shell" valueReference="211" description="compressor shell conductance to the surroundings" causality="parameter" variability="fixed" initial="exact">

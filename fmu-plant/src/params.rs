@@ -11,8 +11,10 @@
 //! calibrate`, Newton with finite-difference sensitivities around the steady-state solver):
 //! the evaporator's glycol-side conductance (to Tsec_evap_out), the valve coefficient (to TSH),
 //! the compressor displacement (to Pe 1.0 bar) and the charge (to 5 K of subcooling). The
-//! constants below are the example's printed result, rounded to six digits (the steady state
-//! then misses the targets by less than 1e-4 K).
+//! constants below are the example's printed result, unrounded: the controller's default
+//! references are the nominal outputs, and a rounded calibration would start every run with an
+//! error of some 1e-6 K (the valve coefficient and the displacement are written in the FMU's
+//! units, mm² and cm³, so that the declared start values map to the very same f64).
 //!
 //! The condensing pressure is not a target: it comes out at 17.3 bar (bubble point about
 //! 37.7 °C, the published 36 °C plus 1.7 K). The air carries Q_cond / (ṁ cp) = 5.7 K away, so
@@ -446,9 +448,9 @@ impl Params {
 pub const COND_WALL_CAPACITY: f64 = 5400.0;
 
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_EVAP_UA_SEC: f64 = 24.0978;
+pub const CALIBRATED_EVAP_UA_SEC: f64 = 24.0977716636921;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_VALVE_CV: f64 = 0.216967 / 1.0e6; // written in mm², as the FMU declares it
+pub const CALIBRATED_VALVE_CV: f64 = 0.2169669722786503 / 1.0e6; // written in mm², as the FMU declares it
 /// Effective air-side conductance of the condenser coil, W/K: about 14 m² of finned air-side
 /// surface at 60 W/(m² K) with a surface efficiency of 0.95 (a 1 kW coil at a face velocity
 /// near 1.5 m/s). A choice, not a calibration: the condensing pressure hardly depends on it
@@ -456,9 +458,9 @@ pub const CALIBRATED_VALVE_CV: f64 = 0.216967 / 1.0e6; // written in mm², as th
 /// wall, which stays below the dew point (see `plant` docs).
 pub const COND_UA_AIR: f64 = 800.0;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_DISPLACEMENT: f64 = 37.1708 / 1.0e6; // written in cm³, as the FMU declares it
+pub const CALIBRATED_DISPLACEMENT: f64 = 37.170838794266044 / 1.0e6; // written in cm³, as the FMU declares it
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_CHARGE: f64 = 0.313463;
+pub const CALIBRATED_CHARGE: f64 = 0.3134631837554777;
 
 /// Plant inputs in SI units (the FMU binding converts from %, Hz, degC, g/s, bar).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
