@@ -41,21 +41,31 @@ enum Cmd {
         /// NAME=VALUE (NAME is `var` for one FMU, `component.var` in a system); repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
+        /// Start time, s [default: the file's default experiment, else 0].
         #[arg(long)]
         start: Option<f64>,
+        /// Stop time, s [default: the file's default experiment, else start + 1].
         #[arg(long)]
         stop: Option<f64>,
-        /// Communication step size.
+        /// Communication step size, s [default: the file's default experiment, else
+        /// (stop - start) / 500].
         #[arg(long)]
         step: Option<f64>,
+        /// Master algorithm: each FMU sees its inputs of this step (gauss-seidel) or of the
+        /// step before (jacobi).
         #[arg(long, value_enum, default_value = "gauss-seidel")]
         algorithm: Alg,
-        /// Smallest step a Discard retry may use.
+        /// Smallest step a Discard retry may use, s.
         #[arg(long, default_value_t = 1e-6)]
         min_step: f64,
         /// Do not save states before each step (faster; a Discard then ends the run).
         #[arg(long)]
         no_rollback: bool,
+        /// Allow more than 1000000 communication steps (the table is held in memory: a run
+        /// that would not fit is refused either way).
+        #[arg(long)]
+        long_run: bool,
+        /// Result CSV (fmpy's format).
         #[arg(long, short)]
         output: PathBuf,
     },
@@ -112,6 +122,10 @@ enum Cmd {
         /// Extra controller parameters NAME=VALUE; repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
+        /// Learning memory: resume from FILE when it exists and write the learned memory back
+        /// to it after the last iteration (default: start from nothing, keep nothing).
+        #[arg(long, value_name = "FILE")]
+        memory: Option<PathBuf>,
         /// Write per-iteration CSVs, learn.json and the figures (SVG) here.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -282,6 +296,7 @@ fn run(cli: Cli) -> Result<()> {
             algorithm,
             min_step,
             no_rollback,
+            long_run,
             output,
         } => cosim::commands::simulate(&cosim::commands::Simulate {
             file,
@@ -296,6 +311,7 @@ fn run(cli: Cli) -> Result<()> {
             },
             min_step,
             rollback: !no_rollback,
+            long_run,
             output,
         }),
         Cmd::SspPack {
@@ -335,6 +351,7 @@ fn run(cli: Cli) -> Result<()> {
             tau,
             bsn_m,
             set,
+            memory,
             out,
         } => commands::learn(
             &fmus.inputs(),
@@ -344,6 +361,7 @@ fn run(cli: Cli) -> Result<()> {
                 tau,
                 bsn_m,
                 set,
+                memory,
                 out,
             },
         ),
@@ -413,6 +431,8 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // an interrupted run removes what it was writing, leaving the previous results as they were
+    harness::cosim::util::remove_partial_output_on_interrupt();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,

@@ -31,6 +31,7 @@ fn arm(label: &str, lffc: i32) -> Arm {
             ("C1_TSH_Kp".into(), "-3".into()),
             ("C1_Tsec_Kp".into(), "-20".into()),
         ],
+        memory: None,
     }
 }
 

@@ -56,6 +56,7 @@ fn a_sweeps_j_per_iteration_is_run_arms_bit_for_bit() {
                 bsn_m: 9,
                 iterations: 2,
                 extra: Vec::new(),
+                memory: None,
             };
             let trials = run_arm(lp, &sc, &arm, |_| {}).unwrap();
             assert_eq!(c.records.len(), 2);

@@ -116,12 +116,18 @@ pub struct Simulate {
     pub min_step: f64,
     /// Save states before each step, so that a Discard can be retried.
     pub rollback: bool,
+    /// Run even more than [`MAX_STEPS`] steps.
+    pub long_run: bool,
     pub output: PathBuf,
 }
 
+/// Most communication steps `harness simulate` takes without `--long-run` (a 1 s step covers
+/// 11.6 days with them; the PID2018 trial takes 1200).
+pub const MAX_STEPS: u64 = 1_000_000;
+
 pub fn simulate(req: &Simulate) -> Result<()> {
     let scenario = req.input.as_deref().map(Scenario::read).transpose()?;
-    let mut loaded = system::load(&req.file, scenario)?;
+    let mut loaded = system::load(&req.file, scenario.clone())?;
     for s in &req.set {
         let (n, v) = split_eq(s)?;
         loaded.master.set_text(n, v)?;
@@ -139,14 +145,34 @@ pub fn simulate(req: &Simulate) -> Result<()> {
         algorithm: req.algorithm,
         min_step: req.min_step,
         rollback: req.rollback,
+        progress: true,
         ..Default::default()
     };
+    // the steps as the master counts them; huge counts are refused before anything runs
+    let steps = ((stop - start) / step).ceil();
+    if steps.is_finite() && steps > MAX_STEPS as f64 && !req.long_run {
+        bail!(
+            "--stop {stop}: {start} to {stop} s in steps of {step} s is {steps:.0} steps, more \
+             than {MAX_STEPS}; give --long-run to run it anyway"
+        );
+    }
     let r = loaded.master.run(&opts)?;
     let output = &req.output;
     r.table.write_csv(output)?;
     if let Some((unit, t)) = r.terminated_early {
+        // the rows up to the end are kept (they show what went wrong); the run still failed
         let why = r.end_messages.join(" | ");
-        eprintln!("note: `{unit}` ended the simulation at t = {t} s: {why}");
+        let hint = scenario
+            .as_ref()
+            .and_then(|s| offsets_hint(s, &r.table))
+            .map(|h| format!("; {h}"))
+            .unwrap_or_default();
+        bail!(
+            "`{unit}` ended the simulation at t = {t} s, before the stop time {stop} s: {why}{hint} \
+             (the {} points up to t = {t} s are in {})",
+            r.table.time.len(),
+            output.display()
+        );
     }
     eprintln!(
         "wrote {} ({} points, {} variables)",
@@ -155,6 +181,33 @@ pub fn simulate(req: &Simulate) -> Result<()> {
         r.table.names.len()
     );
     Ok(())
+}
+
+/// Why an input's references may be wrong, when they look like offsets: a column `X_ref` that
+/// is 0 at the start while the recorded output `X` (or `comp.X`) is far from 0 there.
+pub fn offsets_hint(input: &Scenario, table: &crate::cosim::master::Table) -> Option<String> {
+    for (j, name) in input.names.iter().enumerate() {
+        let Some(out) = name.strip_suffix("_ref") else {
+            continue;
+        };
+        let Some(y) = table
+            .names
+            .iter()
+            .position(|n| n == out || n.ends_with(&format!(".{out}")))
+            .and_then(|i| table.columns[i].first())
+        else {
+            continue;
+        };
+        let r0 = input.value(j, input.time[0], false, false);
+        if r0 == 0.0 && y.abs() > 1.0 {
+            return Some(format!(
+                "the input's `{name}` is 0 at the start while `{out}` is {y}: its references \
+                 look like offsets, and this run wants absolute ones (`harness \
+                 absolute-scenario` writes them)"
+            ));
+        }
+    }
+    None
 }
 
 /// `comp.var=VALUE` parameter values, each checked against and typed by its component's

@@ -130,6 +130,8 @@ pub struct Options {
     /// Show the FMUs' warnings on stderr as they come (rate-limited); they are in the result
     /// either way.
     pub print_warnings: bool,
+    /// Show a progress bar of the steps and the time left on stderr (when it is a terminal).
+    pub progress: bool,
 }
 
 impl Default for Options {
@@ -144,6 +146,7 @@ impl Default for Options {
             profile: false,
             rollback: true,
             print_warnings: true,
+            progress: false,
         }
     }
 }
@@ -1257,11 +1260,25 @@ impl Master {
         for u in &mut self.units {
             u.slave.take_messages();
         }
-        let n_points = n_full as usize + 1 + partial as usize;
+        let n_points = n_full.saturating_add(1 + partial as u64);
+        // the table is held in memory: a run whose table could not be is refused before its
+        // first step, not killed by the allocator hours into it
+        let bytes = n_points as f64 * (self.slot_names.len() + 1) as f64 * 8.0;
+        if let Some(avail) = available_memory().filter(|a| bytes > *a as f64) {
+            return Err(MasterError::Config(format!(
+                "{n_points} points of {} variables need {:.1} GB for the recorded table, more \
+                 than the {:.1} GB of memory available: shorten the run or take a larger step",
+                self.slot_names.len(),
+                bytes / 1e9,
+                avail as f64 / 1e9
+            )));
+        }
+        // grown as the run goes, so memory follows the points actually recorded
+        let cap = n_points.min(1 << 16) as usize;
         let mut table = Table {
             names: self.slot_names.clone(),
-            time: Vec::with_capacity(n_points),
-            columns: vec![Vec::with_capacity(n_points); self.slot_names.len()],
+            time: Vec::with_capacity(cap),
+            columns: vec![Vec::with_capacity(cap); self.slot_names.len()],
         };
         let mut t = opts.start;
         let outcome = self.simulate(opts, n_full, partial, &mut t, &mut table);
@@ -1312,7 +1329,20 @@ impl Master {
         record(table, opts.start, &self.values);
         let mut terminated_early = None;
         let mut end_messages = Vec::new();
+        let pb = if opts.progress {
+            let pb = indicatif::ProgressBar::new(n_full + partial as u64);
+            pb.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} steps, {elapsed} elapsed, {eta} left",
+                )
+                .expect("template"),
+            );
+            pb
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
         for k in 0..n_full + partial as u64 {
+            pb.inc(1);
             let next = if k < n_full {
                 opts.start + (k + 1) as f64 * opts.step
             } else {
@@ -1327,6 +1357,7 @@ impl Master {
             *t = next;
             record(table, *t, &self.values);
         }
+        pb.finish_and_clear();
         for ui in 0..self.units.len() {
             self.call(ui, *t, "fmi2Terminate", |s| s.terminate())?;
         }
@@ -1342,6 +1373,14 @@ impl Master {
 struct Ending {
     terminated_early: Option<(String, f64)>,
     end_messages: Vec<String>,
+}
+
+/// Bytes of memory the system can still give (Linux's MemAvailable), if known.
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 /// Seconds for a message: a few significant decimals, without float noise.

@@ -1,7 +1,63 @@
-//! File writing shared by the writers.
+//! File writing shared by the writers: single files through a temporary file renamed into
+//! place, output folders through a temporary folder swapped into place, and the removal of
+//! both when the process is interrupted.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Temporary files and folders being written; an interrupt removes them before the process
+/// ends (see [`remove_partial_output_on_interrupt`]).
+static PARTIAL: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn register(p: &Path) {
+    PARTIAL
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(p.to_path_buf());
+}
+
+fn unregister(p: &Path) {
+    PARTIAL
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .retain(|q| q != p);
+}
+
+/// On SIGINT, SIGTERM or SIGHUP: remove every temporary file and folder still being written,
+/// then end with 128 + the signal's number, so an interrupted run leaves its previous results
+/// as they were and nothing beside them. Call once, before any other thread starts: the signals
+/// are blocked in every thread and taken by one thread of ours (a handler may not free memory).
+#[cfg(unix)]
+pub fn remove_partial_output_on_interrupt() {
+    // SAFETY: plain libc calls on a local signal set, before other threads exist.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        for s in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+            libc::sigaddset(&mut set, s);
+        }
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+        std::thread::spawn(move || {
+            let mut sig = 0;
+            libc::sigwait(&set, &mut sig);
+            let paths = PARTIAL.lock().unwrap_or_else(|e| e.into_inner()).clone();
+            for p in paths {
+                if p.is_dir() {
+                    let _ = std::fs::remove_dir_all(&p);
+                } else {
+                    let _ = std::fs::remove_file(&p);
+                }
+            }
+            eprintln!("\ninterrupted: nothing written");
+            // no destructors: other threads may be inside FMU code
+            libc::_exit(128 + sig);
+        });
+    }
+}
+
+#[cfg(not(unix))]
+pub fn remove_partial_output_on_interrupt() {}
 
 /// Write through a temporary file in the same directory and rename, so a failed or interrupted
 /// write never leaves a truncated file where a good one was.
@@ -11,11 +67,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         _ => std::path::PathBuf::from("."),
     };
     let mut tmp = tempfile::NamedTempFile::new_in(&dir)?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    readable(tmp.as_file())?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
+    let tmp_path = tmp.path().to_path_buf();
+    register(&tmp_path);
+    let r = (|| {
+        tmp.write_all(bytes)?;
+        tmp.as_file().sync_all()?;
+        readable(tmp.as_file())?;
+        tmp.persist(path).map_err(|e| e.error)?;
+        Ok(())
+    })();
+    unregister(&tmp_path);
+    r
 }
 
 /// Temporary files are created owner-only; a result file is an ordinary file (0644).
@@ -28,4 +90,214 @@ pub fn readable(f: &std::fs::File) -> std::io::Result<()> {
     #[cfg(not(unix))]
     let _ = f;
     Ok(())
+}
+
+/// An output folder written all-or-nothing: the files go into a hidden temporary folder beside
+/// the target, which [`Staged::commit`] puts in the target's place. Dropped without a commit
+/// (a failed run) or interrupted, the temporary folder is removed and the target stays as it
+/// was.
+pub struct Staged {
+    tmp: Option<tempfile::TempDir>,
+    target: PathBuf,
+}
+
+impl Staged {
+    /// `option` names the command-line option in messages; an existing `target` is replaced
+    /// only if it is empty or holds `marker` (a previous result of the same command), so that
+    /// `--out .` cannot swap away a folder of other files.
+    pub fn new(target: &Path, option: &str, marker: &str) -> anyhow::Result<Staged> {
+        let shown = target.display();
+        if target.exists() {
+            if !target.is_dir() {
+                anyhow::bail!("{option} {shown}: exists and is not a folder");
+            }
+            let empty = std::fs::read_dir(target)
+                .map_err(|e| anyhow::anyhow!("{option} {shown}: {e}"))?
+                .next()
+                .is_none();
+            if !empty && !target.join(marker).exists() {
+                anyhow::bail!(
+                    "{option} {shown}: the folder holds other files (no {marker} of a previous \
+                     run); give a new or empty folder"
+                );
+            }
+        }
+        let name = target
+            .file_name()
+            .filter(|n| *n != "." && *n != "..")
+            .ok_or_else(|| anyhow::anyhow!("{option} {shown}: name a folder, not `.` or `..`"))?
+            .to_string_lossy()
+            .to_string();
+        let parent = match target.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent)
+            .map_err(|e| anyhow::anyhow!("{option} {}: {e}", parent.display()))?;
+        let tmp = tempfile::Builder::new()
+            .prefix(&format!(".{name}.partial-"))
+            .tempdir_in(&parent)
+            .map_err(|e| anyhow::anyhow!("{option} {shown}: temporary folder: {e}"))?;
+        register(tmp.path());
+        Ok(Staged {
+            tmp: Some(tmp),
+            target: target.to_path_buf(),
+        })
+    }
+
+    /// Where to write the files.
+    pub fn path(&self) -> &Path {
+        self.tmp.as_ref().expect("not committed").path()
+    }
+
+    /// Put the written folder in the target's place (atomically where the system can swap
+    /// two folders) and remove the previous one.
+    pub fn commit(mut self) -> std::io::Result<()> {
+        let tmp = self.tmp.take().expect("committed once");
+        let from = tmp.path().to_path_buf();
+        // from here the TempDir does not remove `from`: after a swap it holds the old folder
+        let from = {
+            let mut t = tmp;
+            t.disable_cleanup(true);
+            drop(t);
+            from
+        };
+        let r = swap_into_place(&from, &self.target);
+        if from.exists() {
+            let _ = std::fs::remove_dir_all(&from);
+        }
+        unregister(&from);
+        let _ = readable_dir(&self.target);
+        r
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if let Some(t) = &self.tmp {
+            unregister(t.path());
+        }
+    }
+}
+
+/// A result folder is an ordinary folder (0755), not the temporary folder's 0700.
+fn readable_dir(p: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o755))?;
+    }
+    #[cfg(not(unix))]
+    let _ = p;
+    Ok(())
+}
+
+/// `from` to `to`; an existing `to` ends up at `from`.
+fn swap_into_place(from: &Path, to: &Path) -> std::io::Result<()> {
+    if !to.exists() {
+        return std::fs::rename(from, to);
+    }
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let c = |p: &Path| {
+            std::ffi::CString::new(p.as_os_str().as_bytes()).map_err(std::io::Error::other)
+        };
+        let (a, b) = (c(from)?, c(to)?);
+        // SAFETY: two valid NUL-terminated paths.
+        let rc = unsafe {
+            libc::renameat2(
+                libc::AT_FDCWD,
+                a.as_ptr(),
+                libc::AT_FDCWD,
+                b.as_ptr(),
+                libc::RENAME_EXCHANGE,
+            )
+        };
+        if rc == 0 {
+            return Ok(());
+        }
+    }
+    // no atomic swap here: move the old folder aside, then the new one in
+    let aside = from.with_extension("old");
+    register(&aside);
+    std::fs::rename(to, &aside)?;
+    let r = std::fs::rename(from, to);
+    if r.is_err() {
+        let _ = std::fs::rename(&aside, to);
+    } else {
+        let _ = std::fs::remove_dir_all(&aside);
+    }
+    unregister(&aside);
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_staged_folder_replaces_the_previous_result_only_on_commit() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("out");
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join("report.md"), "old").unwrap();
+        std::fs::write(out.join("stale.csv"), "old").unwrap();
+        // dropped without commit: the old folder stays, nothing beside it
+        let s = Staged::new(&out, "--out", "report.md").unwrap();
+        std::fs::write(s.path().join("report.md"), "new").unwrap();
+        drop(s);
+        let names = |p: &Path| {
+            let mut v: Vec<String> = std::fs::read_dir(p)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+                .collect();
+            v.sort();
+            v
+        };
+        assert_eq!(names(d.path()), ["out"]);
+        assert_eq!(names(&out), ["report.md", "stale.csv"]);
+        assert_eq!(
+            std::fs::read_to_string(out.join("report.md")).unwrap(),
+            "old"
+        );
+        // committed: only the new files, nothing beside the folder
+        let s = Staged::new(&out, "--out", "report.md").unwrap();
+        std::fs::write(s.path().join("report.md"), "new").unwrap();
+        s.commit().unwrap();
+        assert_eq!(names(d.path()), ["out"]);
+        assert_eq!(names(&out), ["report.md"]);
+        assert_eq!(
+            std::fs::read_to_string(out.join("report.md")).unwrap(),
+            "new"
+        );
+    }
+
+    #[test]
+    fn a_folder_of_other_files_or_a_file_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join("notes.txt"), "mine").unwrap();
+        let e = Staged::new(d.path(), "--out", "report.md")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("holds other files") && e.contains("report.md"),
+            "{e}"
+        );
+        let f = d.path().join("notes.txt");
+        let e = Staged::new(&f, "--out", "report.md")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("is not a folder"), "{e}");
+        let e = Staged::new(Path::new("."), "--out", "report.md")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("holds other files") || e.contains("not `.`"),
+            "{e}"
+        );
+    }
 }

@@ -47,6 +47,7 @@ pub fn arms(pistar: Option<&TuneResult>, common: &[(String, String)]) -> Vec<Arm
         bsn_m: 9,
         iterations,
         extra: Vec::new(),
+        memory: None,
     };
     let mut c5 = learner("C5", 3, 2, C5_GAMMA, C5_TAU, C5_ITERATIONS);
     if let Some(t) = pistar {

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 
 use crate::cosim::commands::{name_values, parse_parameters};
@@ -94,6 +94,88 @@ impl Inputs {
     }
 }
 
+/// Controller parameters that every benchmark command sets itself, and what sets them.
+const HARNESS_SETS: [(&str, &str); 2] = [
+    ("Ts", "the harness (it steps the loop every Ts = 1 s)"),
+    ("trial_length", "the scenario (a trial runs to its end)"),
+];
+
+/// `set` without the controller parameters that `command` decides itself (`reserved`, with the
+/// option that sets each): a `--set` of one would run something other than the labels say.
+fn refuse_reserved(
+    command: &str,
+    set: &[String],
+    reserved: &[(&str, &str)],
+) -> Result<Vec<(String, String)>> {
+    let pairs = name_values(set)?;
+    for (n, _) in &pairs {
+        // `controller.X` reaches the same parameter as `X`
+        let bare = n
+            .strip_prefix(&format!("{}.", pid2018::CONTROLLER))
+            .unwrap_or(n);
+        let by = reserved
+            .iter()
+            .chain(&HARNESS_SETS)
+            .find(|(r, _)| *r == bare || (r.ends_with('*') && bare.starts_with(&r[..r.len() - 1])));
+        if let Some((_, by)) = by {
+            bail!("--set {n}: `{bare}` is set by {by} in `harness {command}`, not by --set");
+        }
+    }
+    Ok(pairs)
+}
+
+/// What `harness learn` sets itself.
+const LEARN_SETS: [(&str, &str); 7] = [
+    ("controller", "--base"),
+    ("lffc", "--lffc"),
+    ("learn", "--lffc (the arm learns when it is not 0)"),
+    ("memory_file", "--memory FILE"),
+    ("gamma", "--gamma"),
+    ("tau", "--tau"),
+    ("bsn_m", "--bsn-m"),
+];
+
+/// What the campaign (`harness benchmark`) sets per arm.
+const CAMPAIGN_SETS: [(&str, &str); 8] = [
+    ("controller", "the campaign (each of C1..C5 is its own arm)"),
+    ("lffc", "the campaign (each of C1..C5 is its own arm)"),
+    ("learn", "the campaign (each of C1..C5 is its own arm)"),
+    ("memory_file", "the campaign (each arm has its own)"),
+    (
+        "gamma",
+        "the campaign (the paper's settings per arm; `harness learn --gamma` runs others)",
+    ),
+    (
+        "tau",
+        "the campaign (the paper's settings per arm; `harness learn --tau` runs others)",
+    ),
+    (
+        "bsn_m",
+        "the campaign (the paper's settings per arm; `harness learn --bsn-m` runs others)",
+    ),
+    (
+        "PIstar_*",
+        "`harness tune` (C5 runs the gains in target/tune/pistar.json)",
+    ),
+];
+
+/// What `harness tune` sets itself.
+const TUNE_SETS: [(&str, &str); 5] = [
+    ("controller", "tune (it runs C1 and PI*)"),
+    ("lffc", "tune (it tunes PI* without LFFC)"),
+    ("learn", "tune (it tunes PI* without learning)"),
+    ("memory_file", "tune (it does not learn)"),
+    ("PIstar_*", "tune (these are the gains it tunes)"),
+];
+
+/// What `harness bench` sets itself.
+const BENCH_SETS: [(&str, &str); 4] = [
+    ("controller", "bench (it times C1 and the campaign)"),
+    ("lffc", "bench (it times C1 and the campaign)"),
+    ("learn", "bench (it times C1 and the campaign)"),
+    ("memory_file", "bench (each arm has its own)"),
+];
+
 /// The learning arm of `harness learn` and `harness sweep`.
 #[derive(Debug, Clone, Copy)]
 pub struct ArmChoice {
@@ -115,6 +197,8 @@ pub struct Learn {
     pub bsn_m: i32,
     /// Extra controller parameters NAME=VALUE.
     pub set: Vec<String>,
+    /// Learning memory to resume from (if it exists) and to update at the end.
+    pub memory: Option<PathBuf>,
     pub out: Option<PathBuf>,
 }
 
@@ -126,7 +210,13 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         iterations,
         reference,
     } = req.arm;
-    let mut extra = name_values(&req.set)?;
+    let mut extra = refuse_reserved("learn", &req.set, &LEARN_SETS)?;
+    if iterations == 0 {
+        bail!("-n 0: learning needs at least one iteration");
+    }
+    if req.memory.is_some() && lffc == 0 {
+        bail!("--memory: only an arm that learns (--lffc 1 or 2) has a memory");
+    }
     if controller == 3 {
         // the same PI* as the campaign's C5; --set values still win
         extra.splice(0..0, tune::pistar_settings()?);
@@ -140,6 +230,7 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         bsn_m: req.bsn_m,
         iterations,
         extra,
+        memory: req.memory.clone(),
     };
     let (f, _keep) = inputs.fmus()?;
     run_learn(
@@ -172,6 +263,10 @@ pub fn run_learn(
     out: Option<&Path>,
     w: Weights,
 ) -> anyhow::Result<()> {
+    // checked before the trials run, written all-or-nothing after them
+    let staged = out
+        .map(|d| crate::cosim::util::Staged::new(d, "--out", "learn.json"))
+        .transpose()?;
     let lp = Loop::open(fmus)?;
     let y0 = lp.steady_outputs()?;
     let sc = pid2018::absolute_scenario(offsets, y0)?;
@@ -205,13 +300,14 @@ pub fn run_learn(
             fb_norm: t.fb_norm,
             ff_norm: t.ff_norm,
         });
-        if let Some(dir) = out {
-            std::fs::create_dir_all(dir)?;
+        if let Some(st) = &staged {
+            let dir = st.path();
             t.table
                 .write_csv(&dir.join(format!("iteration_{:02}.csv", t.iteration)))?;
         }
     }
-    if let Some(dir) = out {
+    if let (Some(st), Some(target)) = (staged, out) {
+        let dir = st.path();
         let ref_name = format!("C{reference}");
         let base = match arm.controller {
             1 => "C1",
@@ -248,7 +344,9 @@ pub fn run_learn(
             &dir.join("learn.json"),
             serde_json::to_string_pretty(&json)?.as_bytes(),
         )?;
-        eprintln!("wrote {}", dir.display());
+        st.commit()
+            .with_context(|| format!("--out {}", target.display()))?;
+        eprintln!("wrote {}", target.display());
     }
     // the files first: a closed stdout ends the process at its first print
     println!(
@@ -300,8 +398,8 @@ pub fn sweep(
 
 /// `harness tune`: PI*'s gains into `out`.
 pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
+    let common = refuse_reserved("tune", set, &TUNE_SETS)?;
     let (f, _keep) = inputs.fmus()?;
-    let common = name_values(set)?;
     tune::cli_tune(
         &f,
         &inputs.scenario()?,
@@ -314,8 +412,8 @@ pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Resu
 
 /// `harness benchmark`: the campaign into `out`.
 pub fn benchmark(inputs: &Inputs, out: &Path, parallel: bool, set: &[String]) -> Result<()> {
+    let common = refuse_reserved("benchmark", set, &CAMPAIGN_SETS)?;
     let (f, _keep) = inputs.fmus()?;
-    let common = name_values(set)?;
     run_benchmark(
         &f,
         &inputs.scenario()?,
@@ -335,6 +433,7 @@ pub fn run_benchmark(
     common: &[(String, String)],
     weights: Weights,
 ) -> anyhow::Result<()> {
+    let staged = crate::cosim::util::Staged::new(out, "--out", "report.md")?;
     let lp = Loop::open(fmus)?;
     let (pistar, src) = load_pistar()?;
     let total: usize = campaign::arms(pistar.as_ref(), common)
@@ -354,7 +453,10 @@ pub fn run_benchmark(
     };
     let c = campaign::run(&lp, offsets, setup, parallel, &tick)?;
     pb.finish_and_clear();
-    report::write(out, &c)?;
+    report::write(staged.path(), &c)?;
+    staged
+        .commit()
+        .with_context(|| format!("--out {}", out.display()))?;
     println!("{:<44} {:>8} {:>8}", "controller", "against", "J");
     for (ctl, r, pj) in PAPER {
         println!(
@@ -422,8 +524,8 @@ pub fn score(inputs: &Inputs, req: &Score) -> Result<()> {
 
 /// `harness bench`: timings, printed.
 pub fn bench(inputs: &Inputs, with_campaign: bool, repeat: usize, set: &[String]) -> Result<()> {
+    let common = refuse_reserved("bench", set, &BENCH_SETS)?;
     let (f, _keep) = inputs.fmus()?;
-    let common = name_values(set)?;
     bench::cli_bench(&f, &inputs.scenario()?, with_campaign, repeat, &common)
 }
 

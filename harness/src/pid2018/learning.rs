@@ -30,6 +30,10 @@ pub struct Arm {
     pub iterations: usize,
     /// More controller parameters as NAME=VALUE text (e.g. PI* gains).
     pub extra: Vec<(String, String)>,
+    /// A learning memory to resume from (when it exists) and to write back after the last
+    /// trial; without it the arm starts from no memory in a private file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub memory: Option<std::path::PathBuf>,
 }
 
 impl Arm {
@@ -43,6 +47,7 @@ impl Arm {
             bsn_m: 9,
             iterations: 1,
             extra: Vec::new(),
+            memory: None,
         }
     }
 }
@@ -50,7 +55,8 @@ impl Arm {
 /// One trial's record.
 #[derive(Debug, Clone)]
 pub struct TrialResult {
-    /// 1-based; 0 for an arm that does not learn.
+    /// 1-based, as the controller counts it (a resumed memory's trials + 1); 0 for an arm that
+    /// does not learn.
     pub iteration: usize,
     /// Recorded outputs plus the scenario's columns (references, disturbances).
     pub table: Table,
@@ -141,6 +147,12 @@ pub fn run_arm_partial(
         .tempdir()
         .map_err(|e| MasterError::Config(format!("temporary directory: {e}")))?;
     let memory = dir.path().join("lffc-memory.bin");
+    // a resumed memory is copied in and written back only after the last trial, so a failed
+    // or interrupted run leaves the user's file as it was
+    if let Some(p) = arm.memory.as_ref().filter(|p| p.exists()) {
+        std::fs::copy(p, &memory)
+            .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
+    }
     let mut m = lp.master(
         &format!("-{}", arm.label.replace(' ', "_")),
         Some(scenario.clone()),
@@ -207,9 +219,16 @@ pub fn run_arm_partial(
             norm(column(&table, "controller.Av_ff")?),
             norm(column(&table, "controller.N_ff")?),
         ];
+        // the controller's own count continues a resumed memory's
+        let counted = table
+            .column("controller.iteration")
+            .and_then(|c| c.first())
+            .map(|i| *i as usize);
         out.push(TrialResult {
             iteration: if arm.lffc == 0 && arm.iterations <= 1 {
                 0
+            } else if arm.lffc != 0 {
+                counted.unwrap_or(it + 1)
             } else {
                 it + 1
             },
@@ -221,6 +240,12 @@ pub fn run_arm_partial(
             seconds: r.wall_time.as_secs_f64(),
         });
         progress(it + 1);
+    }
+    if let Some(p) = &arm.memory {
+        let bytes = std::fs::read(&memory)
+            .map_err(|e| MasterError::Config(format!("learned memory: {e}")))?;
+        crate::cosim::util::write_atomic(p, &bytes)
+            .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
     }
     Ok((out, None))
 }

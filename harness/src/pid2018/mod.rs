@@ -192,6 +192,20 @@ impl Loop {
 /// at t = 0): the steady outputs depend on the plant, so they are added here at run time;
 /// `harness absolute-scenario` writes the absolute file for fmpy.
 pub fn absolute_scenario(offsets: &Scenario, y0: (f64, f64)) -> Result<Scenario, MasterError> {
+    // a start nearer the steady output than 0 is an absolute reference, which added to the
+    // steady output would ask for twice the temperature
+    for ((name, _), y) in REFERENCE_OFFSETS.iter().zip([y0.0, y0.1]) {
+        if let Some(j) = offsets.column(name) {
+            let r0 = offsets.value(j, offsets.time[0], false, false);
+            if r0 != 0.0 && (r0 - y).abs() < r0.abs() {
+                return Err(MasterError::Config(format!(
+                    "scenario: `{name}` starts at {r0}, near the steady output {y:.3}: it looks \
+                     like an absolute reference, and this command wants offsets from the steady \
+                     outputs (0 at t = 0, as in scenarios/standard.csv)"
+                )));
+            }
+        }
+    }
     offsets
         .with_offsets(&[
             (REFERENCE_OFFSETS[0].0, y0.0),

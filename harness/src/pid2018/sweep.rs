@@ -280,6 +280,7 @@ pub fn base_arm(
         bsn_m: 9,
         iterations,
         extra: Vec::new(),
+        memory: None,
     };
     for (n, text) in set {
         let name = n
@@ -722,15 +723,11 @@ pub fn cli_sweep(
             .collect();
         base.extra.splice(0..0, tuned);
     }
-    // a directory that cannot be made is found before the trials run, not after them
-    let made = match req.out {
-        Some(dir) if !dir.exists() => {
-            std::fs::create_dir_all(dir).map_err(|e| anyhow!("--out {}: {e}", dir.display()))?;
-            Some(dir)
-        }
-        Some(dir) if !dir.is_dir() => bail!("--out {}: not a directory", dir.display()),
-        _ => None,
-    };
+    // the folder is checked before the trials run, and written all-or-nothing after them
+    let staged = req
+        .out
+        .map(|dir| crate::cosim::util::Staged::new(dir, "--out", "sweep.json"))
+        .transpose()?;
     let n = grid.count();
     let pb = crate::pid2018::learning::progress_bar((n * req.iterations + 1) as u64);
     let tick = |label: &str, i: usize| {
@@ -763,9 +760,10 @@ pub fn cli_sweep(
     );
     let complete = !s.ranked().is_empty();
     // the files before the table: a closed stdout (`| head`) must not cost the results
-    let written = match (complete, req.out) {
-        (true, Some(dir)) => s
-            .write(dir, scenario)
+    let written = match (complete, staged, req.out) {
+        (true, Some(st), Some(dir)) => s
+            .write(st.path(), scenario)
+            .and_then(|()| Ok(st.commit()?))
             .map(|()| eprintln!("wrote {}", dir.display()))
             .map_err(|e| anyhow!("{}: {e:#}", dir.display())),
         _ => Ok(()),
@@ -777,10 +775,6 @@ pub fn cli_sweep(
         .map_err(|e| anyhow!("stdout: {e}"))?;
     written?;
     if !complete {
-        if let Some(dir) = made {
-            // nothing was written into it; leave no trace of the run
-            let _ = std::fs::remove_dir(dir);
-        }
         bail!("no combination completed its {} iterations", req.iterations);
     }
     let failed = s.failed().count();
