@@ -10,6 +10,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 use harness::cosim::{self, Algorithm};
 use harness::pid2018::{self, commands};
 
+/// Where scripts/build-fmus.sh puts the FMUs (relative to the repository).
+const PLANT_FMU: &str = "target/fmu/RefrigerationPlant.fmu";
+const CONTROLLER_FMU: &str = "target/fmu/PidLffcController.fmu";
+
 #[derive(Parser)]
 #[command(
     name = "harness",
@@ -30,12 +34,16 @@ enum Alg {
 #[derive(Subcommand)]
 enum Cmd {
     /// Identity, capabilities and variables of an FMU.
-    Info { fmu: PathBuf },
+    Info {
+        /// The .fmu file.
+        fmu: PathBuf,
+    },
     /// Simulate an FMU or an SSP and write the results as CSV (fmpy's format).
     Simulate {
         /// An .fmu or an .ssp.
         file: PathBuf,
-        /// Input CSV in fmpy's format (columns named after inputs).
+        /// Input CSV in fmpy's format (columns named after inputs; default: none, inputs keep
+        /// their start values).
         #[arg(long)]
         input: Option<PathBuf>,
         /// NAME=VALUE (NAME is `var` for one FMU, `component.var` in a system); repeatable.
@@ -71,14 +79,17 @@ enum Cmd {
     },
     /// Write an SSP from FMUs, connections and parameter values.
     SspPack {
+        /// The .ssp file to write.
         #[arg(long, short)]
         output: PathBuf,
         /// The PID2018 loop: components `plant` and `controller` with the benchmark's wiring.
         #[arg(long)]
         pid2018: bool,
-        #[arg(long, default_value = "target/fmu/RefrigerationPlant.fmu")]
+        /// Plant FMU (--pid2018 mode).
+        #[arg(long, default_value = PLANT_FMU)]
         plant: PathBuf,
-        #[arg(long, default_value = "target/fmu/PidLffcController.fmu")]
+        /// Controller FMU (--pid2018 mode).
+        #[arg(long, default_value = CONTROLLER_FMU)]
         controller: PathBuf,
         /// System name (generic mode).
         #[arg(long, default_value = "System")]
@@ -93,17 +104,21 @@ enum Cmd {
         /// comp.var=VALUE parameter values; repeatable (added to the preset's).
         #[arg(long = "param", value_name = "NAME=VALUE")]
         params: Vec<String>,
+        /// Stop time of the system's default experiment, s (default: none written).
         #[arg(long)]
         stop: Option<f64>,
     },
     /// Turn a scenario with reference offsets into absolute references for this plant.
     AbsoluteScenario {
-        #[arg(long, default_value = "target/fmu/RefrigerationPlant.fmu")]
+        /// Plant FMU whose steady outputs are added to the offsets.
+        #[arg(long, default_value = PLANT_FMU)]
         plant: PathBuf,
-        #[arg(long, default_value = "target/fmu/PidLffcController.fmu")]
+        /// Controller FMU that holds the plant at its operating point.
+        #[arg(long, default_value = CONTROLLER_FMU)]
         controller: PathBuf,
         /// Scenario with offsets (default scenarios/standard.csv).
         scenario: Option<PathBuf>,
+        /// The scenario CSV with absolute references to write.
         #[arg(long, short)]
         output: PathBuf,
     },
@@ -113,10 +128,13 @@ enum Cmd {
         fmus: FmuArgs,
         #[command(flatten)]
         arm: ArmArgs,
+        /// Learning gain of the LFFC (dimensionless, 0 < gamma <= 1).
         #[arg(long, default_value_t = 0.1)]
         gamma: f64,
+        /// Time shift of the LPF's learning update, s (--lffc 2 only).
         #[arg(long, default_value_t = 0.0)]
         tau: f64,
+        /// Number of B-spline basis functions of the BSN (--lffc 1 only).
         #[arg(long, default_value_t = 9)]
         bsn_m: i32,
         /// Extra controller parameters NAME=VALUE; repeatable.
@@ -126,7 +144,8 @@ enum Cmd {
         /// to it after the last iteration (default: start from nothing, keep nothing).
         #[arg(long, value_name = "FILE")]
         memory: Option<PathBuf>,
-        /// Write per-iteration CSVs, learn.json and the figures (SVG) here.
+        /// Write per-iteration CSVs, learn.json and the figures (SVG) here (default: print
+        /// only; an existing folder is replaced as a whole).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -143,7 +162,7 @@ enum Cmd {
         /// Controller parameters NAME=VALUE for every combination and the reference; repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
-        /// Write sweep.csv, sweep.json and j_iterations.svg here.
+        /// Write sweep.csv, sweep.json and j_iterations.svg here (default: print only).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Run the combinations one after another (results are identical either way).
@@ -154,8 +173,10 @@ enum Cmd {
     Tune {
         #[command(flatten)]
         fmus: FmuArgs,
+        /// Most Nelder-Mead iterations (each a few trials).
         #[arg(long, default_value_t = 60)]
         max_iters: u64,
+        /// Where to write the gains (JSON); `benchmark` and `--base 3` read the default one.
         #[arg(long, default_value = "target/tune/pistar.json")]
         out: PathBuf,
         /// Controller parameters NAME=VALUE for C1 and PI* alike; repeatable.
@@ -166,6 +187,7 @@ enum Cmd {
     Benchmark {
         #[command(flatten)]
         fmus: FmuArgs,
+        /// Folder for the CSVs, summary.json, report.md and plots (replaced as a whole).
         #[arg(long, default_value = "target/benchmark")]
         out: PathBuf,
         /// Run the trials one after another (results are identical either way).
@@ -184,7 +206,8 @@ enum Cmd {
         #[arg(long, default_value_t = 1, conflicts_with = "reference_run",
               value_parser = clap::value_parser!(i32).range(1..=2))]
         reference: i32,
-        /// A recorded run of the reference controller instead, read like RUN.
+        /// A recorded run of the reference controller instead, read like RUN (default: none,
+        /// the reference runs now).
         #[arg(long, value_name = "CSV")]
         reference_run: Option<PathBuf>,
         /// ROLE=COLUMN where the defaults do not find a column: y1 (Tsec_evap_out), y2 (TSH),
@@ -202,7 +225,7 @@ enum Cmd {
         /// Sampling time of the indices, s.
         #[arg(long, default_value_t = 1.0)]
         ts: f64,
-        /// Also write the scores as JSON here.
+        /// Also write the scores as JSON here (default: print only).
         #[arg(long)]
         json: Option<PathBuf>,
         #[command(flatten)]
@@ -233,6 +256,7 @@ struct ArmArgs {
     /// 0 = none, 1 = BSN, 2 = LPF.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
     lffc: i32,
+    /// Trials (iterations) of the arm, at least 1.
     #[arg(long, short = 'n', default_value_t = 10)]
     iterations: usize,
     /// Reference controller for the relative indices (1 = C1, 2 = C2).
@@ -242,11 +266,14 @@ struct ArmArgs {
 
 #[derive(clap::Args, Clone)]
 struct FmuArgs {
-    #[arg(long, default_value = "target/fmu/RefrigerationPlant.fmu")]
+    /// Plant FMU (the default is found from any folder of the repository's build).
+    #[arg(long, default_value = PLANT_FMU)]
     plant: PathBuf,
-    #[arg(long, default_value = "target/fmu/PidLffcController.fmu")]
+    /// Controller FMU (the default is found as the plant's).
+    #[arg(long, default_value = CONTROLLER_FMU)]
     controller: PathBuf,
-    /// Take the plant and controller FMUs from this SSP (components `plant`, `controller`).
+    /// Take the plant and controller FMUs from this SSP (components `plant`, `controller`;
+    /// default: --plant and --controller).
     #[arg(long)]
     system: Option<PathBuf>,
     /// Scenario with reference offsets (default scenarios/standard.csv).
@@ -257,11 +284,25 @@ struct FmuArgs {
     weights: Option<String>,
 }
 
+/// A default FMU path that is not there from the current folder, taken from the repository
+/// this binary was built in, so that the defaults work from any folder.
+fn found(p: &std::path::Path, default: &str) -> PathBuf {
+    if p == std::path::Path::new(default) && !p.exists() {
+        let built = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join(p);
+        if built.exists() {
+            return built;
+        }
+    }
+    p.to_path_buf()
+}
+
 impl FmuArgs {
     fn inputs(&self) -> commands::Inputs {
         commands::Inputs {
-            plant: self.plant.clone(),
-            controller: self.controller.clone(),
+            plant: found(&self.plant, PLANT_FMU),
+            controller: found(&self.controller, CONTROLLER_FMU),
             system: self.system.clone(),
             scenario: self.scenario.clone(),
             weights: self.weights.clone(),
@@ -340,7 +381,10 @@ fn run(cli: Cli) -> Result<()> {
             scenario,
             output,
         } => commands::absolute_scenario(
-            &pid2018::Fmus { plant, controller },
+            &pid2018::Fmus {
+                plant: found(&plant, PLANT_FMU),
+                controller: found(&controller, CONTROLLER_FMU),
+            },
             scenario.as_deref(),
             &output,
         ),
@@ -457,5 +501,33 @@ mod tests {
     fn cli_definition_is_consistent() {
         use clap::CommandFactory;
         super::Cli::command().debug_assert();
+    }
+
+    /// Every option says what it is, and, when it may be left out, what it is then.
+    #[test]
+    fn every_option_has_a_description_and_a_default() {
+        use clap::CommandFactory;
+        let mut missing = Vec::new();
+        for sub in super::Cli::command().get_subcommands() {
+            for a in sub.get_arguments() {
+                let id = a.get_id().as_str();
+                if id == "help" || id == "version" {
+                    continue;
+                }
+                let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
+                let takes_value = a.get_action().takes_values();
+                let optional = !a.is_required_set() && a.get_default_values().is_empty();
+                if help.is_empty() {
+                    missing.push(format!("{} {id}: no description", sub.get_name()));
+                } else if takes_value
+                    && optional
+                    && !help.contains("default")
+                    && !help.contains("repeatable")
+                {
+                    missing.push(format!("{} {id}: no default in `{help}`", sub.get_name()));
+                }
+            }
+        }
+        assert!(missing.is_empty(), "{}", missing.join("\n"));
     }
 }

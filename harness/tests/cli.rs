@@ -273,8 +273,15 @@ fn terminated_discard_keeps_results_up_to_the_last_successful_time() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(ok, "{err}");
-    assert!(err.contains("ended the simulation at t = 0.3"), "{err}");
+    // an early end is a failure, with when and why; the rows up to it are kept
+    assert!(!ok, "{err}");
+    let last = err.trim().lines().last().unwrap();
+    assert!(
+        last.starts_with("error: `FirstOrderLag` ended the simulation at t = 0.3")
+            && last.contains("before the stop time 2 s")
+            && last.contains("4 points"),
+        "{err}"
+    );
     let (names, rows) = read_csv(&out);
     let t = col(&names, &rows, "time");
     assert_eq!(t.len(), 4);
@@ -651,6 +658,31 @@ fn a_closed_stdout_pipe_ends_quietly() {
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn a_stop_time_needing_too_many_steps_or_too_much_memory_is_refused_before_the_first_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("long.csv");
+    let o = out.to_str().unwrap();
+    let lag = lag_fmu();
+    let l = lag.to_str().unwrap();
+    let args = ["simulate", l, "--stop", "1e12", "--step", "1", "-o", o];
+    assert_fails(
+        &args,
+        &["1000000000000 steps", "more than 1000000", "--long-run"],
+    );
+    // asked for: 1e12 points cannot be held by any machine this runs on, so still refused
+    let mut long = args.to_vec();
+    long.push("--long-run");
+    let t0 = std::time::Instant::now();
+    assert_fails(&long, &["GB for the recorded table", "memory available"]);
+    assert!(t0.elapsed().as_secs() < 10, "refused only after running");
+    assert!(!out.exists());
+    // just under the limit runs
+    let (ok, _, err) = harness(&["simulate", l, "--stop", "5e5", "--step", "0.5", "-o", o]);
+    assert!(ok, "{err}");
+    assert_eq!(read_csv(&out).1.len(), 1_000_001);
 }
 
 #[test]

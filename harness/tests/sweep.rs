@@ -185,7 +185,7 @@ fn the_cli_refuses_bad_grids_and_keeps_the_combinations_that_run() {
         file.to_str().unwrap(),
     ]);
     assert!(
-        !ok && err.contains("not a directory") && stdout.is_empty(),
+        !ok && err.contains("is not a folder") && stdout.is_empty(),
         "{err}"
     );
     let (ok, stdout, err) = harness(&[

@@ -28,6 +28,15 @@ pub fn name_values(set: &[String]) -> Result<Vec<(String, String)>> {
 
 /// `harness info`: identity, capabilities and variables of an FMU, as printed.
 pub fn info(path: &Path) -> Result<String> {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ssp"))
+    {
+        bail!(
+            "{}: `harness info` takes an FMU, and this is an SSP (`harness simulate` runs it)",
+            path.display()
+        );
+    }
     let fmu = system::open_fmu(path)?;
     let md = fmu.model_description();
     let mut s = String::new();
@@ -297,4 +306,35 @@ pub fn ssp_pack(
     ssp::write(output, &sys, &paths)?;
     eprintln!("wrote {}", output.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cosim::master::Table;
+
+    fn table(y0: f64) -> Table {
+        Table {
+            names: vec!["plant.TSH".into()],
+            time: vec![0.0, 1.0],
+            columns: vec![vec![y0, y0]],
+        }
+    }
+
+    #[test]
+    fn references_starting_at_zero_far_from_the_output_are_named_as_offsets() {
+        let offsets = Scenario::parse("time,TSH_ref\n0,0\n10,-0.3\n").unwrap();
+        let h = offsets_hint(&offsets, &table(9.5)).expect("a hint");
+        assert!(
+            h.contains("`TSH_ref` is 0") && h.contains("look like offsets"),
+            "{h}"
+        );
+        // absolute references, or an output that is itself near 0, give none
+        let absolute = Scenario::parse("time,TSH_ref\n0,9.5\n10,9.2\n").unwrap();
+        assert_eq!(offsets_hint(&absolute, &table(9.5)), None);
+        assert_eq!(offsets_hint(&offsets, &table(0.2)), None);
+        // a column without a recorded output of its name says nothing
+        let other = Scenario::parse("time,Av_ref\n0,0\n").unwrap();
+        assert_eq!(offsets_hint(&other, &table(9.5)), None);
+    }
 }

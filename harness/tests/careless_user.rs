@@ -1,0 +1,372 @@
+//! The command line as a careless user meets it (issue 14): labels that match what ran, output
+//! folders written all-or-nothing, resumed learning numbered on, long and early-ended runs.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use common::fmus;
+
+/// The harness with `cmd`, the packaged FMUs and `args`.
+fn run(cmd: &str, args: &[&str]) -> (bool, String, String) {
+    let f = fmus();
+    let mut all: Vec<OsString> = vec![cmd.into(), "--plant".into()];
+    all.push(f.plant.into());
+    all.push("--controller".into());
+    all.push(f.controller.into());
+    all.extend(args.iter().map(Into::into));
+    common::harness(&all)
+}
+
+/// The last stderr line: our one-line message (an FMU may log lines before it).
+fn last_line(err: &str) -> &str {
+    err.trim().lines().last().unwrap_or_default()
+}
+
+/// Every file under `dir` with its bytes, by relative path.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut m = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                m.insert(
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                );
+            }
+        }
+    }
+    m
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A previous result of a command: its marker file and others, as a user's folder would hold.
+fn previous_result(parent: &Path, marker: &str) -> PathBuf {
+    let out = parent.join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join(marker), "previous run\n").unwrap();
+    std::fs::write(out.join("C1.csv"), "time,x\n0,1\n").unwrap();
+    std::fs::create_dir(out.join("sub")).unwrap();
+    std::fs::write(out.join("sub/kept.txt"), "kept\n").unwrap();
+    out
+}
+
+#[test]
+fn a_set_of_what_the_command_decides_is_refused_naming_the_option_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    let cases: &[(&str, &str, &[&str])] = &[
+        ("learn", "controller=2", &["`controller`", "--base"]),
+        (
+            "learn",
+            "controller.controller=2",
+            &["`controller`", "--base"],
+        ),
+        ("learn", "lffc=1", &["--lffc"]),
+        ("learn", "learn=false", &["--lffc"]),
+        ("learn", "memory_file=", &["--memory FILE"]),
+        ("learn", "gamma=0.2", &["--gamma"]),
+        ("learn", "bsn_m=5", &["--bsn-m"]),
+        ("learn", "Ts=2", &["Ts = 1 s"]),
+        ("learn", "trial_length=10", &["the scenario"]),
+        ("benchmark", "controller=2", &["the campaign"]),
+        ("benchmark", "memory_file=x.bin", &["each arm has its own"]),
+        ("benchmark", "tau=5", &["harness learn --tau"]),
+        ("benchmark", "PIstar_TSH_Kp=-1", &["harness tune"]),
+        ("tune", "controller=2", &["tune (it runs C1 and PI*)"]),
+        ("tune", "PIstar_TSH_Kp=-1", &["the gains it tunes"]),
+        ("bench", "lffc=2", &["bench"]),
+        ("bench", "memory_file=x.bin", &["each arm has its own"]),
+    ];
+    for (cmd, set, needles) in cases {
+        let mut args = vec!["--set", set];
+        match *cmd {
+            "learn" | "benchmark" => args.extend(["--out", o]),
+            "tune" => args.extend(["--out", o]),
+            _ => {}
+        }
+        let (ok, stdout, err) = run(cmd, &args);
+        assert!(!ok, "{cmd} --set {set} accepted");
+        assert_eq!(err.trim().lines().count(), 1, "{cmd} --set {set}: {err}");
+        let last = last_line(&err);
+        assert!(last.starts_with("error: --set "), "{last}");
+        for n in *needles {
+            assert!(last.contains(n), "{cmd} --set {set}: `{n}` not in: {last}");
+        }
+        assert!(stdout.is_empty(), "{stdout}");
+        assert!(!out.exists(), "{cmd} --set {set} wrote {o}");
+    }
+}
+
+#[test]
+fn learn_with_zero_iterations_or_memory_without_learning_is_refused() {
+    for (args, needle) in [
+        (&["-n", "0"][..], "-n 0"),
+        (
+            &["--lffc", "0", "--memory", "m.bin"],
+            "--memory: only an arm that learns",
+        ),
+    ] {
+        let (ok, _, err) = run("learn", args);
+        assert!(!ok && last_line(&err).contains(needle), "{args:?}: {err}");
+    }
+}
+
+/// The iteration column of a recorded CSV, as the controller counted.
+fn controller_iterations(csv: &Path) -> Vec<f64> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let j = head
+        .iter()
+        .position(|h| *h == "controller.iteration")
+        .unwrap_or_else(|| panic!("no controller.iteration in {}", csv.display()));
+    lines
+        .map(|l| l.split(',').nth(j).unwrap().parse().unwrap())
+        .collect()
+}
+
+/// The numbers in the first column of the printed table (after its header).
+fn printed_iterations(stdout: &str) -> Vec<usize> {
+    stdout
+        .lines()
+        .skip(1)
+        .map(|l| l.split_whitespace().next().unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn resumed_learning_numbers_its_iterations_on_from_the_memory_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let mem = dir.path().join("memory.bin");
+    let m = mem.to_str().unwrap();
+    let first = dir.path().join("first");
+    let (ok, stdout, err) = run(
+        "learn",
+        &["-n", "2", "--memory", m, "--out", first.to_str().unwrap()],
+    );
+    assert!(ok, "{err}");
+    assert_eq!(printed_iterations(&stdout), [1, 2], "{stdout}");
+    assert!(mem.is_file(), "the learned memory is written back");
+    let after_first = std::fs::read(&mem).unwrap();
+
+    let second = dir.path().join("second");
+    let (ok, stdout, err) = run(
+        "learn",
+        &["-n", "2", "--memory", m, "--out", second.to_str().unwrap()],
+    );
+    assert!(ok, "{err}");
+    assert_eq!(printed_iterations(&stdout), [3, 4], "{stdout}");
+    let files = names(&second);
+    assert!(
+        files.contains(&"iteration_03.csv".to_string())
+            && files.contains(&"iteration_04.csv".to_string())
+            && !files.iter().any(|f| f == "iteration_01.csv"),
+        "{files:?}"
+    );
+    for k in [3usize, 4] {
+        let it = controller_iterations(&second.join(format!("iteration_{k:02}.csv")));
+        assert!(it.iter().all(|i| *i == k as f64), "iteration {k}: {it:?}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(second.join("learn.json")).unwrap()).unwrap();
+    let its: Vec<u64> = json["iterations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["iteration"].as_u64().unwrap())
+        .collect();
+    assert_eq!(its, [3, 4]);
+    assert_eq!(json["arm"]["memory"].as_str(), Some(m));
+    assert_ne!(
+        std::fs::read(&mem).unwrap(),
+        after_first,
+        "the memory learned on"
+    );
+}
+
+#[test]
+fn a_failing_controller_leaves_the_previous_folder_and_the_memory_file_as_they_were() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = previous_result(dir.path(), "learn.json");
+    let before = snapshot(&out);
+    // not a memory the controller wrote: its initialization fails after the reference ran
+    let mem = dir.path().join("memory.bin");
+    std::fs::write(&mem, b"not a memory").unwrap();
+    let (ok, _, err) = run(
+        "learn",
+        &[
+            "-n",
+            "2",
+            "--memory",
+            mem.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(!ok, "a broken memory file was accepted");
+    assert!(last_line(&err).starts_with("error: "), "{err}");
+    assert_eq!(snapshot(&out), before, "the previous folder changed");
+    assert_eq!(names(dir.path()), ["memory.bin", "out"], "stray files");
+    assert_eq!(std::fs::read(&mem).unwrap(), b"not a memory");
+}
+
+#[test]
+fn a_failing_trial_in_the_campaign_leaves_the_previous_report_folder_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = previous_result(dir.path(), "report.md");
+    let before = snapshot(&out);
+    // C3 learns with BSN; a dilation below the support makes its controller fail
+    let (ok, _, err) = run(
+        "benchmark",
+        &[
+            "--serial",
+            "--set",
+            "bsn_dilation=5",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(!ok, "the campaign passed with a failing C3");
+    assert!(last_line(&err).contains("C3"), "{err}");
+    assert_eq!(snapshot(&out), before, "the previous folder changed");
+    assert_eq!(names(dir.path()), ["out"], "stray files");
+}
+
+#[test]
+fn an_interrupted_campaign_leaves_the_previous_folder_as_it_was_and_no_stray_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = previous_result(dir.path(), "report.md");
+    let before = snapshot(&out);
+    let f = fmus();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .arg("benchmark")
+        .arg("--plant")
+        .arg(&f.plant)
+        .arg("--controller")
+        .arg(&f.controller)
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // interrupt once the run has begun writing beside the folder, as a user's Ctrl-C would
+    let t0 = Instant::now();
+    while names(dir.path()).len() < 2 {
+        assert!(t0.elapsed() < Duration::from_secs(60), "no staging folder");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "ended before the interrupt"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(1400));
+    // SAFETY: a signal to our own child.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let status = child.wait_with_output().unwrap();
+    assert_eq!(status.status.code(), Some(128 + libc::SIGINT), "{status:?}");
+    assert_eq!(snapshot(&out), before, "the previous folder changed");
+    assert_eq!(names(dir.path()), ["out"], "stray files");
+}
+
+#[test]
+fn an_absolute_scenario_where_offsets_are_wanted_is_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let abs = dir.path().join("abs.csv");
+    let f = fmus();
+    let (ok, _, err) = common::harness(&[
+        OsString::from("absolute-scenario"),
+        "--plant".into(),
+        f.plant.clone().into(),
+        "--controller".into(),
+        f.controller.clone().into(),
+        "-o".into(),
+        abs.clone().into(),
+    ]);
+    assert!(ok, "{err}");
+    let out = dir.path().join("out");
+    let (ok, stdout, err) = run(
+        "learn",
+        &[
+            "--scenario",
+            abs.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(!ok && stdout.is_empty());
+    let last = last_line(&err);
+    assert!(
+        last.contains("looks like an absolute reference") && last.contains("offsets"),
+        "{last}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn an_ssp_run_on_offsets_that_ends_early_fails_and_says_the_references_look_like_offsets() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = dir.path().join("PID2018.ssp");
+    let f = fmus();
+    let (ok, _, err) = common::harness(&[
+        OsString::from("ssp-pack"),
+        "--pid2018".into(),
+        "--plant".into(),
+        f.plant.clone().into(),
+        "--controller".into(),
+        f.controller.clone().into(),
+        "-o".into(),
+        ssp.clone().into(),
+    ]);
+    assert!(ok, "{err}");
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/standard.csv");
+    let csv = dir.path().join("run.csv");
+    let (ok, _, err) = common::harness(&[
+        OsString::from("simulate"),
+        ssp.into(),
+        "--input".into(),
+        scenario.into(),
+        "-o".into(),
+        csv.clone().into(),
+    ]);
+    let last = last_line(&err);
+    // offsets given as absolute references: the controller drives the plant out of its range
+    assert!(!ok, "a run on offsets passed: {err}");
+    assert!(last.contains("before the stop time"), "{last}");
+    assert!(last.contains("look like offsets"), "{last}");
+    assert!(last.contains("absolute-scenario"), "{last}");
+}
+
+#[test]
+fn info_of_an_ssp_says_it_takes_an_fmu() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = dir.path().join("PID2018.ssp");
+    std::fs::write(&ssp, "not read").unwrap();
+    let (ok, _, err) = common::harness(&[OsString::from("info"), ssp.into()]);
+    assert!(!ok);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        last_line(&err).contains("takes an FMU, and this is an SSP"),
+        "{err}"
+    );
+}
