@@ -47,6 +47,20 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     m
 }
 
+/// `dir` holds exactly the files of `before`, byte for byte (named, not dumped, when not).
+fn assert_unchanged(dir: &Path, before: &BTreeMap<PathBuf, Vec<u8>>) {
+    let now = snapshot(dir);
+    let keys = |m: &BTreeMap<PathBuf, Vec<u8>>| m.keys().cloned().collect::<Vec<_>>();
+    assert_eq!(
+        keys(&now),
+        keys(before),
+        "the previous folder's files changed"
+    );
+    for (k, v) in before {
+        assert!(now[k] == *v, "{} changed", k.display());
+    }
+}
+
 fn names(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
@@ -136,7 +150,7 @@ fn controller_iterations(csv: &Path) -> Vec<f64> {
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
     let j = head
         .iter()
-        .position(|h| *h == "controller.iteration")
+        .position(|h| h.trim_matches('"') == "controller.iteration")
         .unwrap_or_else(|| panic!("no controller.iteration in {}", csv.display()));
     lines
         .map(|l| l.split(',').nth(j).unwrap().parse().unwrap())
@@ -223,7 +237,7 @@ fn a_failing_controller_leaves_the_previous_folder_and_the_memory_file_as_they_w
     );
     assert!(!ok, "a broken memory file was accepted");
     assert!(last_line(&err).starts_with("error: "), "{err}");
-    assert_eq!(snapshot(&out), before, "the previous folder changed");
+    assert_unchanged(&out, &before);
     assert_eq!(names(dir.path()), ["memory.bin", "out"], "stray files");
     assert_eq!(std::fs::read(&mem).unwrap(), b"not a memory");
 }
@@ -246,7 +260,7 @@ fn a_failing_trial_in_the_campaign_leaves_the_previous_report_folder_as_it_was()
     );
     assert!(!ok, "the campaign passed with a failing C3");
     assert!(last_line(&err).contains("C3"), "{err}");
-    assert_eq!(snapshot(&out), before, "the previous folder changed");
+    assert_unchanged(&out, &before);
     assert_eq!(names(dir.path()), ["out"], "stray files");
 }
 
@@ -285,7 +299,7 @@ fn an_interrupted_campaign_leaves_the_previous_folder_as_it_was_and_no_stray_fil
     }
     let status = child.wait_with_output().unwrap();
     assert_eq!(status.status.code(), Some(128 + libc::SIGINT), "{status:?}");
-    assert_eq!(snapshot(&out), before, "the previous folder changed");
+    assert_unchanged(&out, &before);
     assert_eq!(names(dir.path()), ["out"], "stray files");
 }
 

@@ -453,6 +453,15 @@ pub fn run_benchmark(
     };
     let c = campaign::run(&lp, offsets, setup, parallel, &tick)?;
     pb.finish_and_clear();
+    // a campaign with a failed arm is not a result: the previous folder stays as it was
+    let failed: Vec<&str> = c.failures.iter().flatten().map(String::as_str).collect();
+    if !failed.is_empty() {
+        bail!(
+            "{} (nothing written; {} is as it was)",
+            failed.join("; "),
+            out.display()
+        );
+    }
     report::write(staged.path(), &c)?;
     staged
         .commit()
