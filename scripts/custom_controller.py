@@ -57,17 +57,45 @@ class MyController:
         return u[0], u[1]
 
 
+class BadInput(Exception):
+    """Input the script refuses: said in one line, exit 1, nothing written."""
+
+
 def run(plant_fmu: Path, scenario_csv: Path, out: Path, stop: float | None) -> None:
-    md = read_model_description(str(plant_fmu))
+    for what, p in (("--plant", plant_fmu), ("--scenario", scenario_csv)):
+        if not p.is_file():
+            raise BadInput(f"{what} {p}: no such file")
+    try:
+        md = read_model_description(str(plant_fmu))
+    except Exception as e:  # fmpy raises zip, XML and its own errors alike
+        raise BadInput(f"--plant {plant_fmu}: not an FMU ({e})") from e
+    if md.coSimulation is None:
+        raise BadInput(f"--plant {plant_fmu}: not a co-simulation FMU")
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    scenario = read_csv(str(scenario_csv))
-    stop = float(scenario["time"][-1]) if stop is None else stop
-    names = [n for n in scenario.dtype.names if n != "time"]
+    causality = {v.name: v.causality for v in md.modelVariables}
+    need = {"Tsec_evap_out": "output", "TSH": "output", "Av": "input", "N": "input"}
+    missing = [f"{n} ({c})" for n, c in need.items() if causality.get(n) != c]
+    if missing:
+        raise BadInput(f"--plant {plant_fmu}: no {', '.join(missing)}; is it the plant?")
+    try:
+        scenario = read_csv(str(scenario_csv))
+    except Exception as e:
+        raise BadInput(f"--scenario {scenario_csv}: not a CSV scenario ({e})") from e
     refs = ("Tsec_evap_out_ref", "TSH_ref")
+    names = list(scenario.dtype.names or ())
+    if not names or names[0] != "time" or len(scenario["time"]) == 0:
+        raise BadInput(f"--scenario {scenario_csv}: needs a first column `time` and rows")
+    lacking = [r for r in refs if r not in names]
+    if lacking:
+        raise BadInput(f"--scenario {scenario_csv}: no column(s) {lacking} (reference offsets)")
+    stop = float(scenario["time"][-1]) if stop is None else stop
+    if not (np.isfinite(stop) and stop > 0):
+        raise BadInput(f"--stop {stop}: must be a positive number of seconds")
+    names = [n for n in names if n != "time"]
     disturbances = [n for n in names if n not in refs]
     unknown = [n for n in disturbances if n not in vr]
     if unknown:
-        sys.exit(f"{scenario_csv}: columns {unknown} are not plant inputs")
+        raise BadInput(f"--scenario {scenario_csv}: columns {unknown} are not plant inputs")
 
     def value(n: str, t: float) -> float:
         table = np.asarray(scenario[n], float).reshape(1, -1)
@@ -93,6 +121,15 @@ def run(plant_fmu: Path, scenario_csv: Path, out: Path, stop: float | None) -> N
             return dict(zip(outputs, plant.getReal([vr[n] for n in outputs]), strict=True))
 
         y0 = measure()
+        # offsets start at 0; a start nearer the steady output is an absolute reference, which
+        # added to the steady output would ask for twice the temperature
+        for ref in refs:
+            r0, steady = value(ref, 0.0), y0[ref[:-4]]
+            if r0 != 0.0 and abs(r0 - steady) < abs(r0):
+                raise BadInput(
+                    f"--scenario {scenario_csv}: `{ref}` starts at {r0}, near the plant's steady "
+                    f"{ref[:-4]} = {steady:.3f}: it looks like an absolute reference, and this "
+                    "script wants offsets (0 at t = 0, as in scenarios/standard.csv)")
         av0, n0 = plant.getReal([vr["Av"], vr["N"]])  # the inputs' start values: the nominal point
         controller = MyController(av0, n0)
         steps = int(round(stop / TS))
@@ -136,7 +173,12 @@ def main() -> None:
     ap.add_argument("--stop", type=float, default=None, help="stop time, s (default: the scenario's end)")
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args()
-    run(a.plant, a.scenario, a.out, a.stop)
+    try:
+        run(a.plant, a.scenario, a.out, a.stop)
+    except BadInput as e:
+        sys.exit(f"error: {e}")
+    except FMICallException as e:
+        sys.exit(f"error: the plant FMU failed: {' '.join(str(e).split())}")
 
 
 if __name__ == "__main__":

@@ -78,3 +78,43 @@ def test_example_reports_a_plant_that_leaves_its_region_and_keeps_the_rows(tmp_p
     assert "the plant ended the run" in str(e.value) and "discard" in str(e.value), e.value
     rows = ct.read_csv(out)
     assert 2 < len(rows["time"]) < 60 and np.all(rows["Av"] == 10.0)
+
+
+def _run_script(*args):
+    return subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_an_absolute_scenario_is_refused_in_one_line_and_nothing_is_written(tmp_path):
+    # the scenario the harness makes absolute for this plant: what fmpy users would pass
+    absolute = tmp_path / "absolute.csv"
+    ct.run_harness(["absolute-scenario", "--plant", ct.fmu_path(ct.PLANT), "--controller",
+                    ct.fmu_path(ct.CONTROLLER), "-o", absolute], timeout=300)
+    out = tmp_path / "run.csv"
+    p = _run_script("--plant", ct.fmu_path(ct.PLANT), "--scenario", absolute, "--out", out)
+    assert p.returncode == 1, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), p.stderr
+    assert "looks like an absolute reference" in lines[0] and "offsets" in lines[0], lines[0]
+    assert not out.exists()
+
+
+def test_bad_plants_and_scenarios_are_reported_in_one_line(tmp_path):
+    not_fmu = tmp_path / "broken.fmu"
+    not_fmu.write_text("not a zip")
+    bad_cols = tmp_path / "cols.csv"
+    bad_cols.write_text("time,Tc_sec_in\n0,30\n10,30\n")
+    out = tmp_path / "run.csv"
+    for args, needle in [
+        (["--plant", tmp_path / "missing.fmu"], "no such file"),
+        (["--plant", not_fmu], "not an FMU"),
+        (["--plant", ct.fmu_path(ct.CONTROLLER)], "is it the plant?"),
+        (["--plant", ct.fmu_path(ct.PLANT), "--scenario", bad_cols], "Tsec_evap_out_ref"),
+        (["--plant", ct.fmu_path(ct.PLANT), "--scenario", tmp_path / "none.csv"],
+         "no such file"),
+    ]:
+        p = _run_script(*args, "--out", out)
+        lines = p.stderr.strip().splitlines()
+        assert p.returncode == 1 and len(lines) == 1, (args, p.stderr)
+        assert lines[0].startswith("error: ") and needle in lines[0], (args, lines[0])
+        assert not out.exists()
