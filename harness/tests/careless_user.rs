@@ -269,9 +269,23 @@ fn an_interrupted_campaign_leaves_the_previous_folder_as_it_was_and_no_stray_fil
     let dir = tempfile::tempdir().unwrap();
     let out = previous_result(dir.path(), "report.md");
     let before = snapshot(&out);
+    // the standard scenario stretched tenfold: a campaign that is sure to be running at 1.4 s
+    let standard = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/standard.csv");
+    let text = std::fs::read_to_string(standard).unwrap();
+    let mut lines = text.lines();
+    let mut slow = format!("{}\n", lines.next().unwrap());
+    for l in lines {
+        let (t, rest) = l.split_once(',').unwrap();
+        slow += &format!("{},{rest}\n", t.parse::<f64>().unwrap() * 10.0);
+    }
+    let scenarios = tempfile::tempdir().unwrap();
+    let sc = scenarios.path().join("slow.csv");
+    std::fs::write(&sc, slow).unwrap();
     let f = fmus();
     let mut child = Command::new(env!("CARGO_BIN_EXE_harness"))
         .arg("benchmark")
+        .arg("--scenario")
+        .arg(&sc)
         .arg("--plant")
         .arg(&f.plant)
         .arg("--controller")
@@ -383,4 +397,19 @@ fn info_of_an_ssp_says_it_takes_an_fmu() {
         last_line(&err).contains("takes an FMU, and this is an SSP"),
         "{err}"
     );
+}
+
+#[test]
+fn a_scenario_without_a_reference_column_is_named_as_missing_not_unknown() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("bogus.csv");
+    std::fs::write(&sc, "time,Tc_sec_in,Bogus,TSH_ref\n0,30,1,0\n10,30,1,0\n").unwrap();
+    let (ok, _, err) = run("learn", &["-n", "1", "--scenario", sc.to_str().unwrap()]);
+    assert!(!ok);
+    let last = last_line(&err);
+    assert!(
+        last.contains("no column `Tsec_evap_out_ref`") && last.contains("its columns are"),
+        "{last}"
+    );
+    assert!(!last.contains("unknown column"), "{last}");
 }

@@ -46,6 +46,11 @@ pub enum ScenarioError {
         unknown: Vec<String>,
         known: Vec<String>,
     },
+    #[error("scenario: no column `{missing}`; its columns are {}", present.join(", "))]
+    Missing {
+        missing: String,
+        present: Vec<String>,
+    },
     #[error("scenario: {0}")]
     Csv(String),
 }
@@ -215,9 +220,9 @@ impl Scenario {
     pub fn with_offsets(&self, offsets: &[(&str, f64)]) -> Result<Scenario, ScenarioError> {
         let mut s = self.clone();
         for (name, off) in offsets {
-            let j = self.column(name).ok_or_else(|| ScenarioError::Unknown {
-                unknown: vec![name.to_string()],
-                known: self.names.clone(),
+            let j = self.column(name).ok_or_else(|| ScenarioError::Missing {
+                missing: name.to_string(),
+                present: self.names.clone(),
             })?;
             for v in &mut s.columns[j] {
                 *v += off;

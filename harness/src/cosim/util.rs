@@ -41,12 +41,20 @@ pub fn remove_partial_output_on_interrupt() {
         std::thread::spawn(move || {
             let mut sig = 0;
             libc::sigwait(&set, &mut sig);
-            let paths = PARTIAL.lock().unwrap_or_else(|e| e.into_inner()).clone();
-            for p in paths {
-                if p.is_dir() {
-                    let _ = std::fs::remove_dir_all(&p);
-                } else {
-                    let _ = std::fs::remove_file(&p);
+            // held to the end: a commit cannot swap a folder in while it is being removed
+            let paths = PARTIAL.lock().unwrap_or_else(|e| e.into_inner());
+            for p in paths.iter() {
+                // other threads may still be writing into a folder: remove until it is gone
+                for _ in 0..100 {
+                    let gone = if p.is_dir() {
+                        std::fs::remove_dir_all(p).is_ok() || !p.exists()
+                    } else {
+                        std::fs::remove_file(p).is_ok() || !p.exists()
+                    };
+                    if gone {
+                        break;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(5));
                 }
             }
             eprintln!("\ninterrupted: nothing written");
@@ -162,11 +170,14 @@ impl Staged {
             drop(t);
             from
         };
+        // under the lock: an interrupt waits for the swap and the old folder's removal
+        let mut partial = PARTIAL.lock().unwrap_or_else(|e| e.into_inner());
         let r = swap_into_place(&from, &self.target);
         if from.exists() {
             let _ = std::fs::remove_dir_all(&from);
         }
-        unregister(&from);
+        partial.retain(|q| q != &from);
+        drop(partial);
         let _ = readable_dir(&self.target);
         r
     }
@@ -219,8 +230,8 @@ fn swap_into_place(from: &Path, to: &Path) -> std::io::Result<()> {
         }
     }
     // no atomic swap here: move the old folder aside, then the new one in
+    // (called with the lock held: an interrupt cannot come between the two renames)
     let aside = from.with_extension("old");
-    register(&aside);
     std::fs::rename(to, &aside)?;
     let r = std::fs::rename(from, to);
     if r.is_err() {
@@ -228,7 +239,6 @@ fn swap_into_place(from: &Path, to: &Path) -> std::io::Result<()> {
     } else {
         let _ = std::fs::remove_dir_all(&aside);
     }
-    unregister(&aside);
     r
 }
 

@@ -268,6 +268,14 @@ pub fn cli_tune(
         "J vs C1", r.j_start, r.j, r.evaluations, r.iterations
     );
     eprintln!("wrote {}", out.display());
+    if out == Path::new(DEFAULT_RESULT) {
+        // this file changes later runs: say so rather than let them change silently
+        eprintln!(
+            "from now on `harness benchmark` (C5) and `--base 3` use these gains; delete {} to \
+             go back to the controller's defaults",
+            out.display()
+        );
+    }
     Ok(())
 }
 
