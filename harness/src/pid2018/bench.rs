@@ -22,6 +22,8 @@ pub fn cli_bench(
     let lp = Loop::open(fmus)?;
     let steady = lp.steady_outputs()?;
     let sc = pid2018::absolute_scenario(offsets, steady)?;
+    // timings mean nothing without the machine they were taken on
+    println!("machine: {}", machine());
     // one C1 trial, profiled: time inside FMU calls vs the whole trial
     let mut m = lp.master("-bench", Some(sc.clone()))?;
     m.set_text("controller.learn", "false")?;
@@ -126,11 +128,27 @@ pub fn cli_bench(
             common,
             weights: Weights::default(),
         };
-        let both = run(&lp, offsets, setup(src.clone()), false, &quiet)
-            .and_then(|s| Ok((s, run(&lp, offsets, setup(src), true, &quiet)?)));
-        match both {
-            Err(e) => println!("(the campaign could not run: {e})"),
-            Ok((s, p)) => {
+        // best of `repeat` of each: one run of each reads noise as a speed-up
+        let mut best = [f64::INFINITY; 2];
+        let mut first: [Option<crate::pid2018::campaign::Campaign>; 2] = [None, None];
+        let mut failed = None;
+        'runs: for _ in 0..repeat.max(1) {
+            for (k, parallel) in [false, true].into_iter().enumerate() {
+                match run(&lp, offsets, setup(src.clone()), parallel, &quiet) {
+                    Ok(c) => {
+                        best[k] = best[k].min(c.wall_seconds);
+                        first[k].get_or_insert(c);
+                    }
+                    Err(e) => {
+                        failed = Some(e);
+                        break 'runs;
+                    }
+                }
+            }
+        }
+        match (failed, first) {
+            (Some(e), _) => println!("(the campaign could not run: {e})"),
+            (None, [Some(s), Some(p)]) => {
                 let same = s
                     .results
                     .iter()
@@ -138,14 +156,16 @@ pub fn cli_bench(
                     .all(|(a, b)| a.iter().zip(b).all(|(x, y)| x.table == y.table));
                 let n: usize = s.results.iter().map(Vec::len).sum();
                 println!(
-                    "campaign ({n} trials): serial {:.2} s, parallel {:.2} s on {} threads, speed-up {:.2}x, results identical: {}",
-                    s.wall_seconds,
-                    p.wall_seconds,
+                    "campaign ({n} trials, best of {} each): serial {:.2} s, parallel {:.2} s on {} threads, speed-up {:.2}x, results identical: {}",
+                    repeat.max(1),
+                    best[0],
+                    best[1],
                     rayon::current_num_threads(),
-                    s.wall_seconds / p.wall_seconds,
+                    best[0] / best[1],
                     if same { "yes" } else { "NO" }
                 );
             }
+            (None, _) => unreachable!("every run either completed or failed"),
         }
     }
     let script = Path::new("scripts/bench-fmpy.py");
@@ -230,6 +250,21 @@ fn controller_state_cost(fmu: &fmi2::import::Fmu) -> anyhow::Result<(f64, f64, u
     let set = t.elapsed().as_secs_f64() / n as f64;
     c.free_fmu_state(s)?;
     Ok((get, set, bytes))
+}
+
+/// The CPU model, its logical CPUs and the system, as far as Linux says.
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let n = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!("{cpu}, {n} logical CPUs, {}", std::env::consts::OS)
 }
 
 /// Seconds of the best fmpy trial spent outside the FMUs' doStep (bench-fmpy.py's second line).
