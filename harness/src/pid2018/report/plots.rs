@@ -67,7 +67,23 @@ pub fn panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
         let areas = root.split_evenly((panels.len(), 1));
         for (area, p) in areas.iter().zip(panels) {
             let (x0, x1) = range(p.series.iter().flat_map(|s| s.x.iter().copied()));
+            // room on the right for the legend, so that it does not cover the curves' ends
+            let x1 = x1 + 0.25 * (x1 - x0);
             let (y0, y1) = range(p.series.iter().flat_map(|s| s.y.iter().copied()));
+            // iterations and other counts: integer ticks only, without a `.0`
+            let counts = p
+                .series
+                .iter()
+                .all(|s| s.x.iter().all(|x| x.fract() == 0.0));
+            let tick = move |v: &f64| {
+                if !counts {
+                    format!("{v}")
+                } else if v.fract() == 0.0 {
+                    format!("{v:.0}")
+                } else {
+                    String::new()
+                }
+            };
             let mut chart = ChartBuilder::on(area)
                 .caption(&p.title, ("sans-serif", 18))
                 .margin(10)
@@ -79,14 +95,18 @@ pub fn panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
                 .configure_mesh()
                 .x_desc(&p.x_label)
                 .y_desc(&p.y_label)
+                .x_label_formatter(&tick)
                 .draw()
                 .map_err(|e| e.to_string())?;
+            let n = p.series.len();
             for (k, s) in p.series.iter().enumerate() {
                 let color = COLORS[k % COLORS.len()];
+                // earlier series wider: one that agrees with a later one still shows around it
+                let width = 2 + 2 * (n - 1 - k).min(3) as u32;
                 chart
                     .draw_series(LineSeries::new(
                         s.x.iter().zip(&s.y).map(|(x, y)| (*x, *y)),
-                        color.stroke_width(2),
+                        color.stroke_width(width),
                     ))
                     .map_err(|e| e.to_string())?
                     .label(&s.name)
@@ -144,5 +164,44 @@ mod tests {
             assert!(s.contains(w), "{w} missing");
         }
         assert!(s.matches("<polyline").count() >= 3);
+    }
+
+    #[test]
+    fn equal_series_both_show_and_count_axes_have_integer_ticks() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("j.svg");
+        let x: Vec<f64> = (1..=10).map(|k| k as f64).collect();
+        let y: Vec<f64> = x.iter().map(|v| 1.0 / v).collect();
+        panels(
+            &p,
+            &[Panel {
+                title: "J".into(),
+                x_label: "iteration".into(),
+                y_label: "J".into(),
+                series: vec![Series::new("C3", &x, &y), Series::new("C4", &x, &y)],
+            }],
+        )
+        .unwrap();
+        let s = std::fs::read_to_string(&p).unwrap();
+        // the first-drawn of two equal curves is wider, so it is not hidden under the second
+        // the curves are the polylines wider than the axes' 1 px, in drawing order
+        let widths: Vec<u32> = s
+            .split("<polyline")
+            .skip(1)
+            .filter_map(|p| {
+                let v = &p[p.find("stroke-width=\"")? + 14..];
+                v[..v.find('"')?].parse().ok()
+            })
+            .filter(|w| *w > 1)
+            .collect();
+        assert!(widths.len() >= 2 && widths[0] > widths[1], "{widths:?}");
+        assert!(
+            !s.contains(">\n2.0\n<") && !s.contains(">2.0<"),
+            "a `.0` tick"
+        );
+        assert!(
+            s.contains(">\n2\n<") || s.contains(">2<"),
+            "no integer tick"
+        );
     }
 }
