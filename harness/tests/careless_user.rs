@@ -413,3 +413,14 @@ fn a_scenario_without_a_reference_column_is_named_as_missing_not_unknown() {
     );
     assert!(!last.contains("unknown column"), "{last}");
 }
+
+#[test]
+fn a_missing_fmu_is_named_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nowhere.fmu");
+    let m = missing.to_str().unwrap();
+    let (ok, _, err) = common::harness(&["learn", "--plant", m]);
+    let last = last_line(&err);
+    assert!(!ok && last.contains("cannot open"), "{last}");
+    assert_eq!(last.matches(m).count(), 1, "{last}");
+}

@@ -142,7 +142,15 @@ const STATUS_CATEGORIES: [&str; 3] = ["logStatusWarning", "logStatusDiscard", "l
 
 /// Open an FMU with a one-line error naming the file.
 pub fn open_fmu(path: &Path) -> Result<Fmu, MasterError> {
-    Fmu::open(path).map_err(|e| MasterError::Config(format!("{}: {e}", path.display())))
+    Fmu::open(path).map_err(|e| {
+        // fmi2's messages mostly name the file already: name it once
+        let (p, m) = (path.display().to_string(), e.to_string());
+        MasterError::Config(if m.contains(&p) {
+            m
+        } else {
+            format!("{p}: {m}")
+        })
+    })
 }
 
 /// A unit instantiated from an opened FMU.
