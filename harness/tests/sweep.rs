@@ -56,6 +56,7 @@ fn a_sweeps_j_per_iteration_is_run_arms_bit_for_bit() {
                 bsn_m: 9,
                 iterations: 2,
                 extra: Vec::new(),
+                memory: None,
             };
             let trials = run_arm(lp, &sc, &arm, |_| {}).unwrap();
             assert_eq!(c.records.len(), 2);
@@ -184,7 +185,7 @@ fn the_cli_refuses_bad_grids_and_keeps_the_combinations_that_run() {
         file.to_str().unwrap(),
     ]);
     assert!(
-        !ok && err.contains("not a directory") && stdout.is_empty(),
+        !ok && err.contains("is not a folder") && stdout.is_empty(),
         "{err}"
     );
     let (ok, stdout, err) = harness(&[
