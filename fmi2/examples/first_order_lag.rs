@@ -11,6 +11,7 @@ const VR_K: u32 = 2;
 const VR_T: u32 = 3;
 const VR_Y: u32 = 4;
 const VR_Y_LIMIT: u32 = 5;
+const VR_FAULT_TIME: u32 = 6;
 const VR_STEPS: u32 = 0;
 const VR_FAULT: u32 = 1;
 const VR_HOLD: u32 = 0;
@@ -23,6 +24,7 @@ struct FirstOrderLag {
     t_const: f64,
     y: f64,
     y_limit: f64,
+    fault_time: f64,
     steps: i32,
     fault: i32,
     hold: bool,
@@ -31,6 +33,8 @@ struct FirstOrderLag {
 
 impl Model for FirstOrderLag {
     const MODEL_DESCRIPTION: &'static str = include_str!("../tests/data/FirstOrderLag.xml");
+    // Bump when the serde fields of the struct (or of anything it holds) change.
+    const STATE_LAYOUT_VERSION: u32 = 1;
 
     fn instantiate(_ctx: &InstanceContext) -> Result<Self, String> {
         Ok(FirstOrderLag {
@@ -39,6 +43,7 @@ impl Model for FirstOrderLag {
             t_const: 0.5,
             y: 0.0,
             y_limit: 1e6,
+            fault_time: 0.0,
             steps: 0,
             fault: 0,
             hold: false,
@@ -66,6 +71,7 @@ impl Model for FirstOrderLag {
             VR_T => Ok(self.t_const),
             VR_Y => Ok(self.y),
             VR_Y_LIMIT => Ok(self.y_limit),
+            VR_FAULT_TIME => Ok(self.fault_time),
             _ => Err(format!("no Real variable {vr}")),
         }
     }
@@ -78,6 +84,7 @@ impl Model for FirstOrderLag {
             VR_T => return Err(format!("T = {value} s: the time constant must be > 0")),
             VR_Y => self.y = value,
             VR_Y_LIMIT => self.y_limit = value,
+            VR_FAULT_TIME => self.fault_time = value,
             _ => return Err(format!("no Real variable {vr}")),
         }
         Ok(())
@@ -129,9 +136,25 @@ impl Model for FirstOrderLag {
         Ok(())
     }
 
-    fn do_step(&mut self, t: f64, h: f64, _log: &mut dyn Log) -> StepOutcome {
-        if self.fault == 1 {
-            panic!("fault injection requested at t = {t}");
+    fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> StepOutcome {
+        // Fault injection for the runtime's and the masters' tests, from fault_time on.
+        let fault = if t >= self.fault_time { self.fault } else { 0 };
+        match fault {
+            1 => panic!("fault injection requested at t = {t}"),
+            3 => log.log(
+                Level::Warning,
+                "logStatusWarning",
+                "fault injection: a warning, the step is computed",
+            ),
+            4 => {
+                return StepOutcome::Discard {
+                    reason: "fault injection: discard".into(),
+                    last_successful_time: t,
+                };
+            }
+            5 => return StepOutcome::Error(format!("fault injection: error at t = {t}")),
+            6 => return StepOutcome::Fatal(format!("fault injection: fatal at t = {t}")),
+            _ => {}
         }
         if !self.hold {
             let target = self.k * self.u;
@@ -143,7 +166,8 @@ impl Model for FirstOrderLag {
                     last_successful_time: t,
                 };
             }
-            self.y = y;
+            // Fault 2: a NaN output, which the runtime must refuse at fmi2GetReal.
+            self.y = if fault == 2 { f64::NAN } else { y };
         }
         self.steps += 1;
         // A per-thread buffer with a destructor, as real models keep for scratch space: it makes

@@ -24,6 +24,7 @@ pub enum Level {
     Warning,
     Discard,
     Error,
+    Fatal,
 }
 
 /// Where a model sends log messages; the runtime routes them to the importer's logger.
@@ -49,6 +50,9 @@ pub enum StepOutcome {
         last_successful_time: f64,
     },
     Error(String),
+    /// The model is irreparably broken: fmi2Fatal; the instance then refuses every call but
+    /// fmi2FreeInstance.
+    Fatal(String),
 }
 
 /// A co-simulation model. The runtime calls these only in legal states, with known value
@@ -56,6 +60,10 @@ pub enum StepOutcome {
 pub trait Model: Clone + Serialize + serde::de::DeserializeOwned + Send + 'static {
     /// The modelDescription.xml text (`include_str!` of `modelDescription/<Name>.xml`).
     const MODEL_DESCRIPTION: &'static str;
+    /// Version of the model's serialized state layout (its serde fields). Bump it whenever
+    /// the fields change: the GUID hash covers only the variable table, and a blob of another
+    /// layout is then refused instead of decoding into wrong values.
+    const STATE_LAYOUT_VERSION: u32;
     /// A fresh model with start values. Called by fmi2Instantiate and fmi2Reset.
     fn instantiate(ctx: &InstanceContext) -> Result<Self, String>;
     fn setup_experiment(
@@ -108,6 +116,8 @@ pub enum FmuState {
     StepCanceled = 1 << 6,
     Terminated = 1 << 7,
     Error = 1 << 8,
+    /// After fmi2Fatal: nothing but fmi2FreeInstance (which only releases memory).
+    Fatal = 1 << 9,
 }
 
 mod mask {
@@ -140,6 +150,20 @@ mod mask {
         S::Terminated,
         S::Error,
     ]);
+    /// After fmi2Fatal the importer must call nothing; freeing is still accepted so that
+    /// importers which free anyway do not leak.
+    pub const FREE_INSTANCE: u16 = FREE | S::Fatal as u16;
+    pub const RESET: u16 = FREE;
+    /// Without Error: after fmi2Error only Reset, FreeInstance, SetFMUstate, FreeFMUstate (it
+    /// only releases memory), the status and the log calls are accepted.
+    const LIVE: u16 = m(&[
+        S::Instantiated,
+        S::InitializationMode,
+        S::StepComplete,
+        S::StepFailed,
+        S::StepCanceled,
+        S::Terminated,
+    ]);
     pub const INSTANTIATED: u16 = S::Instantiated as u16;
     pub const INIT: u16 = S::InitializationMode as u16;
     pub const TERMINATE: u16 = m(&[S::StepComplete, S::StepFailed]);
@@ -149,17 +173,18 @@ mod mask {
         S::StepFailed,
         S::StepCanceled,
         S::Terminated,
-        S::Error,
     ]);
     pub const SET: u16 = m(&[S::Instantiated, S::InitializationMode, S::StepComplete]);
-    pub const FMU_STATE: u16 = FREE;
+    pub const GET_FMU_STATE: u16 = LIVE;
+    pub const SET_FMU_STATE: u16 = FREE;
+    pub const FREE_FMU_STATE: u16 = FREE;
+    pub const SERIALIZE: u16 = LIVE;
     pub const SET_INPUT_DERIVATIVES: u16 = SET;
     pub const GET_OUTPUT_DERIVATIVES: u16 = m(&[
         S::StepComplete,
         S::StepFailed,
         S::StepCanceled,
         S::Terminated,
-        S::Error,
     ]);
     pub const DO_STEP: u16 = S::StepComplete as u16;
     pub const CANCEL_STEP: u16 = S::StepInProgress as u16;
@@ -168,6 +193,7 @@ mod mask {
         S::StepInProgress,
         S::StepFailed,
         S::Terminated,
+        S::Error,
     ]);
 }
 
@@ -250,12 +276,14 @@ impl Description {
 const CAT_ERROR: &str = "logStatusError";
 const CAT_WARNING: &str = "logStatusWarning";
 const CAT_DISCARD: &str = "logStatusDiscard";
+const CAT_FATAL: &str = "logStatusFatal";
 const CAT_ALL: &str = "logAll";
 /// Reference-FMU-style trace of the FMI calls, sent only when this category is enabled.
 const CAT_CALLS: &str = "logFMICalls";
 
 /// Routes messages to the importer's logger, by category, honouring loggingOn and
-/// fmi2SetDebugLogging. Errors are always sent, as the Reference FMUs do.
+/// fmi2SetDebugLogging. Warnings and errors are always sent: the call returns that status and
+/// the standard wants its reason logged.
 struct Logger {
     callback: Option<Fmi2CallbackLogger>,
     env: Fmi2ComponentEnvironment,
@@ -314,6 +342,8 @@ impl Logger {
             Level::Warning => CAT_WARNING,
             Level::Discard => CAT_DISCARD,
             Level::Error => CAT_ERROR,
+            Level::Fatal if self.index(CAT_FATAL).is_some() => CAT_FATAL,
+            Level::Fatal => CAT_ERROR,
         };
         if self.index(status_cat).is_some() || self.categories.is_empty() {
             return status_cat;
@@ -330,7 +360,9 @@ impl Logger {
         }
         let Some(cb) = self.callback else { return };
         let category = self.resolve(level, category);
-        if level != Level::Error && !self.is_enabled(category) {
+        // A call that returns fmi2Warning, fmi2Error or fmi2Fatal must have logged why, whatever
+        // loggingOn says; info and discard messages follow the enabled categories.
+        if matches!(level, Level::Info | Level::Discard) && !self.is_enabled(category) {
             return;
         }
         let status = match level {
@@ -338,6 +370,7 @@ impl Logger {
             Level::Warning => Status::Warning,
             Level::Discard => Status::Discard,
             Level::Error => Status::Error,
+            Level::Fatal => Status::Fatal,
         };
         let cat = CString::new(category.replace('\0', " ")).unwrap_or_default();
         let msg = CString::new(escape_message(message)).unwrap_or_default();
@@ -418,11 +451,13 @@ struct SavedState<M> {
 }
 
 /// Serialized FMU state: `MAGIC | FORMAT_VERSION (u16 LE) | crc32(GUID) (u32 LE) |
-/// payload length (u64 LE) | postcard(SavedState) | crc32 of everything before (u32 LE)`.
-/// postcard writes floats as little-endian IEEE bytes, so the blob is endian-stable.
+/// Model::STATE_LAYOUT_VERSION (u32 LE) | payload length (u64 LE) | postcard(SavedState) |
+/// crc32 of everything before (u32 LE)`. postcard writes floats as little-endian IEEE bytes,
+/// so the blob is endian-stable.
 const SERIAL_MAGIC: &[u8; 8] = b"RSFMI2ST";
-const SERIAL_FORMAT_VERSION: u16 = 1;
-const SERIAL_HEADER: usize = 8 + 2 + 4 + 8;
+/// 2: adds the model's state layout version.
+const SERIAL_FORMAT_VERSION: u16 = 2;
+const SERIAL_HEADER: usize = 8 + 2 + 4 + 4 + 8;
 
 fn serialize_state<M: Model>(guid: &str, s: &SavedState<M>) -> Result<Vec<u8>, String> {
     let payload =
@@ -431,6 +466,7 @@ fn serialize_state<M: Model>(guid: &str, s: &SavedState<M>) -> Result<Vec<u8>, S
     out.extend_from_slice(SERIAL_MAGIC);
     out.extend_from_slice(&SERIAL_FORMAT_VERSION.to_le_bytes());
     out.extend_from_slice(&crc32fast::hash(guid.as_bytes()).to_le_bytes());
+    out.extend_from_slice(&M::STATE_LAYOUT_VERSION.to_le_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     out.extend_from_slice(&payload);
     let crc = crc32fast::hash(&out);
@@ -457,7 +493,14 @@ fn deserialize_state<M: Model>(guid: &str, bytes: &[u8]) -> Result<SavedState<M>
     if guid_hash != crc32fast::hash(guid.as_bytes()) {
         return Err("serialized FMU state belongs to another FMU (GUID hash mismatch)".into());
     }
-    let len = u64::from_le_bytes(bytes[14..22].try_into().expect("8 bytes"));
+    let layout = u32::from_le_bytes(bytes[14..18].try_into().expect("4 bytes"));
+    if layout != M::STATE_LAYOUT_VERSION {
+        return Err(format!(
+            "serialized FMU state has model state layout version {layout}, this build of the FMU has layout {}: it was saved by another version of the FMU and cannot be restored",
+            M::STATE_LAYOUT_VERSION
+        ));
+    }
+    let len = u64::from_le_bytes(bytes[18..26].try_into().expect("8 bytes"));
     if len != (body.len() - SERIAL_HEADER) as u64 {
         return Err("serialized FMU state has an inconsistent payload length".into());
     }
@@ -593,15 +636,34 @@ unsafe fn with_instance<M: Model>(
     }
     let result = catch_unwind(AssertUnwindSafe(|| {
         if inst.state() as u16 & allowed == 0 {
+            let why = match inst.state() {
+                FmuState::Error => {
+                    " (the instance returned fmi2Error: only fmi2Reset, fmi2FreeInstance, fmi2SetFMUstate and the status and log functions are allowed)"
+                }
+                FmuState::Fatal => {
+                    " (the instance returned fmi2Fatal: only fmi2FreeInstance is allowed)"
+                }
+                _ => "",
+            };
             inst.logger.send(
                 Level::Error,
                 CAT_ERROR,
-                &format!("{func}: Illegal call sequence."),
+                &format!("{func}: Illegal call sequence.{why}"),
             );
-            return Err(None);
+            return Err(None::<String>);
         }
         inst.trace(&|| func.to_string());
-        body(inst).map_err(Some)
+        let warned = inst.logger.warnings.get();
+        let status = body(inst).map_err(Some)?;
+        // The model warned during an otherwise successful call: the call says so (FMI: a
+        // warning is logged and returned).
+        Ok(
+            if status == Status::Ok && inst.logger.warnings.get() > warned {
+                Status::Warning
+            } else {
+                status
+            },
+        )
     }));
     match result {
         Ok(Ok(status)) => status as c_int,
@@ -776,7 +838,7 @@ pub mod ffi {
         let mut ok = false;
         // SAFETY: as above.
         unsafe {
-            with_instance::<M>(c, "fmi2FreeInstance", mask::FREE, |_| {
+            with_instance::<M>(c, "fmi2FreeInstance", mask::FREE_INSTANCE, |_| {
                 ok = true;
                 Ok(Status::Ok)
             })
@@ -939,7 +1001,7 @@ pub mod ffi {
     /// FMI contract.
     pub unsafe fn reset<M: Model>(c: Fmi2Component) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2Reset", mask::FREE, |inst| {
+            with_instance::<M>(c, "fmi2Reset", mask::RESET, |inst| {
                 inst.model = M::instantiate(&inst.ctx)?;
                 inst.clock = Clock::new();
                 inst.strings.clear();
@@ -1181,7 +1243,7 @@ pub mod ffi {
         state: *mut Fmi2FmuState,
     ) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2GetFMUstate", mask::FMU_STATE, |inst| {
+            with_instance::<M>(c, "fmi2GetFMUstate", mask::GET_FMU_STATE, |inst| {
                 if state.is_null() {
                     return Err("FMUstate pointer is NULL".into());
                 }
@@ -1199,7 +1261,7 @@ pub mod ffi {
     /// FMI contract.
     pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2SetFMUstate", mask::FMU_STATE, |inst| {
+            with_instance::<M>(c, "fmi2SetFMUstate", mask::SET_FMU_STATE, |inst| {
                 let st = state_ref::<M>(state)?;
                 inst.clock = st.clock;
                 inst.model = st.model.clone();
@@ -1215,7 +1277,7 @@ pub mod ffi {
         state: *mut Fmi2FmuState,
     ) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2FreeFMUstate", mask::FMU_STATE, |_| {
+            with_instance::<M>(c, "fmi2FreeFMUstate", mask::FREE_FMU_STATE, |_| {
                 if state.is_null() || (*state).is_null() {
                     return Ok(Status::Ok);
                 }
@@ -1237,7 +1299,7 @@ pub mod ffi {
         size: *mut usize,
     ) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2SerializedFMUstateSize", mask::FMU_STATE, |inst| {
+            with_instance::<M>(c, "fmi2SerializedFMUstateSize", mask::SERIALIZE, |inst| {
                 if size.is_null() {
                     return Err("size pointer is NULL".into());
                 }
@@ -1257,7 +1319,7 @@ pub mod ffi {
         size: usize,
     ) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2SerializeFMUstate", mask::FMU_STATE, |inst| {
+            with_instance::<M>(c, "fmi2SerializeFMUstate", mask::SERIALIZE, |inst| {
                 let st = state_ref::<M>(state)?;
                 let bytes = serialize_state(&inst.desc.guid, st)?;
                 if size < bytes.len() {
@@ -1282,7 +1344,7 @@ pub mod ffi {
         state: *mut Fmi2FmuState,
     ) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2DeSerializeFMUstate", mask::FMU_STATE, |inst| {
+            with_instance::<M>(c, "fmi2DeSerializeFMUstate", mask::SERIALIZE, |inst| {
                 if state.is_null() {
                     return Err("FMUstate pointer is NULL".into());
                 }
@@ -1298,10 +1360,17 @@ pub mod ffi {
         }
     }
 
-    fn unsupported(what: &str) -> Result<Status, String> {
-        Err(format!(
-            "{what} is not supported by this FMU (see its modelDescription capability flags)"
-        ))
+    /// An optional function this FMU does not provide: fmi2Error with a message, but the
+    /// instance stays usable (the standard requires the symbol, not the capability).
+    fn unsupported<M: Model>(inst: &Instance<M>, func: &str, what: &str) -> Result<Status, String> {
+        inst.logger.send(
+            Level::Error,
+            CAT_ERROR,
+            &format!(
+                "{func}: {what} is not supported by this FMU (see its modelDescription capability flags); the instance is unchanged"
+            ),
+        );
+        Ok(Status::Error)
     }
 
     /// # Safety
@@ -1317,8 +1386,12 @@ pub mod ffi {
         _dvu: *mut Fmi2Real,
     ) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2GetDirectionalDerivative", mask::GET, |_| {
-                unsupported("directional derivatives (providesDirectionalDerivative=false)")
+            with_instance::<M>(c, "fmi2GetDirectionalDerivative", mask::GET, |inst| {
+                unsupported(
+                    inst,
+                    "fmi2GetDirectionalDerivative",
+                    "directional derivatives (providesDirectionalDerivative=false)",
+                )
             })
         }
     }
@@ -1337,7 +1410,13 @@ pub mod ffi {
                 c,
                 "fmi2SetRealInputDerivatives",
                 mask::SET_INPUT_DERIVATIVES,
-                |_| unsupported("input derivatives (canInterpolateInputs=false)"),
+                |inst| {
+                    unsupported(
+                        inst,
+                        "fmi2SetRealInputDerivatives",
+                        "input derivatives (canInterpolateInputs=false)",
+                    )
+                },
             )
         }
     }
@@ -1356,7 +1435,13 @@ pub mod ffi {
                 c,
                 "fmi2GetRealOutputDerivatives",
                 mask::GET_OUTPUT_DERIVATIVES,
-                |_| unsupported("output derivatives (maxOutputDerivativeOrder=0)"),
+                |inst| {
+                    unsupported(
+                        inst,
+                        "fmi2GetRealOutputDerivatives",
+                        "output derivatives (maxOutputDerivativeOrder=0)",
+                    )
+                },
             )
         }
     }
@@ -1421,6 +1506,12 @@ pub mod ffi {
                         Ok(Status::Discard)
                     }
                     StepOutcome::Error(e) => Err(e),
+                    StepOutcome::Fatal(e) => {
+                        inst.clock.state = FmuState::Fatal;
+                        inst.logger
+                            .send(Level::Fatal, CAT_FATAL, &format!("fmi2DoStep: {e}"));
+                        Ok(Status::Fatal)
+                    }
                 }
             })
         }
@@ -1430,8 +1521,8 @@ pub mod ffi {
     /// FMI contract.
     pub unsafe fn cancel_step<M: Model>(c: Fmi2Component) -> Fmi2Status {
         unsafe {
-            with_instance::<M>(c, "fmi2CancelStep", mask::CANCEL_STEP, |_| {
-                unsupported("fmi2CancelStep (DoStep is synchronous)")
+            with_instance::<M>(c, "fmi2CancelStep", mask::CANCEL_STEP, |inst| {
+                unsupported(inst, "fmi2CancelStep", "cancelling (DoStep is synchronous)")
             })
         }
     }

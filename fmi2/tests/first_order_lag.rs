@@ -14,6 +14,7 @@ const VR_K: u32 = 2;
 const VR_T: u32 = 3;
 const VR_Y: u32 = 4;
 const VR_Y_LIMIT: u32 = 5;
+const VR_FAULT_TIME: u32 = 6;
 const VR_STEPS: u32 = 0;
 const VR_FAULT: u32 = 1;
 const VR_HOLD: u32 = 0;
@@ -229,10 +230,18 @@ fn serialized_state_round_trips_and_rejects_tampering() {
     other_guid[10] ^= 1;
     let mut version = bytes.clone();
     version[8] = 99;
+    // Bytes 14..18: the model's state layout version (FirstOrderLag declares 1).
+    assert_eq!(&bytes[14..18], &1u32.to_le_bytes());
+    let mut layout = bytes.clone();
+    layout[14..18].copy_from_slice(&2u32.to_le_bytes());
     for (blob, expect) in [
         (corrupt, "CRC32"),
         (reseal(other_guid), "GUID"),
         (reseal(version), "format version"),
+        (
+            reseal(layout),
+            "model state layout version 2, this build of the FMU has layout 1",
+        ),
         (bytes[..bytes.len() - 9].to_vec(), "CRC32"),
         (b"not a state".to_vec(), "magic"),
     ] {
@@ -288,10 +297,9 @@ fn non_finite_reals_unknown_references_and_forbidden_sets_are_refused() {
         let (f, s, msg) = call_error(&e);
         assert_eq!((f, s), ("fmi2SetReal", Some(Status::Error)));
         assert!(msg.contains("refusing") && msg.contains("\"u\""), "{msg}");
-        // All or nothing: k was not changed by the refused call either.
-        let mut out = [0.0; 2];
-        i.get_real(&[VR_K, VR_U], &mut out).unwrap();
-        assert_eq!(out, [2.0, 1.0]);
+        // fmi2Error: the instance accepts no further reads (only Reset, SetFMUstate, ...).
+        let e = i.get_real(&[VR_K, VR_U], &mut [0.0; 2]).unwrap_err();
+        assert!(call_error(&e).2.contains("Illegal call sequence"), "{e}");
     }
     let e = inst.get_real(&[99], &mut [0.0]).unwrap_err();
     assert!(call_error(&e).2.contains("unknown Real value reference 99"));
@@ -305,6 +313,156 @@ fn non_finite_reals_unknown_references_and_forbidden_sets_are_refused() {
     let mut inst = initialized(&fmu, "neg-T", 1.0, None);
     let e = inst.set_real(&[VR_T], &[-1.0]).unwrap_err();
     assert!(call_error(&e).2.contains("must be > 0"), "{e}");
+}
+
+/// The message of a refused call, checked to be fmi2Error from `func`.
+fn refused(r: Result<impl std::fmt::Debug, Error>, func: &str) -> String {
+    let e = r.expect_err("the call must be refused");
+    let (f, st, msg) = call_error(&e);
+    assert_eq!((f, st), (func, Some(Status::Error)), "{msg}");
+    assert!(!msg.is_empty(), "{func}: a refusal carries a log message");
+    msg
+}
+
+#[test]
+fn after_fmi2_error_only_reset_free_set_state_status_and_logging_are_accepted() {
+    let fmu = Fmu::open_strict(fmu_path()).unwrap();
+    let mut inst = initialized(&fmu, "err", 1.0, None);
+    inst.do_step(0.0, 0.1, true).unwrap();
+    let saved = inst.get_fmu_state().unwrap();
+    // A NaN input is refused with fmi2Error: the instance is now in the error state.
+    refused(inst.set_real(&[VR_U], &[f64::NAN]), "fmi2SetReal");
+    let illegal = |m: String| {
+        assert!(
+            m.contains("Illegal call sequence") && m.contains("returned fmi2Error"),
+            "{m}"
+        )
+    };
+    illegal(refused(inst.get_real(&[VR_Y], &mut [0.0]), "fmi2GetReal"));
+    illegal(refused(inst.set_real(&[VR_U], &[1.0]), "fmi2SetReal"));
+    illegal(refused(inst.do_step(0.1, 0.1, true), "fmi2DoStep"));
+    illegal(refused(inst.terminate(), "fmi2Terminate"));
+    illegal(refused(inst.get_fmu_state(), "fmi2GetFMUstate"));
+    illegal(refused(
+        inst.serialize_fmu_state(&saved),
+        "fmi2SerializedFMUstateSize",
+    ));
+    illegal(refused(
+        inst.get_integer(&[VR_STEPS], &mut [0]),
+        "fmi2GetInteger",
+    ));
+    // Allowed: the status and log functions...
+    assert_eq!(
+        inst.get_real_status(StatusKind::LastSuccessfulTime)
+            .unwrap(),
+        0.1
+    );
+    assert!(!inst.get_boolean_status(StatusKind::Terminated).unwrap());
+    inst.set_debug_logging(false, &[]).unwrap();
+    // ...and fmi2SetFMUstate, which brings the instance back to where it was saved.
+    inst.set_fmu_state(&saved).unwrap();
+    inst.do_step(0.1, 0.1, true).unwrap();
+    assert!((y(&mut inst) - analytic(2.0, 1.0, 0.5, 0.0, 0.2)).abs() < 1e-9);
+    inst.free_fmu_state(saved).unwrap();
+    // fmi2Reset after fmi2Error (FMI 2.0.5) gives a fresh instance.
+    refused(inst.do_step(0.5, 0.1, true), "fmi2DoStep");
+    inst.reset().unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    inst.do_step(0.0, 0.1, true).unwrap();
+    assert!((y(&mut inst) - analytic(2.0, 1.0, 0.5, 0.0, 0.1)).abs() < 1e-9);
+}
+
+#[test]
+fn unsupported_optional_functions_return_error_and_leave_the_instance_working() {
+    let fmu = Fmu::open_strict(fmu_path()).unwrap();
+    let mut inst = initialized(&fmu, "opt", 1.0, None);
+    let unsupported = |m: String| assert!(m.contains("not supported"), "{m}");
+    for n in 0..4 {
+        let t = n as f64 * 0.1;
+        match n {
+            0 => unsupported(refused(
+                inst.get_directional_derivative(&[VR_Y], &[VR_U], &[1.0], &mut [0.0]),
+                "fmi2GetDirectionalDerivative",
+            )),
+            1 => unsupported(refused(
+                inst.set_real_input_derivatives(&[VR_U], &[1], &[1.0]),
+                "fmi2SetRealInputDerivatives",
+            )),
+            2 => unsupported(refused(
+                inst.get_real_output_derivatives(&[VR_Y], &[1], &mut [0.0]),
+                "fmi2GetRealOutputDerivatives",
+            )),
+            // Legal only while an asynchronous step is in progress, which never happens here.
+            _ => assert!(
+                refused(inst.cancel_step(), "fmi2CancelStep").contains("Illegal call sequence")
+            ),
+        }
+        // Still stepping, reading and terminating normally afterwards.
+        inst.do_step(t, 0.1, true).unwrap();
+        let expect = analytic(2.0, 1.0, 0.5, 0.0, t + 0.1);
+        assert!((y(&mut inst) - expect).abs() < 1e-9);
+    }
+    inst.terminate().unwrap();
+}
+
+#[test]
+fn injected_warning_nan_error_and_fatal_reach_the_importer() {
+    // Each case gets its own loaded FMU: fmi2Fatal ends all calls into the library.
+    let run = |code: i32| {
+        let fmu = Fmu::open_strict(fmu_path()).unwrap();
+        let mut inst = fmu.instantiate("fault", false).unwrap();
+        inst.setup_experiment(None, 0.0, None).unwrap();
+        inst.set_integer(&[VR_FAULT], &[code]).unwrap();
+        inst.set_real(&[VR_FAULT_TIME], &[0.2]).unwrap();
+        inst.enter_initialization_mode().unwrap();
+        inst.exit_initialization_mode().unwrap();
+        for n in 0..2 {
+            assert_eq!(
+                inst.do_step(n as f64 * 0.1, 0.1, true).unwrap(),
+                StepStatus::Ok
+            );
+            y(&mut inst);
+        }
+        let r = inst.do_step(0.2, 0.1, true);
+        (fmu, inst, r)
+    };
+    // 3: fmi2Warning, with its message, even with loggingOn = false.
+    let (_f, mut inst, r) = run(3);
+    assert_eq!(r.unwrap(), StepStatus::Warning);
+    let w = inst.take_warnings();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert_eq!(
+        (w[0].function, w[0].message.as_str()),
+        (
+            "fmi2DoStep",
+            "fault injection: a warning, the step is computed"
+        )
+    );
+    // 2: the step succeeds but the NaN output is refused, never handed out.
+    let (_f, mut inst, r) = run(2);
+    r.unwrap();
+    let mut out = [0.0];
+    let m = refused(inst.get_real(&[VR_Y], &mut out), "fmi2GetReal");
+    assert!(m.contains("NaN") && m.contains("\"y\""), "{m}");
+    assert_eq!(out[0], 0.0, "nothing written");
+    // 5: fmi2Error with the model's message.
+    let (_f, _inst, r) = run(5);
+    let m = refused(r, "fmi2DoStep");
+    assert!(m.contains("fault injection: error at t = 0.2"), "{m}");
+    // 6: fmi2Fatal; the importer then refuses to call the FMU at all.
+    let (_f, mut inst, r) = run(6);
+    let e = r.unwrap_err();
+    let (f, st, m) = call_error(&e);
+    assert_eq!((f, st), ("fmi2DoStep", Some(Status::Fatal)));
+    assert!(m.contains("fault injection: fatal"), "{m}");
+    assert!(
+        inst.get_real(&[VR_Y], &mut [0.0])
+            .unwrap_err()
+            .to_string()
+            .contains("fmi2Fatal")
+    );
 }
 
 #[test]

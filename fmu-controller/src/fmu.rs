@@ -518,6 +518,8 @@ impl PidLffcController {
 impl Model for PidLffcController {
     const MODEL_DESCRIPTION: &'static str =
         include_str!("../../modelDescription/PidLffcController.xml");
+    // Bump when the serde fields of the struct (or of anything it holds) change.
+    const STATE_LAYOUT_VERSION: u32 = 1;
 
     fn instantiate(_ctx: &InstanceContext) -> Result<Self, String> {
         Ok(Self {
@@ -702,6 +704,8 @@ impl Model for PidLffcController {
             Ok(run) => run,
             Err(e) => return StepOutcome::Error(e),
         };
+        // A step covering no instant not yet sampled is a no-op by design (README, "FMU timing
+        // contract"): the outputs hold and no instant is sampled twice.
         // A sampled controller: one sample at each instant start + k Ts in [t, t + h), with the
         // inputs held over the step as FMI's co-simulation assumes; between instants the
         // outputs hold. Steps need not be multiples of Ts (a master halving a discarded step,

@@ -126,6 +126,8 @@ fn is_out_of_validity(c: &Option<CycleError>) -> bool {
 impl Model for RefrigerationPlant {
     const MODEL_DESCRIPTION: &'static str =
         include_str!("../../modelDescription/RefrigerationPlant.xml");
+    // Bump when the serde fields of the struct (or of anything it holds) change.
+    const STATE_LAYOUT_VERSION: u32 = 1;
 
     fn instantiate(_ctx: &InstanceContext) -> Result<Self, String> {
         fluid::preload();
@@ -532,7 +534,9 @@ mod tests {
                     reason,
                     last_successful_time,
                 } => return (m, reason, last_successful_time, t),
-                StepOutcome::Error(e) => panic!("Av {av} N {n}: expected Discard, got Error {e}"),
+                StepOutcome::Error(e) | StepOutcome::Fatal(e) => {
+                    panic!("Av {av} N {n}: expected Discard, got {e}")
+                }
             }
         }
         panic!("Av {av} N {n}: no Discard within 600 s");

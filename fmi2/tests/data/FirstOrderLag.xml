@@ -56,7 +56,7 @@
       <Integer/>
     </ScalarVariable>
     <!-- 8 -->
-    <ScalarVariable name="fault_injection" valueReference="1" causality="parameter" variability="tunable" description="1: the next step panics (tests the runtime's panic guard)">
+    <ScalarVariable name="fault_injection" valueReference="1" causality="parameter" variability="tunable" description="Steps from fault_time on: 1 panic, 2 NaN output, 3 fmi2Warning, 4 fmi2Discard, 5 fmi2Error, 6 fmi2Fatal (tests of the runtime and of masters)">
       <Integer start="0"/>
     </ScalarVariable>
     <!-- 9 -->
@@ -66,6 +66,10 @@
     <!-- 10 -->
     <ScalarVariable name="label" valueReference="0" causality="parameter" variability="fixed" description="Text echoed in the initialization log message">
       <String start="lag"/>
+    </ScalarVariable>
+    <!-- 11 -->
+    <ScalarVariable name="fault_time" valueReference="6" causality="parameter" variability="tunable" description="fault_injection acts on steps starting at or after this time">
+      <Real unit="s" start="0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
