@@ -411,7 +411,21 @@ fn simulate(
         rollback,
         ..Default::default()
     };
-    let r = loaded.master.run(&opts)?;
+    let r = match loaded.master.run(&opts) {
+        Ok(r) => r,
+        Err(e) => {
+            // keep what was computed: every row up to the failure
+            if let Some(rows) = loaded.master.take_failed_rows() {
+                rows.write_csv(output)?;
+                eprintln!(
+                    "wrote {} ({} points up to the failure)",
+                    output.display(),
+                    rows.time.len()
+                );
+            }
+            return Err(e.into());
+        }
+    };
     r.table.write_csv(output)?;
     if let Some((unit, t)) = r.terminated_early {
         let why = r.end_messages.join(" | ");

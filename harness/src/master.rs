@@ -292,6 +292,8 @@ pub struct Master {
     /// `values` at the start of the step being tried, for a Discard retry.
     saved_values: Vec<f64>,
     warnings: Warnings,
+    /// The rows recorded before the last run failed (see [`Master::take_failed_rows`]).
+    failed_rows: Option<Table>,
 }
 
 /// A connection between `unit.variable` names.
@@ -553,9 +555,16 @@ impl Master {
             prof: Prof::default(),
             saved_values: vec![0.0; n_slots],
             warnings: Warnings::default(),
+            failed_rows: None,
         };
         m.order = m.step_order()?;
         Ok(m)
+    }
+
+    /// After [`Master::run`] failed: every row recorded up to the failure, so that a caller can
+    /// keep them (the CLI writes them to the output CSV).
+    pub fn take_failed_rows(&mut self) -> Option<Table> {
+        self.failed_rows.take()
     }
 
     pub fn units(&self) -> &[Unit] {
@@ -1274,7 +1283,14 @@ impl Master {
                 eprintln!("{line}");
             }
         }
-        let (terminated_early, end_messages) = outcome?;
+        self.failed_rows = None;
+        let (terminated_early, end_messages) = match outcome {
+            Ok(o) => o,
+            Err(e) => {
+                self.failed_rows = Some(table);
+                return Err(e);
+            }
+        };
         Ok(RunResult {
             table,
             terminated_early,

@@ -253,7 +253,110 @@ fn fmu_failing_mid_run_stops_with_name_time_and_log() {
         last.contains("fmi2DoStep") && last.contains("panic"),
         "{err}"
     );
-    assert!(!out.exists(), "no result file after a failed run");
+    // Every row up to the failure is kept: t = 0, 0.1, ..., 0.5.
+    let (names, rows) = read_csv(&out);
+    let t = col(&names, &rows, "time");
+    assert_eq!(t.len(), 6, "{t:?}");
+    assert!((t[5] - 0.5).abs() < 1e-12);
+}
+
+/// FirstOrderLag's fault injection from t = 0.5 s, run by the harness CLI: (exit ok, stderr,
+/// rows of the output CSV).
+fn faulty_run(code: i32) -> (bool, String, Vec<f64>) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.csv");
+    let fault = format!("fault_injection={code}");
+    let (ok, _, err) = harness(&[
+        "simulate",
+        lag_fmu().to_str().unwrap(),
+        "--set",
+        &fault,
+        "--set",
+        "fault_time=0.5",
+        "--stop",
+        "1",
+        "--step",
+        "0.1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let t = if out.exists() {
+        let (names, rows) = read_csv(&out);
+        col(&names, &rows, "time")
+    } else {
+        vec![]
+    };
+    (ok, err, t)
+}
+
+#[test]
+fn injected_failures_name_unit_time_status_and_message_and_keep_the_rows() {
+    // (code, time, call and status, the FMU's message)
+    let cases = [
+        (
+            1,
+            "t = 0.5 s",
+            "fmi2DoStep returned fmi2Error",
+            "panic: fault injection requested at t = 0.5",
+        ),
+        (
+            2,
+            "t = 0.6 s",
+            "fmi2GetReal returned fmi2Error",
+            "the model computed NaN for \"y\"",
+        ),
+        (
+            5,
+            "t = 0.5 s",
+            "fmi2DoStep returned fmi2Error",
+            "fault injection: error at t = 0.5",
+        ),
+        (
+            6,
+            "t = 0.5 s",
+            "fmi2DoStep returned fmi2Fatal",
+            "fault injection: fatal at t = 0.5",
+        ),
+    ];
+    for (code, at, status, message) in cases {
+        let (ok, err, t) = faulty_run(code);
+        assert!(!ok, "fault {code} must exit non-zero: {err}");
+        let last = err.trim().lines().last().unwrap();
+        for needle in ["error: FMU `FirstOrderLag` failed at", at, status, message] {
+            assert!(
+                last.contains(needle),
+                "fault {code}: `{needle}` not in {last}"
+            );
+        }
+        // Rows at 0, 0.1, ..., 0.5: the steps before the failure.
+        assert_eq!(t.len(), 6, "fault {code}: {t:?}");
+        assert!((t[5] - 0.5).abs() < 1e-12, "fault {code}: {t:?}");
+    }
+    // fmi2Discard with terminated = true: the FMU ends the run at 0.5 s, the rows are kept.
+    let (ok, err, t) = faulty_run(4);
+    assert!(ok, "{err}");
+    assert!(err.contains("ended the simulation at t = 0.5 s: fmi2DoStep: step discarded at t = 0.5: fault injection: discard"), "{err}");
+    assert_eq!(t.len(), 6, "{t:?}");
+}
+
+#[test]
+fn a_warning_repeated_every_step_is_shown_once_and_counted() {
+    let (ok, err, t) = faulty_run(3);
+    assert!(ok, "{err}");
+    assert_eq!(t.len(), 11);
+    let line = "warning: `FirstOrderLag` at t = 0.5 s (fmi2DoStep): fault injection: a warning, the step is computed";
+    let shown: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("fault injection"))
+        .collect();
+    assert_eq!(shown, vec![line], "{err}");
+    // steps from 0.5, 0.6, ..., 0.9 warn: 5 times, 1 distinct
+    assert!(
+        err.lines()
+            .any(|l| l
+                .starts_with("warning: `FirstOrderLag` warned 5 times in this run (1 distinct")),
+        "{err}"
+    );
 }
 
 #[test]
