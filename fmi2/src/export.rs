@@ -1468,6 +1468,12 @@ pub mod ffi {
                     ));
                 }
                 let t_end = tc + h;
+                // Found by fmi2-fuzz: two steps of 1e308 s made the FMU time infinite.
+                if !t_end.is_finite() {
+                    return Err(format!(
+                        "currentCommunicationPoint {tc} + communicationStepSize {h} is not a finite time"
+                    ));
+                }
                 if let Some(stop) = inst.clock.stop_time
                     && t_end > stop
                     && !time_close(t_end, stop)

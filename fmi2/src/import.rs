@@ -303,6 +303,23 @@ fn checked_entries(
     Ok(out)
 }
 
+/// A writer that keeps the CRC-32 of what passes through.
+struct Crc32Writer<W> {
+    inner: W,
+    crc: crc32fast::Hasher,
+}
+
+impl<W: std::io::Write> std::io::Write for Crc32Writer<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.crc.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
 fn unpack(path: &Path, label: &str) -> Result<tempfile::TempDir> {
     let file =
         std::fs::File::open(path).map_err(|e| Error::Open(format!("{label}: cannot open: {e}")))?;
@@ -335,14 +352,21 @@ fn unpack(path: &Path, label: &str) -> Result<tempfile::TempDir> {
             .open(&target)
             .map_err(io)?;
         // Never trust the declared size more than the guard.
+        let mut hashed = Crc32Writer {
+            inner: &mut out,
+            crc: crc32fast::Hasher::new(),
+        };
         let copied = std::io::copy(
             &mut (&mut f).take(declared.min(MAX_UNPACKED_BYTES)),
-            &mut out,
+            &mut hashed,
         )
         .map_err(io)?;
-        if copied != declared {
+        // The zip reader checks the CRC only on a read past the end, which `take` never does:
+        // found by fmi2-fuzz, a bit flip in a deflated binary then reached dlopen and crashed.
+        let crc = hashed.crc.finalize();
+        if copied != declared || crc != f.crc32() {
             return Err(Error::Open(format!(
-                "{label}: entry \"{}\" is truncated or corrupt",
+                "{label}: entry \"{}\" is truncated or corrupt (size or CRC-32 mismatch)",
                 rel.display()
             )));
         }

@@ -515,6 +515,9 @@ impl PidLffcController {
     }
 }
 
+/// Samples one fmi2DoStep may take (11.6 days at Ts = 1 s; a PID2018 trial is 1200).
+const MAX_SAMPLES_PER_STEP: u64 = 1_000_000;
+
 impl Model for PidLffcController {
     const MODEL_DESCRIPTION: &'static str =
         include_str!("../../modelDescription/PidLffcController.xml");
@@ -722,6 +725,14 @@ impl Model for PidLffcController {
             ));
         }
         let end = t + h;
+        // Found by fmi2-fuzz: h = 1e308 looped here for ever. Bound the work of one step.
+        let estimate = ((end - start) / ts).ceil() - run.k as f64;
+        if !(estimate <= MAX_SAMPLES_PER_STEP as f64) {
+            return StepOutcome::Error(format!(
+                "communicationStepSize {h} s covers about {estimate:e} samples of Ts = {ts} s; at \
+                 most {MAX_SAMPLES_PER_STEP} per step"
+            ));
+        }
         let mut samples: u64 = 0;
         while start + (run.k + samples) as f64 * ts < end - tol(end) {
             samples += 1;
@@ -942,6 +953,21 @@ mod tests {
         // start makes v(0) = Kp e(0) whatever b.
         let kp = 14.1 / (-0.4517 * 56.4);
         assert!((before - (48.79 - kp)).abs() < 1e-9, "{before}");
+    }
+
+    #[test]
+    fn a_step_over_more_samples_than_the_bound_is_refused_at_once() {
+        let mut m = ready(10.0, |_| {}).unwrap();
+        let before = m.clone();
+        let t0 = std::time::Instant::now();
+        for h in [1e308, 2e6] {
+            match m.do_step(0.0, h, &mut Captured::default()) {
+                StepOutcome::Error(e) => assert!(e.contains("at most 1000000 per step"), "{e}"),
+                other => panic!("h = {h}: {other:?}"),
+            }
+        }
+        assert!(t0.elapsed().as_secs_f64() < 1.0);
+        assert_eq!(m, before, "nothing sampled");
     }
 
     #[test]
