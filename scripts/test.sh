@@ -31,9 +31,17 @@ if command -v valgrind >/dev/null; then
     fi
     # RUST_BACKTRACE=0: the panic-guard test would otherwise leave std's backtrace caches in the
     # unloaded FMU, which valgrind reports as lost.
+    # The fmi2Fatal case is skipped: after fmi2Fatal the standard forbids fmi2FreeInstance,
+    # so its instance is leaked on purpose.
     RUST_BACKTRACE=0 valgrind -q --error-exitcode=9 --leak-check=full \
-        --errors-for-leak-kinds=definite "$exe" --test-threads=1 -q
+        --errors-for-leak-kinds=definite "$exe" --test-threads=1 -q \
+        --skip injected_warning_nan_error_and_fatal
 fi
+
+# Seeded call-sequence and importer fuzzing of every FMU (about 20 s), and a subset under
+# valgrind (about 40 s); `scripts/fuzz.sh 100000 1000` is the long run.
+step "fuzz"
+FMI2_FUZZ_VALGRIND=40 bash scripts/fuzz.sh 3000 100
 
 
 step "python environment (.venv)"

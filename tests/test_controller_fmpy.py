@@ -286,3 +286,43 @@ def test_bsn_learning_from_fmpy_runs(fmu, tmp_path):
     np.testing.assert_allclose(tail, GAMMA * (100.0 - AV_NOM), atol=TOL)
     ramp_ff = samples(runs[1], "Av_ff")[:37]
     assert np.all(ramp_ff > 0.0) and np.all(ramp_ff < GAMMA * (100.0 - AV_NOM))
+
+
+def test_two_concurrent_fmpy_learning_runs_never_lose_a_trial(fmu, tmp_path):
+    """Two `fmpy simulate` processes learning from one memory file at once, several times.
+    Either they happen to run one after the other (trials n and n+1), or they overlap and read
+    the same trial n: then the first to finish stores n+1 and the other is refused with a clear
+    message. A lost update would show as two successful runs of the same trial."""
+    from fmpy.util import read_csv
+
+    memory = tmp_path / "memory.bin"
+    expected_next = 1
+    overlapped = 0
+    for rnd in range(4):
+        procs = []
+        for i in range(2):
+            out = tmp_path / f"r{rnd}_{i}.csv"
+            cmd = [
+                sys.executable, "-m", "fmpy.cli", "simulate", fmu,
+                "--input-file", str(INPUT), "--output-interval", "1",
+                "--start-values", "lffc", "2", "tau", "0", "gamma", str(GAMMA),
+                "memory_file", str(memory), *GAINS,
+                "--output-file", str(out),
+            ]
+            p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            procs.append((p, out))
+        trials = []
+        for p, out in procs:
+            text, _ = p.communicate(timeout=300)
+            if p.returncode == 0:
+                trials.append(int(read_csv(str(out))["iteration"][0]))
+            else:
+                assert "was updated by another run while this one learned" in text, text
+                overlapped += 1
+        assert trials, "at least one run of the pair stores its trial"
+        assert sorted(trials) == list(range(expected_next, expected_next + len(trials))), (rnd, trials)
+        expected_next += len(trials)
+    # The memory holds every stored trial: the next run prepares the one after them.
+    res = simulate_cli(fmu, memory, tmp_path / "after.csv")
+    assert int(res["iteration"][0]) == expected_next
+    print(f"{overlapped} of 4 pairs overlapped")

@@ -793,7 +793,8 @@ impl Model for PidLffcController {
         }
         let next = mem.learn(run.record.to_vecs(), &InputLimits::default())?;
         if let Some(path) = &run.memory_path {
-            memory::store(path, &next)?;
+            // Under the file's lock, and only if the file still holds the trial this run read.
+            memory::store_checked(path, &next, mem.next_trial())?;
             log.log(
                 Level::Info,
                 "logEvents",

@@ -10,13 +10,20 @@
 //! the explicit header lets a reader tell "not ours", "newer format", "truncated" and "corrupt"
 //! apart before decoding. Writes are atomic: temp file in the same directory, fsync, rename, fsync
 //! of the directory, via `tempfile`, so a reader sees the old file or the new one, never a mix.
+//!
+//! A learning run writes its next memory with [`store_checked`]: under an OS lock on
+//! `<memory file>.lock`, held from reading the file again to the rename of the new one, and only
+//! if the file still holds the trial the run started from. Two runs learning from one memory file
+//! at once therefore never lose a trial silently: the first to finish writes, the second is
+//! refused with a message that says why. The lock is never held across FMI calls (a trial can
+//! last long, and two instances of one process would block each other for ever).
 
 use crate::feedback::ControllerKind;
 use crate::lffc::LearningLaw;
 use crate::operating_point::InputLimits;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PLFFCMEM";
 /// Version of the file layout and payload written by this build.
@@ -218,6 +225,84 @@ pub fn load(path: &Path, setup: &LearningSetup) -> Result<Option<LearningMemory>
     Ok(Some(mem))
 }
 
+/// The exclusive right to update one memory file: an OS lock (flock on Linux, through std's
+/// `File::try_lock`, so no extra crate) on `<memory file>.lock`, released when dropped or when
+/// the process dies. The lock file is never deleted: removing it would let two processes lock
+/// two different inodes.
+#[derive(Debug)]
+pub struct MemoryLock {
+    _file: std::fs::File,
+    path: PathBuf,
+}
+
+/// The lock file next to a memory file.
+pub fn lock_path(memory: &Path) -> PathBuf {
+    let mut name = memory.as_os_str().to_owned();
+    name.push(".lock");
+    PathBuf::from(name)
+}
+
+impl MemoryLock {
+    /// Waits for the lock: another process holds it only for the few milliseconds of a store.
+    pub fn acquire(memory: &Path) -> Result<MemoryLock, String> {
+        let path = lock_path(memory);
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(|e| {
+                format!(
+                    "memory file {}: cannot open its lock file {}: {e}",
+                    memory.display(),
+                    path.display()
+                )
+            })?;
+        match file.lock() {
+            Ok(()) => Ok(MemoryLock { _file: file, path }),
+            Err(e) => Err(format!(
+                "memory file {}: cannot lock {}: {e}",
+                memory.display(),
+                path.display()
+            )),
+        }
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+/// The trial a memory file at `path` holds now (1 when there is none), to check under the lock
+/// that nobody wrote it since it was read.
+fn trial_on_disk(path: &Path) -> Result<u32, String> {
+    match std::fs::read(path) {
+        Ok(b) => LearningMemory::from_bytes(&b)
+            .map(|m| m.next_trial())
+            .map_err(|e| format!("memory file {}: {e}", path.display())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(1),
+        Err(e) => Err(format!("memory file {}: {e}", path.display())),
+    }
+}
+
+/// [`store`] for a run that started from trial `read_trial` of `path`: under the file's lock,
+/// and refused (nothing written) when the file no longer holds that trial, because another run
+/// stored its trial meanwhile.
+pub fn store_checked(path: &Path, mem: &LearningMemory, read_trial: u32) -> Result<(), String> {
+    let lock = MemoryLock::acquire(path)?;
+    let now = trial_on_disk(path)?;
+    if now != read_trial {
+        return Err(format!(
+            "memory file {} was updated by another run while this one learned (this run started \
+             from trial {read_trial}, the file now prepares trial {now}): not overwriting it; \
+             run learning trials on one memory file one at a time (lock {})",
+            path.display(),
+            lock.path().display()
+        ));
+    }
+    store(path, mem)
+}
+
 /// Writes `mem` to `path` atomically (temp file in the same directory, fsync, rename).
 pub fn store(path: &Path, mem: &LearningMemory) -> Result<(), String> {
     let bytes = mem.to_bytes()?;
@@ -302,6 +387,95 @@ mod tests {
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(names.len(), 1);
         assert_eq!(load(&path, &setup()).unwrap().unwrap().next_trial(), 3);
+    }
+
+    #[test]
+    fn two_runs_from_one_trial_store_once_and_the_second_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("mem.bin");
+        // Both runs start from "no memory" (trial 1) and learn different things.
+        let a = learned();
+        let b = LearningMemory::first(setup())
+            .learn([vec![-1.0; 100], vec![2.0; 100]], &InputLimits::default())
+            .unwrap();
+        assert_ne!(a, b);
+        store_checked(&path, &a, 1).unwrap();
+        let e = store_checked(&path, &b, 1).unwrap_err();
+        assert!(
+            e.contains("updated by another run") && e.contains("started from trial 1"),
+            "{e}"
+        );
+        assert_eq!(
+            load(&path, &setup()).unwrap(),
+            Some(a.clone()),
+            "a's trial kept"
+        );
+        // A run that started from what a stored goes on.
+        let c = a
+            .learn(a.last_feedback.clone(), &InputLimits::default())
+            .unwrap();
+        store_checked(&path, &c, 2).unwrap();
+        assert_eq!(load(&path, &setup()).unwrap().unwrap().next_trial(), 3);
+    }
+
+    #[test]
+    fn a_store_waits_for_the_lock_another_holder_has() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("mem.bin");
+        let held = MemoryLock::acquire(&path).unwrap();
+        let p2 = path.clone();
+        let t0 = std::time::Instant::now();
+        let writer = std::thread::spawn(move || {
+            store_checked(&p2, &learned(), 1).unwrap();
+            t0.elapsed()
+        });
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        assert!(!path.exists(), "nothing written while the lock is held");
+        drop(held);
+        let waited = writer.join().unwrap();
+        assert!(waited.as_millis() >= 300, "{waited:?}");
+        assert_eq!(load(&path, &setup()).unwrap().unwrap().next_trial(), 2);
+        assert!(lock_path(&path).exists(), "the lock file stays");
+    }
+
+    /// In a child process (this test binary re-run): store trial after trial until killed.
+    #[test]
+    fn sigkill_in_the_middle_of_writing_leaves_the_previous_memory_loadable() {
+        if let Some(p) = std::env::var_os("LFFC_MEMORY_WRITER") {
+            let path = PathBuf::from(p);
+            // from what the last (killed) writer left, so the trials only go up
+            let mut mem = load(&path, &setup()).unwrap().unwrap();
+            loop {
+                mem = mem
+                    .learn(mem.last_feedback.clone(), &InputLimits::default())
+                    .unwrap();
+                store(&path, &mem).unwrap();
+            }
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("mem.bin");
+        store(&path, &learned()).unwrap();
+        let exe = std::env::current_exe().unwrap();
+        let mut last = 2;
+        for round in 0..12u64 {
+            let mut child = std::process::Command::new(&exe)
+                .args(["--exact", "memory::tests::sigkill_in_the_middle_of_writing_leaves_the_previous_memory_loadable", "--nocapture", "--test-threads=1"])
+                .env("LFFC_MEMORY_WRITER", &path)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap();
+            // a different moment of the write cycle each round
+            std::thread::sleep(std::time::Duration::from_millis(40 + 17 * round));
+            child.kill().unwrap(); // SIGKILL on Unix
+            child.wait().unwrap();
+            let mem = load(&path, &setup())
+                .unwrap_or_else(|e| panic!("round {round}: {e}"))
+                .expect("the memory is still there");
+            assert!(mem.next_trial() >= last, "round {round}: went back");
+            last = mem.next_trial();
+        }
+        assert!(last > 2, "the writer wrote at all");
     }
 
     fn assert_refused(bytes: &[u8], needle: &str) {
