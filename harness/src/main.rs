@@ -196,6 +196,23 @@ enum Cmd {
         #[command(flatten)]
         fmus: FmuArgs,
     },
+    /// Soak: many closed-loop trials (C1 with learning, one memory file) in this one process;
+    /// prints the resident size and the open file descriptors, and fails when the resident size
+    /// grows by more than --max-rss-growth-mb after the first 100 trials or a descriptor leaks.
+    Soak {
+        #[command(flatten)]
+        fmus: FmuArgs,
+        #[arg(long, default_value_t = 10_000)]
+        trials: usize,
+        /// Trial length, s (the standard scenario's 1200 s by default).
+        #[arg(long)]
+        length: Option<f64>,
+        /// 0 = no learning, 1 = BSN, 2 = LPF.
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
+        lffc: i32,
+        #[arg(long, default_value_t = 5.0)]
+        max_rss_growth_mb: f64,
+    },
     /// Timing: one closed-loop trial, the master's overhead, the campaign serial and parallel.
     Bench {
         #[command(flatten)]
@@ -295,6 +312,95 @@ impl FmuArgs {
             .unwrap_or_else(pid2018::standard_scenario_path);
         Ok(Scenario::read(&p)?)
     }
+}
+
+/// Resident set size (kB) and open file descriptors of this process, from /proc.
+fn rss_kb_and_fds() -> Result<(u64, usize)> {
+    let status = std::fs::read_to_string("/proc/self/status")?;
+    let rss = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .ok_or_else(|| anyhow!("no VmRSS in /proc/self/status"))?;
+    let fds = std::fs::read_dir("/proc/self/fd")?.count();
+    Ok((rss, fds))
+}
+
+fn soak(
+    f: &pid2018::Fmus,
+    offsets: &Scenario,
+    trials: usize,
+    length: Option<f64>,
+    lffc: i32,
+    max_growth_mb: f64,
+) -> Result<()> {
+    let lp = pid2018::Loop::open(f)?;
+    let sc = pid2018::absolute_scenario(offsets, lp.steady_outputs()?)?;
+    let dir = tempfile::tempdir()?;
+    let memory = dir.path().join("soak-memory.bin");
+    let stop = length.unwrap_or(*sc.time.last().expect("a scenario has rows"));
+    let mut m = lp.master("-soak", Some(sc))?;
+    let c = |n: &str| format!("{}.{n}", pid2018::CONTROLLER);
+    m.set_text(&c("lffc"), &lffc.to_string())?;
+    m.set_text(&c("trial_length"), &format!("{stop:?}"))?;
+    if lffc != 0 {
+        m.set_text(&c("learn"), "true")?;
+        m.set_text(&c("memory_file"), &memory.to_string_lossy())?;
+    } else {
+        m.set_text(&c("learn"), "false")?;
+    }
+    let opts = Options {
+        start: 0.0,
+        stop,
+        step: pid2018::TS,
+        print_warnings: false,
+        ..Default::default()
+    };
+    let (rss_start, fds_start) = rss_kb_and_fds()?;
+    let t0 = std::time::Instant::now();
+    let mut base = None;
+    let mut peak = 0;
+    for k in 1..=trials {
+        let r = m.run(&opts).with_context(|| format!("soak trial {k}"))?;
+        if let Some((unit, t)) = r.terminated_early {
+            bail!("soak trial {k}: `{unit}` ended it early at t = {t} s");
+        }
+        let (rss, fds) = rss_kb_and_fds()?;
+        peak = peak.max(rss);
+        if k == 100.min(trials) {
+            base = Some((rss, fds));
+        }
+        if k % 1000 == 0 || k == trials {
+            eprintln!(
+                "soak: trial {k}: RSS {:.1} MB, {fds} fds, {:.0} s",
+                rss as f64 / 1024.0,
+                t0.elapsed().as_secs_f64()
+            );
+        }
+    }
+    let (rss_end, fds_end) = rss_kb_and_fds()?;
+    let (rss_100, fds_100) = base.unwrap_or((rss_start, fds_start));
+    let growth_mb = (rss_end as f64 - rss_100 as f64) / 1024.0;
+    println!(
+        "soak: {trials} trials of {stop} s in {:.0} s; RSS {:.1} MB at start, {:.1} MB after trial {}, {:.1} MB at the end (growth {growth_mb:+.2} MB, peak {:.1} MB); open fds {fds_start} at start, {fds_100} after trial {}, {fds_end} at the end",
+        t0.elapsed().as_secs_f64(),
+        rss_start as f64 / 1024.0,
+        rss_100 as f64 / 1024.0,
+        100.min(trials),
+        rss_end as f64 / 1024.0,
+        peak as f64 / 1024.0,
+        100.min(trials),
+    );
+    if growth_mb > max_growth_mb {
+        bail!("resident size grew by {growth_mb:.2} MB after trial 100 (limit {max_growth_mb} MB)");
+    }
+    if fds_end > fds_100 {
+        bail!(
+            "{} file descriptors leaked after trial 100",
+            fds_end - fds_100
+        );
+    }
+    Ok(())
 }
 
 fn split_eq(s: &str) -> Result<(&str, &str)> {
@@ -769,6 +875,23 @@ fn run(cli: Cli) -> Result<()> {
                 ts,
                 fmus.weights()?,
                 json.as_deref(),
+            )
+        }
+        Cmd::Soak {
+            fmus,
+            trials,
+            length,
+            lffc,
+            max_rss_growth_mb,
+        } => {
+            let (f, _keep) = fmus.fmus()?;
+            soak(
+                &f,
+                &fmus.scenario()?,
+                trials,
+                length,
+                lffc,
+                max_rss_growth_mb,
             )
         }
         Cmd::Bench {
