@@ -727,7 +727,7 @@ impl Model for PidLffcController {
         let end = t + h;
         // Found by fmi2-fuzz: h = 1e308 looped here for ever. Bound the work of one step.
         let estimate = ((end - start) / ts).ceil() - run.k as f64;
-        if !(estimate <= MAX_SAMPLES_PER_STEP as f64) {
+        if estimate.is_nan() || estimate > MAX_SAMPLES_PER_STEP as f64 {
             return StepOutcome::Error(format!(
                 "communicationStepSize {h} s covers about {estimate:e} samples of Ts = {ts} s; at \
                  most {MAX_SAMPLES_PER_STEP} per step"

@@ -636,7 +636,7 @@ fn mutate_text(rng: &mut Rng, xml: &[u8]) -> Vec<u8> {
                 b.splice(i..i, dup);
             }
             4 => {
-                let tok: &[u8] = *rng.pick(&[
+                let tok: &[u8] = rng.pick::<&[u8]>(&[
                     b"<".as_slice(),
                     b"&",
                     b"\"",
@@ -657,8 +657,14 @@ fn mutate_text(rng: &mut Rng, xml: &[u8]) -> Vec<u8> {
                 if let Some(q) = b[i..].iter().position(|&c| c == b'"') {
                     let s = i + q + 1;
                     if let Some(e) = b[s..].iter().position(|&c| c == b'"') {
-                        let val: &[u8] =
-                            *rng.pick(&[b"".as_slice(), b"x", b"-1", b"1e308", b"true", b"2.0"]);
+                        let val: &[u8] = rng.pick::<&[u8]>(&[
+                            b"".as_slice(),
+                            b"x",
+                            b"-1",
+                            b"1e308",
+                            b"true",
+                            b"2.0",
+                        ]);
                         b.splice(s..s + e, val.iter().copied());
                     }
                 }
@@ -703,7 +709,7 @@ fn archive_case(
             // entry names
             let mut e = entries.to_vec();
             let i = rng.below(e.len());
-            let name: &str = *rng.pick(&[
+            let name: &str = rng.pick::<&str>(&[
                 "../outside.txt",
                 "/tmp/fmi2-fuzz-absolute.txt",
                 "binaries\\linux64\\x.so",
