@@ -291,6 +291,11 @@ fn trial_on_disk(path: &Path) -> Result<u32, String> {
 pub fn store_checked(path: &Path, mem: &LearningMemory, read_trial: u32) -> Result<(), String> {
     let lock = MemoryLock::acquire(path)?;
     let now = trial_on_disk(path)?;
+    // The same trial stored again (a run restored from an FMU state and terminated once more)
+    // loses nothing: the file already holds exactly this memory.
+    if now != read_trial && std::fs::read(path).ok() == Some(mem.to_bytes()?) {
+        return Ok(());
+    }
     if now != read_trial {
         return Err(format!(
             "memory file {} was updated by another run while this one learned (this run started \
