@@ -1123,7 +1123,11 @@ fn a_warning_at_terminate_is_the_calls_status_even_with_logging_off() {
     let w = inst.take_warnings();
     assert_eq!(w.len(), 1, "{w:?}");
     assert_eq!(w[0].function, "fmi2Terminate");
-    assert_eq!(w[0].message, "returned fmi2Warning without a message");
+    // The FMU logs the warning's reason whatever loggingOn says (the call returns fmi2Warning).
+    assert_eq!(
+        w[0].message,
+        "trial stopped after 10 of 200 samples: learning memory not updated"
+    );
 }
 
 /// A call that returns fmi2Warning (FirstOrderLag's SetDebugLogging of an undeclared category)
