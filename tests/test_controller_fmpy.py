@@ -292,10 +292,15 @@ def test_two_concurrent_fmpy_learning_runs_never_lose_a_trial(fmu, tmp_path):
     """Two `fmpy simulate` processes learning from one memory file at once, several times.
     Either they happen to run one after the other (trials n and n+1), or they overlap and read
     the same trial n: then the first to finish stores n+1 and the other is refused with a clear
-    message. A lost update would show as two successful runs of the same trial."""
+    message. A lost update would show as two successful runs of the same trial. The two runs see
+    different TSH errors (1 K and 1.5 K), so their memories differ: two identical memories would
+    make the second store a harmless no-op (what a restored, re-terminated run does)."""
     from fmpy.util import read_csv
 
     memory = tmp_path / "memory.bin"
+    other = tmp_path / "error_1_5K_in.csv"
+    other.write_text(INPUT.read_text().replace(",15.7,", ",16.2,"))
+    assert other.read_text() != INPUT.read_text()
     expected_next = 1
     overlapped = 0
     for rnd in range(4):
@@ -304,7 +309,7 @@ def test_two_concurrent_fmpy_learning_runs_never_lose_a_trial(fmu, tmp_path):
             out = tmp_path / f"r{rnd}_{i}.csv"
             cmd = [
                 sys.executable, "-m", "fmpy.cli", "simulate", fmu,
-                "--input-file", str(INPUT), "--output-interval", "1",
+                "--input-file", str(INPUT if i == 0 else other), "--output-interval", "1",
                 "--start-values", "lffc", "2", "tau", "0", "gamma", str(GAMMA),
                 "memory_file", str(memory), *GAINS,
                 "--output-file", str(out),
