@@ -194,6 +194,23 @@ enum Cmd {
         #[command(flatten)]
         fmus: FmuArgs,
     },
+    /// Soak: many closed-loop trials (C1 with learning, one memory file) in this one process;
+    /// prints the resident size and the open file descriptors, and fails when the resident size
+    /// grows by more than --max-rss-growth-mb after the first 100 trials or a descriptor leaks.
+    Soak {
+        #[command(flatten)]
+        fmus: FmuArgs,
+        #[arg(long, default_value_t = 10_000)]
+        trials: usize,
+        /// Trial length, s (the standard scenario's 1200 s by default).
+        #[arg(long)]
+        length: Option<f64>,
+        /// 0 = no learning, 1 = BSN, 2 = LPF.
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
+        lffc: i32,
+        #[arg(long, default_value_t = 5.0)]
+        max_rss_growth_mb: f64,
+    },
     /// Timing: one closed-loop trial, the master's overhead, the campaign serial and parallel.
     Bench {
         #[command(flatten)]
@@ -393,6 +410,21 @@ fn run(cli: Cli) -> Result<()> {
                 reference_columns,
                 ts,
                 json,
+            },
+        ),
+        Cmd::Soak {
+            fmus,
+            trials,
+            length,
+            lffc,
+            max_rss_growth_mb,
+        } => commands::soak(
+            &fmus.inputs(),
+            &commands::Soak {
+                trials,
+                length,
+                lffc,
+                max_rss_growth_mb,
             },
         ),
         Cmd::Bench {

@@ -7,7 +7,8 @@
 //! - [`learning`]: trials and arms (N iterations of one controller and LFFC setting).
 //! - [`tune`]: PI*'s gains by Nelder-Mead; [`sweep`]: grids of learning settings.
 //! - [`campaign`]: C1..C5 and `summary.json`; [`report`]: its files and figures (and those of
-//!   `harness learn --out`); [`bench`]: timings.
+//!   `harness learn --out`); [`bench`]: timings; [`soak`]: many trials in one process, watching
+//!   memory and file descriptors.
 //! - [`commands`]: the work of each benchmark subcommand of the `harness` binary.
 //!
 //! Dependencies run one way, down this list (`tests/module_graph.rs` checks there is no circle):
@@ -20,6 +21,7 @@ pub mod indices;
 pub mod learning;
 pub mod report;
 pub mod score;
+pub mod soak;
 pub mod sweep;
 pub mod tune;
 
