@@ -108,7 +108,8 @@ pub fn info(path: &Path) -> Result<String> {
 }
 
 /// `harness simulate`: an FMU or an SSP, results as CSV in fmpy's format. Unset times come from
-/// the file's default experiment, then 0 to 1 s in 500 steps.
+/// the file's default experiment, then 0 to 1 s in 500 steps. A run that fails still writes
+/// every row up to the failure before it returns the error.
 #[derive(Debug, Clone)]
 pub struct Simulate {
     /// An .fmu or an .ssp.
@@ -165,8 +166,22 @@ pub fn simulate(req: &Simulate) -> Result<()> {
              than {MAX_STEPS}; give --long-run to run it anyway"
         );
     }
-    let r = loaded.master.run(&opts)?;
     let output = &req.output;
+    let r = match loaded.master.run(&opts) {
+        Ok(r) => r,
+        Err(e) => {
+            // keep what was computed: every row up to the failure
+            if let Some(rows) = loaded.master.take_failed_rows() {
+                rows.write_csv(output)?;
+                eprintln!(
+                    "wrote {} ({} points up to the failure)",
+                    output.display(),
+                    rows.time.len()
+                );
+            }
+            return Err(e.into());
+        }
+    };
     r.table.write_csv(output)?;
     if let Some((unit, t)) = r.terminated_early {
         // the rows up to the end are kept (they show what went wrong); the run still failed

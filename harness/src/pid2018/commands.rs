@@ -1,5 +1,5 @@
 //! The work of the benchmark's subcommands of the `harness` binary (`learn`, `sweep`, `tune`,
-//! `benchmark`, `score`, `bench`, `absolute-scenario`, `ssp-pack --pid2018`): the binary only
+//! `benchmark`, `score`, `bench`, `soak`, `absolute-scenario`, `ssp-pack --pid2018`): the binary only
 //! parses its arguments into these calls.
 
 use std::path::{Path, PathBuf};
@@ -19,6 +19,7 @@ use crate::pid2018::learning::{Arm, progress_bar, reference_arm, run_arms};
 use crate::pid2018::report;
 use crate::pid2018::report::plots::{self, Panel, Series};
 use crate::pid2018::score;
+use crate::pid2018::soak;
 use crate::pid2018::sweep;
 use crate::pid2018::tune::{self, load_pistar};
 use crate::pid2018::{self, Fmus, Loop};
@@ -536,6 +537,32 @@ pub fn bench(inputs: &Inputs, with_campaign: bool, repeat: usize, set: &[String]
     let common = refuse_reserved("bench", set, &BENCH_SETS)?;
     let (f, _keep) = inputs.fmus()?;
     bench::cli_bench(&f, &inputs.scenario()?, with_campaign, repeat, &common)
+}
+
+/// `harness soak`.
+#[derive(Debug, Clone, Copy)]
+pub struct Soak {
+    pub trials: usize,
+    /// Trial length, s (the scenario's end by default).
+    pub length: Option<f64>,
+    /// 0 = no learning, 1 = BSN, 2 = LPF.
+    pub lffc: i32,
+    /// The largest growth of the resident size after trial 100, MB.
+    pub max_rss_growth_mb: f64,
+}
+
+/// `harness soak`: many closed-loop trials in this process; fails on memory growth or a leaked
+/// file descriptor.
+pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
+    let (f, _keep) = inputs.fmus()?;
+    soak::cli_soak(
+        &f,
+        &inputs.scenario()?,
+        req.trials,
+        req.length,
+        req.lffc,
+        req.max_rss_growth_mb,
+    )
 }
 
 /// `harness absolute-scenario`: the scenario's reference offsets plus this plant's steady
