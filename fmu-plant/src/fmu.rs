@@ -129,8 +129,9 @@ fn is_out_of_validity(c: &Option<CycleError>) -> bool {
 impl Model for RefrigerationPlant {
     const MODEL_DESCRIPTION: &'static str =
         include_str!("../../modelDescription/RefrigerationPlant.xml");
-    // Bump when the serde fields of the struct (or of anything it holds) change.
-    const STATE_LAYOUT_VERSION: u32 = 1;
+    // Bump when the serde fields of the struct (or of anything it holds) change. 2: revision 2
+    // (the glycol in transit, the wet-suction warning flag, the exchangers' secondary volume).
+    const STATE_LAYOUT_VERSION: u32 = 2;
 
     fn instantiate(_ctx: &InstanceContext) -> Result<Self, String> {
         fluid::preload();
