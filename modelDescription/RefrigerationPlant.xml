@@ -206,7 +206,7 @@ only fmi2SetupExperiment gives a tolerance. -->
     </ScalarVariable>
     <!-- 36 -->
     <ScalarVariable name="displacement" valueReference="208" description="compressor displacement per revolution (calibrated)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="cm3" min="0" start="37.170838794266044"/>
+      <Real unit="cm3" min="0" start="37.17083879426605"/>
     </ScalarVariable>
     <!-- 37 -->
     <ScalarVariable name="valve_cv" valueReference="209" description="valve flow coefficient of m = Cv (Av/100) sqrt(rho (Pc - Pe)) (calibrated)" causality="parameter" variability="fixed" initial="exact">

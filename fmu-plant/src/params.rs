@@ -458,7 +458,7 @@ pub const CALIBRATED_VALVE_CV: f64 = 0.2169669722786503 / 1.0e6; // written in m
 /// wall, which stays below the dew point (see `plant` docs).
 pub const COND_UA_AIR: f64 = 800.0;
 /// Result of `examples/calibrate.rs`.
-pub const CALIBRATED_DISPLACEMENT: f64 = 37.170838794266044 / 1.0e6; // written in cm³, as the FMU declares it
+pub const CALIBRATED_DISPLACEMENT: f64 = 37.17083879426605 / 1.0e6; // written in cm³, as the FMU declares it
 /// Result of `examples/calibrate.rs`.
 pub const CALIBRATED_CHARGE: f64 = 0.3134631837554777;
 
