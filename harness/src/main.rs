@@ -237,6 +237,7 @@ enum Cmd {
     Soak {
         #[command(flatten)]
         fmus: FmuArgs,
+        /// Closed-loop trials to run.
         #[arg(long, default_value_t = 10_000)]
         trials: usize,
         /// Trial length, s (the standard scenario's 1200 s by default).
@@ -245,6 +246,7 @@ enum Cmd {
         /// 0 = no learning, 1 = BSN, 2 = LPF.
         #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
         lffc: i32,
+        /// Largest allowed growth of the resident size after the first 100 trials, MB.
         #[arg(long, default_value_t = 5.0)]
         max_rss_growth_mb: f64,
     },
