@@ -352,7 +352,7 @@ fn an_absolute_scenario_where_offsets_are_wanted_is_refused_before_anything_runs
 }
 
 #[test]
-fn an_ssp_run_on_offsets_that_ends_early_fails_and_says_the_references_look_like_offsets() {
+fn an_ssp_run_on_offsets_says_the_references_look_like_offsets_and_fails_if_it_ends_early() {
     let dir = tempfile::tempdir().unwrap();
     let ssp = dir.path().join("PID2018.ssp");
     let f = fmus();
@@ -377,12 +377,18 @@ fn an_ssp_run_on_offsets_that_ends_early_fails_and_says_the_references_look_like
         "-o".into(),
         csv.clone().into(),
     ]);
-    let last = last_line(&err);
-    // offsets given as absolute references: the controller drives the plant out of its range
-    assert!(!ok, "a run on offsets passed: {err}");
-    assert!(last.contains("before the stop time"), "{last}");
-    assert!(last.contains("look like offsets"), "{last}");
-    assert!(last.contains("absolute-scenario"), "{last}");
+    // Offsets given as absolute references (TSH 0 K, Tsec_evap_out 0 degC): the controller
+    // drives the plant to a wide-open valve and its lowest speed. The revision-2 plant runs
+    // through that (a flooded evaporator is modelled): the run finishes with a warning; should
+    // a plant end it early, the run fails and the error says the same.
+    if !ok {
+        assert!(last_line(&err).contains("before the stop time"), "{err}");
+    }
+    let said = err
+        .lines()
+        .find(|l| l.contains("look like offsets"))
+        .unwrap_or_else(|| panic!("no offsets hint: {err}"));
+    assert!(said.contains("absolute-scenario"), "{said}");
 }
 
 #[test]

@@ -198,6 +198,11 @@ pub fn simulate(req: &Simulate) -> Result<()> {
             output.display()
         );
     }
+    // A run may also finish on references that look like offsets: say so, the numbers are
+    // probably not what the user meant.
+    if let Some(h) = scenario.as_ref().and_then(|s| offsets_hint(s, &r.table)) {
+        eprintln!("warning: {h}");
+    }
     eprintln!(
         "wrote {} ({} points, {} variables)",
         output.display(),
