@@ -333,10 +333,11 @@ fn injected_failures_name_unit_time_status_and_message_and_keep_the_rows() {
         assert_eq!(t.len(), 6, "fault {code}: {t:?}");
         assert!((t[5] - 0.5).abs() < 1e-12, "fault {code}: {t:?}");
     }
-    // fmi2Discard with terminated = true: the FMU ends the run at 0.5 s, the rows are kept.
+    // fmi2Discard with terminated = true: the FMU ends the run at 0.5 s, before its stop time:
+    // the run failed (non-zero exit, issues 14 and 15), and the rows are kept.
     let (ok, err, t) = faulty_run(4);
-    assert!(ok, "{err}");
-    assert!(err.contains("ended the simulation at t = 0.5 s: fmi2DoStep: step discarded at t = 0.5: fault injection: discard"), "{err}");
+    assert!(!ok, "{err}");
+    assert!(err.contains("ended the simulation at t = 0.5 s, before the stop time 1 s: fmi2DoStep: step discarded at t = 0.5: fault injection: discard"), "{err}");
     assert_eq!(t.len(), 6, "{t:?}");
 }
 
