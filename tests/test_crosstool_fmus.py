@@ -134,7 +134,12 @@ def test_fmpy_simulate_reproduces_the_reference(model, runs_dir):
     ref = ct.read_csv(ct.case_files(model)["ref"])
     res = ct.columns_of(_run(model, "fmpy", runs_dir), outputs)
     _against_reference(model, res, ref, outputs, "fmpy")
-    rel_out = validate_result(res, ref, stop_time=case.stop)
+    # fmpy's band is built from each signal's own range: a conserved quantity (the plant's
+    # charge, constant to 1e-16) gives a zero-width band that flags identical samples, so such
+    # signals are left to the exact comparison above.
+    banded = [n for n in outputs if np.ptp(ref[n]) > 1e-12 * max(1.0, float(np.max(np.abs(ref[n]))))]
+    rel_out = validate_result(ct.columns_of(res, banded), ct.columns_of(ref, banded),
+                              stop_time=case.stop)
     assert rel_out <= case.max_outlier_fraction, (
         f"fmpy.util.validate_result: {rel_out:.3%} of the samples of the worst signal lie outside "
         f"the band around {model}_ref.csv"

@@ -60,8 +60,10 @@ def test_example_controller_runs_and_harness_score_agrees_with_python(tmp_path):
 
 
 def test_example_reports_a_plant_that_leaves_its_region_and_keeps_the_rows(tmp_path, monkeypatch):
-    """A controller that shuts the valve starves the evaporator: the plant ends the step with
-    fmi2Discard within seconds; the example says so, exits non-zero, and writes the rows so far."""
+    """A controller that shuts the valve and runs the compressor flat out against 60 degC air
+    (from 10 s on) drives the condensing pressure past the property tables (the revision-2 plant runs a starved
+    evaporator at 30 degC air): the plant ends the step with fmi2Discard; the example says so,
+    exits non-zero, and writes the rows so far."""
     import importlib.util
 
     import pytest
@@ -70,14 +72,17 @@ def test_example_reports_a_plant_that_leaves_its_region_and_keeps_the_rows(tmp_p
     cc = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(cc)
     pi_step = cc.MyController.step
-    monkeypatch.setattr(cc.MyController, "step",
-                        lambda self, t, r, y: (10.0, pi_step(self, t, r, y)[1]))
+    del pi_step
+    monkeypatch.setattr(cc.MyController, "step", lambda self, t, r, y: (10.0, 50.0))
+    hot = tmp_path / "hot_air.csv"
+    hot.write_text("time,Tc_sec_in,Te_sec_in,Tsec_evap_out_ref,TSH_ref\n"
+                   "0,30,-20,0,0\n10,30,-20,0,0\n10,60,-20,0,0\n1200,60,-20,0,0\n")
     out = tmp_path / "shut.csv"
     with pytest.raises(SystemExit) as e:
-        cc.run(ct.fmu_path(ct.PLANT), ct.standard_scenario_path(), out, None)
+        cc.run(ct.fmu_path(ct.PLANT), hot, out, None)
     assert "the plant ended the run" in str(e.value) and "discard" in str(e.value), e.value
     rows = ct.read_csv(out)
-    assert 2 < len(rows["time"]) < 60 and np.all(rows["Av"] == 10.0)
+    assert 2 < len(rows["time"]) < 1200 and np.all(rows["Av"] == 10.0)
 
 
 def _run_script(*args):
