@@ -18,6 +18,19 @@ bash scripts/build-fmus.sh
 step "build SSP"
 bash scripts/build-ssp.sh
 
+step "python environment (.venv)"
+VENV=.venv
+STAMP="$VENV/.requirements.sha256"
+want="$(sha256sum tests/requirements.txt | cut -d' ' -f1)"
+if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null || true)" != "$want" ]; then
+    python3 -m venv "$VENV"
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r tests/requirements.txt
+    echo "$want" > "$STAMP"
+else
+    echo "up to date"
+fi
+
+# After the venv: the documented-commands test runs the README's Python lines too.
 step "cargo test (release)"
 cargo test --workspace --release
 
@@ -48,18 +61,6 @@ fi
 step "fuzz"
 FMI2_FUZZ_VALGRIND=40 bash scripts/fuzz.sh 3000 100
 
-
-step "python environment (.venv)"
-VENV=.venv
-STAMP="$VENV/.requirements.sha256"
-want="$(sha256sum tests/requirements.txt | cut -d' ' -f1)"
-if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null || true)" != "$want" ]; then
-    python3 -m venv "$VENV"
-    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r tests/requirements.txt
-    echo "$want" > "$STAMP"
-else
-    echo "up to date"
-fi
 
 step "pytest"
 set +e

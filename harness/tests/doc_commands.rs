@@ -135,6 +135,8 @@ fn every_documented_command_runs_and_writes_something() {
         let name = file.strip_prefix(root()).unwrap().display().to_string();
         // one scratch folder per file: a later command may read what an earlier one wrote
         let dir = scratch();
+        // files that a skipped command would have written: a command reading one is skipped too
+        let mut missing: Vec<String> = Vec::new();
         for (lang, body) in blocks(file) {
             let runs: Vec<(String, Command)> = if lang == "python" {
                 let mut c = Command::new(&python);
@@ -157,20 +159,23 @@ fn every_documented_command_runs_and_writes_something() {
                     .collect()
             };
             for (cmd, mut c) in runs {
-                if let Some((_, why)) = SKIPS.iter().find(|(s, _)| cmd.contains(s)) {
-                    skipped.push(format!("{name}: `{cmd}`: {why}"));
-                    continue;
-                }
-                if lang != "python" && PLACEHOLDERS.iter().any(|p| cmd.contains(p)) {
-                    skipped.push(format!("{name}: `{cmd}`: a synopsis with placeholders"));
-                    continue;
-                }
                 let needs_python =
                     lang == "python" || cmd.contains(".venv/bin/python") || cmd.starts_with("fmpy");
-                if needs_python && !python.exists() {
-                    skipped.push(format!(
-                        "{name}: `{cmd}`: needs the .venv with fmpy that scripts/test.sh makes"
-                    ));
+                let why = if let Some((_, why)) = SKIPS.iter().find(|(s, _)| cmd.contains(s)) {
+                    Some(why.to_string())
+                } else if lang != "python" && PLACEHOLDERS.iter().any(|p| cmd.contains(p)) {
+                    Some("a synopsis with placeholders".into())
+                } else if needs_python && !python.exists() {
+                    Some("needs the .venv with fmpy that scripts/test.sh makes".into())
+                } else {
+                    missing
+                        .iter()
+                        .find(|f| cmd.split_whitespace().any(|w| w == f.as_str()))
+                        .map(|f| format!("reads {f}, which a skipped command writes"))
+                };
+                if let Some(why) = why {
+                    skipped.push(format!("{name}: `{cmd}`: {why}"));
+                    missing.extend(written(&cmd));
                     continue;
                 }
                 let out = c
