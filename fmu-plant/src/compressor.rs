@@ -135,7 +135,7 @@ pub fn evaluate(
     if h_ad.is_nan() || h_ad <= sat_c.h_g {
         return Err(CompressorError::WetDischarge(h_ad));
     }
-    let t_ad = fluid::vapour(pc, h_ad)?.t;
+    let t_ad = fluid::vapour_t(pc, h_ad)?;
     let q_loss = c.ua_shell * (t_ad - t_surr);
     Ok(CompressorFlow {
         m,

@@ -132,7 +132,7 @@ pub fn evaluate(
     let per = hx.perimeter();
     // Single-phase zones as ε-NTU exchanges of their through-flow: the vapour enters at the
     // discharge-line temperature, the liquid at the bubble temperature.
-    let t_in = fluid::vapour(p, bc.h_in)?.t;
+    let t_in = fluid::vapour_t(p, bc.h_in)?;
     let q_ref = [
         single_phase_heat(hx.alpha_sh * per * l1, bc.m_in, v1.cp, t_in, s.tw[0]),
         hx.alpha_tp * per * l2 * (s.tw[1] - t_zone[1]),
@@ -256,7 +256,7 @@ fn liquid_form(sat: &Saturation, h_out: f64) -> Result<OutletZone, FluidError> {
         drho_h_dh: h3 * drho_dh + v3.rho * 0.5,
         t: v3.t,
         cp: v3.cp,
-        rho_out: fluid::liquid(sat.p, h_out)?.rho,
+        rho_out: fluid::liquid_rho(sat.p, h_out)?,
         x_out: 0.0,
     })
 }

@@ -29,6 +29,20 @@ pub struct Plant {
     /// Charge drift of the integrator's own results, before `project_charge` corrects it.
     #[serde(skip)]
     pub charge_drift: ChargeDrift,
+    /// The cycle evaluated at the end of the last step, for the outputs read after it (the
+    /// glycol transport and the FMU's getters would otherwise evaluate the same state twice).
+    #[serde(skip)]
+    last: Option<Box<EvaluatedAt>>,
+}
+
+/// An evaluation and everything it depends on.
+#[derive(Debug, Clone)]
+struct EvaluatedAt {
+    x: [f64; NX],
+    inputs: Inputs,
+    params: Params,
+    mode: Mode,
+    evaluation: cycle::Evaluation,
 }
 
 /// Relative charge error (charge(x) - charge) / charge of each state the integrator returns at
@@ -167,6 +181,7 @@ impl Plant {
             glycol: Transport::default(),
             stats: Stats::default(),
             charge_drift: ChargeDrift::default(),
+            last: None,
         }
     }
 
@@ -357,6 +372,14 @@ impl Plant {
     }
 
     pub fn evaluation(&self) -> Result<cycle::Evaluation, CycleError> {
+        if let Some(l) = &self.last
+            && l.x == self.x
+            && l.inputs == self.inputs
+            && l.params == self.params
+            && l.mode == self.mode
+        {
+            return Ok(l.evaluation.clone());
+        }
         cycle::evaluate(&self.params, &self.inputs, &self.state(), self.mode)
     }
 
@@ -376,6 +399,13 @@ impl Plant {
         if let Ok(e) = self.evaluation() {
             let v = self.params.evap.sec_volume;
             self.glycol.push(flow * dt, e.evap.t_sec_out, v);
+            self.last = Some(Box::new(EvaluatedAt {
+                x: self.x,
+                inputs: self.inputs,
+                params: self.params,
+                mode: self.mode,
+                evaluation: e,
+            }));
         }
     }
 }
@@ -636,5 +666,49 @@ mod transport_tests {
         // Bounded memory: only what the hold-up needs is kept.
         assert!(tr.history.len() <= 12, "{}", tr.history.len());
         assert_eq!(Transport::default().outlet(v), None);
+    }
+}
+
+#[cfg(test)]
+mod evaluation_cache_tests {
+    use super::*;
+
+    /// What the cache must return: the cycle evaluated afresh at the plant's state.
+    fn fresh(pl: &Plant) -> (f64, f64, f64) {
+        let e = cycle::evaluate(&pl.params, &pl.inputs, &pl.state(), pl.mode).unwrap();
+        (e.charge(), e.evap.t_sec_out, e.m_valve)
+    }
+
+    fn cached(pl: &Plant) -> (f64, f64, f64) {
+        let e = pl.evaluation().unwrap();
+        (e.charge(), e.evap.t_sec_out, e.m_valve)
+    }
+
+    #[test]
+    fn the_cached_evaluation_follows_state_inputs_and_parameters() {
+        let mut pl = Plant::new(Params::default(), Inputs::default());
+        pl.initialize().unwrap();
+        pl.step(1.0).unwrap();
+        assert!(pl.last.is_some(), "a step leaves its end evaluation");
+        assert_eq!(cached(&pl), fresh(&pl));
+        pl.inputs.av += 5.0;
+        assert!(
+            cached(&pl).2 > fresh_before_change(&pl),
+            "a new valve opening is seen"
+        );
+        assert_eq!(cached(&pl), fresh(&pl));
+        pl.params.valve.cv *= 1.1;
+        assert_eq!(cached(&pl), fresh(&pl));
+        pl.x[ix::E_P] *= 1.0 + 1e-6;
+        assert_eq!(cached(&pl), fresh(&pl));
+    }
+
+    /// Valve flow at the state with the valve as it was before the change above.
+    fn fresh_before_change(pl: &Plant) -> f64 {
+        let mut u = pl.inputs;
+        u.av -= 5.0;
+        cycle::evaluate(&pl.params, &u, &pl.state(), pl.mode)
+            .unwrap()
+            .m_valve
     }
 }

@@ -25,7 +25,7 @@ mod table;
 
 pub use r404a::{
     Saturation, SinglePhase, h_from_p_s_vapour, h_liquid_from_p_t, h_vapour_from_p_t, liquid,
-    saturation, vapour,
+    liquid_rho, saturation, vapour, vapour_t,
 };
 
 /// A property request the tables cannot answer (out of range, non-finite input).

@@ -252,12 +252,14 @@ fn range_error(function: &'static str, vapour: bool, p: f64, h: f64, x: f64) -> 
     )
 }
 
-fn single_phase(
+/// Columns `cols` of the vapour or liquid table at (p, h), with the coordinate map.
+fn single_phase_cols<const M: usize>(
     function: &'static str,
     vapour: bool,
     p: f64,
     h: f64,
-) -> Result<SinglePhase, FluidError> {
+    cols: [usize; M],
+) -> Result<([Grad; M], Coord), FluidError> {
     let x = ln_p(function, p)?;
     finite(function, "enthalpy", h, p)?;
     let c = coord(vapour, x, h);
@@ -266,26 +268,49 @@ fn single_phase(
     }
     let t = tables();
     let g = if vapour {
-        t.vap.eval(x, c.y)
+        t.vap.eval_some(x, c.y, cols)
     } else {
-        t.liq.eval(x, c.y)
+        t.liq.eval_some(x, c.y, cols)
     };
+    Ok((g, c))
+}
+
+fn single_phase(
+    function: &'static str,
+    vapour: bool,
+    p: f64,
+    h: f64,
+) -> Result<SinglePhase, FluidError> {
+    let (g, c) = single_phase_cols(function, vapour, p, h, [T, LN_RHO, S])?;
     let ip = 1.0 / p;
     // Chain rule: (∂f/∂x)_h = f_x + f_y dy/dx, (∂f/∂h)_p = f_y dy/dh.
     let dp = |g: Grad| (g.dx + g.dy * c.dy_dx) * ip;
     let dh = |g: Grad| g.dy * c.dy_dh;
-    let rho = g[LN_RHO].v.exp();
-    let dt_dh_p = dh(g[T]);
+    let [gt, grho, gs] = g;
+    let rho = grho.v.exp();
+    let dt_dh_p = dh(gt);
     Ok(SinglePhase {
-        t: g[T].v,
+        t: gt.v,
         rho,
-        drho_dp_h: rho * dp(g[LN_RHO]),
-        drho_dh_p: rho * dh(g[LN_RHO]),
-        dt_dp_h: dp(g[T]),
+        drho_dp_h: rho * dp(grho),
+        drho_dh_p: rho * dh(grho),
+        dt_dp_h: dp(gt),
         dt_dh_p,
-        s: g[S].v,
+        s: gs.v,
         cp: 1.0 / dt_dh_p,
     })
+}
+
+/// Temperature of superheated vapour at (p, h): `vapour(p, h).t` for a third of the work.
+pub fn vapour_t(p: f64, h: f64) -> Result<f64, FluidError> {
+    Ok(single_phase_cols("vapour", true, p, h, [T])?.0[0].v)
+}
+
+/// Density of subcooled liquid at (p, h): `liquid(p, h).rho` for a third of the work.
+pub fn liquid_rho(p: f64, h: f64) -> Result<f64, FluidError> {
+    Ok(single_phase_cols("liquid", false, p, h, [LN_RHO])?.0[0]
+        .v
+        .exp())
 }
 
 /// Superheated vapour at (p, h), h >= h_g(p) - Y_MARGIN span_v(p).
@@ -383,6 +408,29 @@ pub fn h_liquid_from_p_t(p: f64, t: f64) -> Result<f64, FluidError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn single_column_lookups_equal_the_full_ones_bit_for_bit() {
+        for &p in &[0.5e5, 1.0e5, 3.0e5, 17.3e5, 25.0e5] {
+            let sat = saturation(p).unwrap();
+            for k in 0..20 {
+                let hv = sat.h_g + 1.0e3 * k as f64;
+                assert_eq!(
+                    vapour_t(p, hv).unwrap(),
+                    vapour(p, hv).unwrap().t,
+                    "{p} {hv}"
+                );
+                let hl = sat.h_f - 5.0e2 * k as f64;
+                assert_eq!(
+                    liquid_rho(p, hl).unwrap(),
+                    liquid(p, hl).unwrap().rho,
+                    "{p} {hl}"
+                );
+            }
+        }
+        assert!(vapour_t(1.0e5, f64::NAN).is_err());
+        assert!(liquid_rho(1.0e5, 1.0e9).is_err());
+    }
 
     #[test]
     fn nodes_reproduce_the_table_and_start_on_the_line() {

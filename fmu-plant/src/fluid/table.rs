@@ -202,9 +202,9 @@ impl<const K: usize> Hermite2<K> {
         }
     }
 
-    /// Values and partial derivatives (per unit x and y) of every column at (x, y).
+    /// Values and partial derivatives (per unit x and y) of the selected columns at (x, y).
     #[inline]
-    pub fn eval(&self, x: f64, y: f64) -> [Grad; K] {
+    pub fn eval_some<const M: usize>(&self, x: f64, y: f64, cols: [usize; M]) -> [Grad; M] {
         let (i, u) = locate((x - self.x0) / self.dx, self.nx);
         let (j, w) = locate((y - self.y0) / self.dy, self.ny);
         let (bu, dbu) = basis(u);
@@ -215,15 +215,14 @@ impl<const K: usize> Hermite2<K> {
             ((i + 1) * self.ny + j, 2, 0),
             ((i + 1) * self.ny + j + 1, 2, 2),
         ];
-        let mut out = [Grad::default(); K];
+        let mut out = [Grad::default(); M];
         for &(n, a, b) in &corners {
             let node = &self.nodes[n];
             // Basis index a is the value weight, a + 1 the slope weight, per axis.
             let (pu, su, dpu, dsu) = (bu[a], bu[a + 1], dbu[a], dbu[a + 1]);
             let (pw, sw, dpw, dsw) = (bw[b], bw[b + 1], dbw[b], dbw[b + 1]);
-            for k in 0..K {
+            for (o, &k) in out.iter_mut().zip(&cols) {
                 let [f, fx, fy, fxy] = node[k];
-                let o = &mut out[k];
                 o.v += pu * pw * f + su * pw * fx + pu * sw * fy + su * sw * fxy;
                 o.dx += dpu * pw * f + dsu * pw * fx + dpu * sw * fy + dsu * sw * fxy;
                 o.dy += pu * dpw * f + su * dpw * fx + pu * dsw * fy + su * dsw * fxy;
@@ -381,7 +380,7 @@ mod tests {
             .collect();
         let t = Hermite2::<1>::new(x0, dx, y0, dy, nx, ny, &[vals]);
         for &(x, y) in &[(-0.8, 0.1), (0.33, 1.7), (1.99, 0.61), (0.0, 2.0)] {
-            let r = t.eval(x, y)[0];
+            let [r] = t.eval_some(x, y, [0]);
             assert!((r.v - g(x, y)).abs() < 1e-9);
             assert!((r.dx - (3.0 * x * x * y - 2.0 * y * y)).abs() < 1e-9);
             assert!((r.dy - (x.powi(3) - 4.0 * x * y + 3.0 * y * y)).abs() < 1e-9);
