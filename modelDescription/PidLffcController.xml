@@ -37,6 +37,9 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     <Unit name="1"><BaseUnit/></Unit>
     <Unit name="%/K"><BaseUnit K="-1" factor="0.01"/></Unit>
     <Unit name="Hz/K"><BaseUnit s="-1" K="-1"/></Unit>
+    <Unit name="1/K2"><BaseUnit K="-2"/></Unit>
+    <Unit name="1/%2"><BaseUnit factor="10000"/></Unit>
+    <Unit name="1/Hz2"><BaseUnit s="2"/></Unit>
   </UnitDefinitions>
   <TypeDefinitions>
     <SimpleType name="Temperature"><Real quantity="ThermodynamicTemperature" unit="degC"/></SimpleType>
@@ -101,8 +104,8 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
       <Integer min="1" max="3" start="1"/>
     </ScalarVariable>
     <!-- 13 -->
-    <ScalarVariable name="lffc" valueReference="3" description="learning feedforward: 0 = none, 1 = B-spline network, 2 = zero-phase low-pass" causality="parameter" variability="fixed">
-      <Integer min="0" max="2" start="0"/>
+    <ScalarVariable name="lffc" valueReference="3" description="learning feedforward: 0 = none, 1 = B-spline network, 2 = zero-phase low-pass, 3 = norm-optimal ILC through the closed-loop model of model_file (C6 with controller = 1)" causality="parameter" variability="fixed">
+      <Integer min="0" max="3" start="0"/>
     </ScalarVariable>
     <!-- 14 -->
     <ScalarVariable name="gamma" valueReference="11" description="learning gain (both channels)" causality="parameter" variability="fixed">
@@ -293,6 +296,34 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <ScalarVariable name="forgetting" valueReference="54" description="forgetting factor phi of the learning update (an addition to the paper): u_F = Q[(1 - phi) u_F + gamma H(u_C)]; 0 = none" causality="parameter" variability="fixed">
       <Real min="0" max="0.999" start="0.0"/>
+    </ScalarVariable>
+    <!-- 62 -->
+    <ScalarVariable name="model_file" valueReference="2" description="closed-loop model (JSON, format pid2018-closed-loop-model version 1) the norm-optimal update (lffc = 3) learns through; empty = the model in this FMU's resources (C1 around the nominal plant)" causality="parameter" variability="fixed">
+      <String start=""/>
+    </ScalarVariable>
+    <!-- 63 -->
+    <ScalarVariable name="ilc_q_Tsec" valueReference="55" description="norm-optimal ILC (lffc = 3): weight of the Tsec_evap_out tracking error" causality="parameter" variability="fixed">
+      <Real unit="1/K2" min="0" start="1.0"/>
+    </ScalarVariable>
+    <!-- 64 -->
+    <ScalarVariable name="ilc_q_TSH" valueReference="56" description="norm-optimal ILC (lffc = 3): weight of the TSH tracking error" causality="parameter" variability="fixed">
+      <Real unit="1/K2" min="0" start="0.01"/>
+    </ScalarVariable>
+    <!-- 65 -->
+    <ScalarVariable name="ilc_r_Av" valueReference="57" description="norm-optimal ILC (lffc = 3): weight of the trial-to-trial change of the Av feedforward (sets the learning speed; > 0)" causality="parameter" variability="fixed">
+      <Real unit="1/%2" min="0" start="1e-5"/>
+    </ScalarVariable>
+    <!-- 66 -->
+    <ScalarVariable name="ilc_r_N" valueReference="58" description="norm-optimal ILC (lffc = 3): weight of the trial-to-trial change of the N feedforward (sets the learning speed; > 0)" causality="parameter" variability="fixed">
+      <Real unit="1/Hz2" min="0" start="1e-4"/>
+    </ScalarVariable>
+    <!-- 67 -->
+    <ScalarVariable name="ilc_s_Av" valueReference="59" description="norm-optimal ILC (lffc = 3): weight of the sample-to-sample variation of the Av feedforward (smoothness, input variation)" causality="parameter" variability="fixed">
+      <Real unit="1/%2" min="0" start="1e-4"/>
+    </ScalarVariable>
+    <!-- 68 -->
+    <ScalarVariable name="ilc_s_N" valueReference="60" description="norm-optimal ILC (lffc = 3): weight of the sample-to-sample variation of the N feedforward (smoothness, input variation)" causality="parameter" variability="fixed">
+      <Real unit="1/Hz2" min="0" start="1e-3"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

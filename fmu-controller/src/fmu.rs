@@ -28,6 +28,7 @@
 
 use crate::bspline::BSplineNetwork;
 use crate::feedback::{ControllerKind, Feedback};
+use crate::ilc::{ClosedLoopModel, IlcWeights, NormOptimal, NormOptimalSetup};
 use crate::lffc::{LearningFilter, LearningLaw};
 use crate::lowpass::ZeroPhaseLowPass;
 use crate::memory::{self, LearningMemory, LearningSetup};
@@ -135,7 +136,22 @@ pub struct Parameters {
     pub gains: [[PidGains; 2]; 3],
     /// C2 decoupler `[input][loop]`.
     pub decoupler: [[f64; 2]; 2],
+    /// Closed-loop model of the norm-optimal law (`lffc = 3`); empty = the FMU's resource.
+    pub model_file: Arc<str>,
+    /// Weights of the norm-optimal law (`lffc = 3`).
+    pub ilc: IlcWeights,
 }
+
+/// The closed-loop model shipped in the FMU's `resources/` (C1 around the nominal plant).
+pub const MODEL_RESOURCE: &str = "c1_closed_loop.json";
+
+/// Start values of the norm-optimal weights (the XML's): chosen on the nominal plant and the
+/// standard scenario (README, "C6").
+pub const DEFAULT_ILC_WEIGHTS: IlcWeights = IlcWeights {
+    q: [1.0, 0.01],
+    r: [1e-5, 1e-4],
+    s: [1e-4, 1e-3],
+};
 
 impl Default for Parameters {
     fn default() -> Self {
@@ -157,6 +173,8 @@ impl Default for Parameters {
             nominal: NOMINAL_INPUTS,
             gains: [t.c1, t.c2, t.pi_star],
             decoupler: t.c2_decoupler,
+            model_file: Arc::from(""),
+            ilc: DEFAULT_ILC_WEIGHTS,
         }
     }
 }
@@ -170,7 +188,8 @@ impl Parameters {
         Ok(self.gains[(self.kind()?.code() - 1) as usize])
     }
 
-    fn law(&self) -> Result<LearningLaw, String> {
+    /// The learning law; `model` is the closed-loop model `lffc = 3` learns through.
+    fn law(&self, model: Option<&ClosedLoopModel>) -> Result<LearningLaw, String> {
         let filter = match self.lffc {
             0 => LearningFilter::None,
             1 => {
@@ -181,9 +200,24 @@ impl Parameters {
                 LearningFilter::Bsn(BSplineNetwork::new(m, d)?)
             }
             2 => LearningFilter::Lpf(ZeroPhaseLowPass::new(self.tau, self.ts)?),
+            3 => {
+                self.ilc.check()?;
+                let model = model.ok_or("lffc = 3 needs a closed-loop model (model_file)")?;
+                if model.controller != self.controller {
+                    return Err(format!(
+                        "the closed-loop model was identified around controller {}, this run \
+                         uses controller {} (C6 is C1 + the norm-optimal law)",
+                        model.controller, self.controller
+                    ));
+                }
+                LearningFilter::NormOptimal(NormOptimalSetup {
+                    weights: self.ilc,
+                    model: model.fingerprint(),
+                })
+            }
             other => {
                 return Err(format!(
-                    "lffc must be 0 (none), 1 (BSN) or 2 (LPF), got {other}"
+                    "lffc must be 0 (none), 1 (BSN), 2 (LPF) or 3 (norm-optimal ILC), got {other}"
                 ));
             }
         };
@@ -220,24 +254,28 @@ struct Sample {
     feedforward: [f64; 2],
 }
 
-/// The applied feedback `u_C` `[Av, N]` of the samples taken, append-only during a trial.
+/// Channels of a [`Record`].
+const REC: usize = 4;
+
+/// Per sample taken, the applied feedback `u_C` `[Av, N]` and the tracking error `r - y` `[Tsec,
+/// TSH]` (K), channels in that order ([`REC`]); append-only during a trial.
 ///
 /// Copies share one buffer (a saved FMU state costs a reference count, not the samples): each
 /// holder sees the first `len` samples, which never change. A holder appending where the buffer
 /// already goes further (a state restored after the step it saved was taken) continues on a copy
-/// of its own samples. Serialized as `[Vec<f64>; 2]`.
+/// of its own samples. Serialized as `[Vec<f64>; 4]`.
 #[derive(Clone)]
 struct Record {
-    shared: Arc<Mutex<[Vec<f64>; 2]>>,
+    shared: Arc<Mutex<[Vec<f64>; REC]>>,
     len: usize,
 }
 
 impl Record {
     fn with_capacity(n: usize) -> Self {
-        Self::from_vecs([Vec::with_capacity(n), Vec::with_capacity(n)])
+        Self::from_vecs(std::array::from_fn(|_| Vec::with_capacity(n)))
     }
 
-    fn from_vecs(v: [Vec<f64>; 2]) -> Self {
+    fn from_vecs(v: [Vec<f64>; REC]) -> Self {
         let len = v[0].len();
         Record {
             shared: Arc::new(Mutex::new(v)),
@@ -245,21 +283,22 @@ impl Record {
         }
     }
 
-    fn buffer(&self) -> MutexGuard<'_, [Vec<f64>; 2]> {
+    fn buffer(&self) -> MutexGuard<'_, [Vec<f64>; REC]> {
         self.shared.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    fn push(&mut self, v: [f64; 2]) {
+    fn push(&mut self, v: [f64; REC]) {
         let mut buf = self.buffer();
         if buf[0].len() == self.len {
-            buf[0].push(v[0]);
-            buf[1].push(v[1]);
+            for (ch, x) in buf.iter_mut().zip(v) {
+                ch.push(x);
+            }
             drop(buf);
             self.len += 1;
             return;
         }
         let cap = buf[0].capacity().max(self.len + 1);
-        let own = [0, 1].map(|ch| {
+        let own = std::array::from_fn(|ch| {
             let mut c = Vec::with_capacity(cap);
             c.extend_from_slice(&buf[ch][..self.len]);
             c.push(v[ch]);
@@ -269,9 +308,9 @@ impl Record {
         *self = Self::from_vecs(own);
     }
 
-    fn to_vecs(&self) -> [Vec<f64>; 2] {
+    fn to_vecs(&self) -> [Vec<f64>; REC] {
         let buf = self.buffer();
-        [buf[0][..self.len].to_vec(), buf[1][..self.len].to_vec()]
+        std::array::from_fn(|ch| buf[ch][..self.len].to_vec())
     }
 }
 
@@ -281,7 +320,7 @@ impl PartialEq for Record {
             return self.len == other.len;
         }
         let (a, b) = (self.buffer(), other.buffer());
-        self.len == other.len && (0..2).all(|ch| a[ch][..self.len] == b[ch][..other.len])
+        self.len == other.len && (0..REC).all(|ch| a[ch][..self.len] == b[ch][..other.len])
     }
 }
 
@@ -294,16 +333,17 @@ impl std::fmt::Debug for Record {
 impl Serialize for Record {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let buf = self.buffer();
-        [&buf[0][..self.len], &buf[1][..self.len]].serialize(s)
+        let v: [&[f64]; REC] = std::array::from_fn(|ch| &buf[ch][..self.len]);
+        v.serialize(s)
     }
 }
 
 impl<'de> Deserialize<'de> for Record {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = <[Vec<f64>; 2]>::deserialize(d)?;
-        if v[0].len() != v[1].len() {
+        let v = <[Vec<f64>; REC]>::deserialize(d)?;
+        if v.iter().any(|ch| ch.len() != v[0].len()) {
             return Err(serde::de::Error::custom(
-                "the record's two channels differ in length",
+                "the record's channels differ in length",
             ));
         }
         Ok(Self::from_vecs(v))
@@ -317,7 +357,9 @@ struct Run {
     /// Present when learning feedforward is on (`lffc > 0`); read-only during the trial.
     memory: Option<Arc<LearningMemory>>,
     memory_path: Option<Arc<Path>>,
-    /// Applied feedback `u_C` per sample taken (learning runs only).
+    /// The closed-loop model of the norm-optimal law (`lffc = 3` only).
+    model: Option<Arc<ClosedLoopModel>>,
+    /// Applied feedback `u_C` and tracking error per sample taken (learning runs only).
     record: Record,
     /// Index of the next sample.
     k: u64,
@@ -343,6 +385,8 @@ pub struct PidLffcController {
     stop_time: Option<f64>,
     initialized: bool,
     run: Option<Run>,
+    /// The unzipped `resources/` folder, where the default closed-loop model lives.
+    resources: Option<PathBuf>,
 }
 
 impl PidLffcController {
@@ -351,6 +395,27 @@ impl PidLffcController {
             self.run = Some(self.build_run()?);
         }
         Ok(self.run.as_mut().expect("just built"))
+    }
+
+    /// The closed-loop model from `model_file`, or from the FMU's resources when it is empty.
+    fn load_model(&self) -> Result<ClosedLoopModel, String> {
+        let path = if self.params.model_file.is_empty() {
+            match &self.resources {
+                Some(dir) => dir.join(MODEL_RESOURCE),
+                None => {
+                    return Err(format!(
+                        "lffc = 3: model_file is empty and the importer gave no resources \
+                         folder to find {MODEL_RESOURCE} in; set model_file"
+                    ));
+                }
+            }
+        } else {
+            PathBuf::from(&*self.params.model_file)
+        };
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| format!("closed-loop model {}: {e}", path.display()))?;
+        ClosedLoopModel::from_json(&text)
+            .map_err(|e| format!("closed-loop model {}: {e}", path.display()))
     }
 
     fn build_run(&self) -> Result<Run, String> {
@@ -378,7 +443,12 @@ impl PidLffcController {
         }
         let kind = p.kind()?;
         let feedback = Feedback::new(kind, p.active_gains()?, p.decoupler, p.ts, limits)?;
-        let law = p.law()?;
+        let model = if p.lffc == 3 {
+            Some(Arc::new(self.load_model()?))
+        } else {
+            None
+        };
+        let law = p.law(model.as_deref())?;
         let path = (!p.memory_file.is_empty()).then(|| PathBuf::from(&*p.memory_file));
         let mut messages = Vec::new();
         let (memory, memory_path) = if law.is_active() {
@@ -428,6 +498,7 @@ impl PidLffcController {
             feedback,
             memory,
             memory_path,
+            model,
             record: Record::with_capacity(n),
             k: 0,
             last: None,
@@ -464,7 +535,12 @@ impl PidLffcController {
             .feedback
             .step(r, y, [nominal[AV] + ff[AV], nominal[N] + ff[N]]);
         if run.memory.is_some() {
-            run.record.push(s.feedback);
+            run.record.push([
+                s.feedback[AV],
+                s.feedback[N],
+                r[TSEC] - y[TSEC],
+                r[TSH] - y[TSH],
+            ]);
         }
         run.last = Some(Sample {
             command: s.command,
@@ -522,9 +598,9 @@ impl Model for PidLffcController {
     const MODEL_DESCRIPTION: &'static str =
         include_str!("../../modelDescription/PidLffcController.xml");
     // Bump when the serde fields of the struct (or of anything it holds) change.
-    const STATE_LAYOUT_VERSION: u32 = 1;
+    const STATE_LAYOUT_VERSION: u32 = 2;
 
-    fn instantiate(_ctx: &InstanceContext) -> Result<Self, String> {
+    fn instantiate(ctx: &InstanceContext) -> Result<Self, String> {
         Ok(Self {
             params: Parameters::default(),
             y: [-22.18 + ZERO_CELSIUS_K, 14.65],
@@ -533,6 +609,7 @@ impl Model for PidLffcController {
             stop_time: None,
             initialized: false,
             run: None,
+            resources: ctx.resource_dir.clone(),
         })
     }
 
@@ -569,6 +646,12 @@ impl Model for PidLffcController {
             vr::TAU => p.tau,
             vr::Q_TAU => p.q_tau,
             vr::FORGETTING => p.forgetting,
+            vr::ILC_Q_TSEC => p.ilc.q[TSEC],
+            vr::ILC_Q_TSH => p.ilc.q[TSH],
+            vr::ILC_R_AV => p.ilc.r[AV],
+            vr::ILC_R_N => p.ilc.r[N],
+            vr::ILC_S_AV => p.ilc.s[AV],
+            vr::ILC_S_N => p.ilc.s[N],
             vr::TS => p.ts,
             vr::TRIAL_LENGTH => p.trial_length,
             vr::AV_NOMINAL => p.nominal[AV],
@@ -619,6 +702,12 @@ impl Model for PidLffcController {
                     vr::TAU => p.tau = value,
                     vr::Q_TAU => p.q_tau = value,
                     vr::FORGETTING => p.forgetting = value,
+                    vr::ILC_Q_TSEC => p.ilc.q[TSEC] = value,
+                    vr::ILC_Q_TSH => p.ilc.q[TSH] = value,
+                    vr::ILC_R_AV => p.ilc.r[AV] = value,
+                    vr::ILC_R_N => p.ilc.r[N] = value,
+                    vr::ILC_S_AV => p.ilc.s[AV] = value,
+                    vr::ILC_S_N => p.ilc.s[N] = value,
                     vr::TS => p.ts = value,
                     vr::TRIAL_LENGTH => p.trial_length = value,
                     vr::AV_NOMINAL => p.nominal[AV] = value,
@@ -682,6 +771,7 @@ impl Model for PidLffcController {
     fn get_string(&mut self, vr: u32) -> Result<String, String> {
         match vr {
             vr::MEMORY_FILE => Ok(self.params.memory_file.to_string()),
+            vr::MODEL_FILE => Ok(self.params.model_file.to_string()),
             _ => Err(format!("no String variable with value reference {vr}")),
         }
     }
@@ -689,6 +779,7 @@ impl Model for PidLffcController {
     fn set_string(&mut self, vr: u32, value: &str) -> Result<(), String> {
         match vr {
             vr::MEMORY_FILE => self.params.memory_file = Arc::from(value),
+            vr::MODEL_FILE => self.params.model_file = Arc::from(value),
             _ => return Err(format!("String value reference {vr} cannot be set")),
         }
         self.changed();
@@ -791,7 +882,33 @@ impl Model for PidLffcController {
             );
             return Ok(());
         }
-        let next = mem.learn(run.record.to_vecs(), &InputLimits::default())?;
+        let [fb_av, fb_n, e_tsec, e_tsh] = run.record.to_vecs();
+        let started = std::time::Instant::now();
+        let ilc = match &run.model {
+            Some(model) => Some(NormOptimal::new(
+                model,
+                self.params.ilc,
+                n as usize,
+                mem.setup.ts,
+            )?),
+            None => None,
+        };
+        let next = mem.learn_from(
+            [fb_av, fb_n],
+            [e_tsec, e_tsh],
+            &InputLimits::default(),
+            ilc.as_ref(),
+        )?;
+        if ilc.is_some() {
+            log.log(
+                Level::Info,
+                "logEvents",
+                &format!(
+                    "norm-optimal update computed in {:.1} ms",
+                    started.elapsed().as_secs_f64() * 1e3
+                ),
+            );
+        }
         if let Some(path) = &run.memory_path {
             // Under the file's lock, and only if the file still holds the trial this run read.
             memory::store_checked(path, &next, mem.next_trial())?;
@@ -1239,23 +1356,39 @@ mod tests {
     #[test]
     fn record_copies_share_their_samples_and_diverge_on_their_own() {
         let mut a = Record::with_capacity(4);
-        a.push([1.0, 10.0]);
+        a.push([1.0, 10.0, 0.1, 0.01]);
         let b = a.clone();
         assert!(Arc::ptr_eq(&a.shared, &b.shared), "a copy takes no samples");
-        a.push([2.0, 20.0]);
+        a.push([2.0, 20.0, 0.2, 0.02]);
         assert_eq!(
             b.to_vecs(),
-            [vec![1.0], vec![10.0]],
+            [vec![1.0], vec![10.0], vec![0.1], vec![0.01]],
             "a copy keeps its own length"
         );
         // b appends where a already went further: b continues on its own copy
         let mut b = b;
-        b.push([3.0, 30.0]);
-        assert_eq!(a.to_vecs(), [vec![1.0, 2.0], vec![10.0, 20.0]]);
-        assert_eq!(b.to_vecs(), [vec![1.0, 3.0], vec![10.0, 30.0]]);
+        b.push([3.0, 30.0, 0.3, 0.03]);
+        assert_eq!(
+            a.to_vecs(),
+            [
+                vec![1.0, 2.0],
+                vec![10.0, 20.0],
+                vec![0.1, 0.2],
+                vec![0.01, 0.02]
+            ]
+        );
+        assert_eq!(
+            b.to_vecs(),
+            [
+                vec![1.0, 3.0],
+                vec![10.0, 30.0],
+                vec![0.1, 0.3],
+                vec![0.01, 0.03]
+            ]
+        );
         assert_ne!(a, b);
         let mut c = a.clone();
-        c.push([4.0, 40.0]);
+        c.push([4.0, 40.0, 0.4, 0.04]);
         assert!(
             Arc::ptr_eq(&a.shared, &c.shared),
             "appending at the end shares"

@@ -20,6 +20,7 @@
 //! forgetting does not.
 
 use crate::bspline::BSplineNetwork;
+use crate::ilc::NormOptimalSetup;
 use crate::lowpass::ZeroPhaseLowPass;
 use crate::operating_point::InputLimits;
 use serde::{Deserialize, Serialize};
@@ -33,6 +34,9 @@ pub enum LearningFilter {
     Bsn(BSplineNetwork),
     /// Zero-phase first-order low-pass (`lffc = 2`).
     Lpf(ZeroPhaseLowPass),
+    /// Norm-optimal ILC through a closed-loop model (`lffc = 3`, see [`crate::ilc`]): learns from
+    /// the tracking error, not from `u_C`; `gamma` and the Q-filter do not apply.
+    NormOptimal(NormOptimalSetup),
 }
 
 impl LearningFilter {
@@ -41,6 +45,7 @@ impl LearningFilter {
             Self::None => 0,
             Self::Bsn(_) => 1,
             Self::Lpf(_) => 2,
+            Self::NormOptimal(_) => 3,
         }
     }
 
@@ -49,6 +54,8 @@ impl LearningFilter {
             Self::None => vec![0.0; u.len()],
             Self::Bsn(b) => b.filter(u),
             Self::Lpf(l) => l.filter(u),
+            // Learns through `ilc::NormOptimal` from the errors; never filters u_C.
+            Self::NormOptimal(_) => vec![0.0; u.len()],
         }
     }
 }
@@ -103,6 +110,13 @@ impl LearningLaw {
             LearningFilter::None => "none".to_string(),
             LearningFilter::Bsn(b) => format!("BSN (m {}, dilation {})", b.m(), b.dilation()),
             LearningFilter::Lpf(l) => format!("LPF (tau {} s)", l.tau()),
+            LearningFilter::NormOptimal(n) => {
+                let w = n.weights;
+                return format!(
+                    "norm-optimal ILC (q {:?}, r {:?}, s {:?}, model {:08x})",
+                    w.q, w.r, w.s, n.model
+                );
+            }
         };
         let mut q = if self.q_filter.tau() > 0.0 {
             format!(", Q-filter tau {} s", self.q_filter.tau())

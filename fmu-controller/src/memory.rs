@@ -19,7 +19,8 @@
 //! last long, and two instances of one process would block each other for ever).
 
 use crate::feedback::ControllerKind;
-use crate::lffc::LearningLaw;
+use crate::ilc::NormOptimal;
+use crate::lffc::{LearningFilter, LearningLaw};
 use crate::operating_point::InputLimits;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -27,7 +28,7 @@ use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PLFFCMEM";
 /// Version of the file layout and payload written by this build.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER_LEN: usize = 8 + 4 + 8;
 
 /// What a memory was learned with; a file learned under another setup is refused.
@@ -89,6 +90,9 @@ pub struct LearningMemory {
     pub feedforward: [Vec<f64>; 2],
     /// Applied feedback `u_C` of the last completed trial (zeros before the first).
     pub last_feedback: [Vec<f64>; 2],
+    /// Tracking error `r - y` `[Tsec, TSH]` (K) of the last completed trial (zeros before the
+    /// first): what the norm-optimal law (`lffc = 3`) learns from.
+    pub last_error: [Vec<f64>; 2],
 }
 
 impl LearningMemory {
@@ -100,6 +104,7 @@ impl LearningMemory {
             completed_trials: 0,
             feedforward: [vec![0.0; n], vec![0.0; n]],
             last_feedback: [vec![0.0; n], vec![0.0; n]],
+            last_error: [vec![0.0; n], vec![0.0; n]],
         }
     }
 
@@ -108,27 +113,52 @@ impl LearningMemory {
         self.completed_trials + 1
     }
 
-    /// The memory after a completed trial whose applied feedback was `feedback`.
+    /// The memory after a completed trial whose applied feedback was `feedback` (a law that
+    /// learns from `u_C` only; the error is not recorded).
     pub fn learn(&self, feedback: [Vec<f64>; 2], limits: &InputLimits) -> Result<Self, String> {
         let n = self.setup.samples as usize;
-        if feedback.iter().any(|c| c.len() != n) {
+        self.learn_from(feedback, [vec![0.0; n], vec![0.0; n]], limits, None)
+    }
+
+    /// The memory after a completed trial with applied feedback `feedback` and tracking error
+    /// `error`; `ilc` is the norm-optimal update the law `lffc = 3` needs.
+    pub fn learn_from(
+        &self,
+        feedback: [Vec<f64>; 2],
+        error: [Vec<f64>; 2],
+        limits: &InputLimits,
+        ilc: Option<&NormOptimal>,
+    ) -> Result<Self, String> {
+        let n = self.setup.samples as usize;
+        if feedback.iter().chain(&error).any(|c| c.len() != n) {
             return Err(format!(
-                "a completed trial has {n} samples, got {} and {}",
+                "a completed trial has {n} samples, got {} and {} (feedback), {} and {} (error)",
                 feedback[0].len(),
-                feedback[1].len()
+                feedback[1].len(),
+                error[0].len(),
+                error[1].len()
             ));
         }
-        let feedforward = self.setup.law.next_feedforward(
-            &self.feedforward,
-            &feedback,
-            self.setup.nominal,
-            limits,
-        )?;
+        let feedforward = match (&self.setup.law.filter, ilc) {
+            (LearningFilter::NormOptimal(_), Some(ilc)) => {
+                ilc.next_feedforward(&self.feedforward, &error, self.setup.nominal, limits)?
+            }
+            (LearningFilter::NormOptimal(_), None) => {
+                return Err("the norm-optimal law (lffc = 3) needs its closed-loop model".into());
+            }
+            _ => self.setup.law.next_feedforward(
+                &self.feedforward,
+                &feedback,
+                self.setup.nominal,
+                limits,
+            )?,
+        };
         Ok(Self {
             setup: self.setup.clone(),
             completed_trials: self.completed_trials + 1,
             feedforward,
             last_feedback: feedback,
+            last_error: error,
         })
     }
 
@@ -137,6 +167,7 @@ impl LearningMemory {
         for (name, sig) in [
             ("feedforward", &self.feedforward),
             ("feedback", &self.last_feedback),
+            ("error", &self.last_error),
         ] {
             for ch in sig {
                 if ch.len() != n {

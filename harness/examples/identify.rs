@@ -22,6 +22,13 @@
 //! even-order part of the nonlinearity, so it is the best linear estimate at the nominal point.
 //! The asymmetry is reported as the relative difference of the two signs' K, tau and theta.
 //!
+//! Closed-loop model of C6 (`lffc = 3`, `fmu_controller::ilc`): C1 around the plant, references and
+//! disturbances held at the nominal point, each plant input moved by `±STEP` from t = 0 on top of
+//! C1's command (where C6's feedforward acts: before the saturation the two are the same in a
+//! linear loop); the step response is the central difference `(y+ - y-) / (2 du)` at every sample
+//! over one trial. `--loop-model FILE` writes it (the committed one is
+//! `fmu-controller/resources/c1_closed_loop.json`); `--check` compares it with the committed file.
+//!
 //! `--check` exits non-zero if a committed model (`fmu_controller::tuning::IDENTIFIED_MODELS`)
 //! differs from the one identified now by more than 5 % (K and tau relative; theta relative to
 //! `tau + theta`, since theta may be near 0), if the committed gains are not what SIMC gives on
@@ -37,6 +44,7 @@ use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use fmi2::import::{Fmu, Instance, StepStatus};
 use fmi2::model_description::{ModelDescription, VariableType};
+use fmu_controller::ilc::{ClosedLoopModel, MODEL_FORMAT, MODEL_VERSION};
 use fmu_controller::operating_point::{AV, INPUT_MAX, INPUT_MIN, N, NOMINAL_INPUTS, TSEC, TSH};
 use fmu_controller::pid::PidGains;
 use fmu_controller::tuning::{
@@ -54,6 +62,9 @@ const H: f64 = 0.5;
 const DURATION: f64 = 2400.0;
 /// Step sizes: Av by 2 % of its nominal value, N by 1 Hz (small enough to stay near linear).
 const STEP: [f64; 2] = [0.02 * NOMINAL_INPUTS[AV], 1.0];
+/// The closed-loop model committed with the controller FMU.
+const LOOP_MODEL: &str = "fmu-controller/resources/c1_closed_loop.json";
+
 /// Tolerance of `--check`.
 const CHECK_TOL: f64 = 0.05;
 /// "Under C1 no input may sit on a limit at all" (benchmark.md §2, revision 2).
@@ -528,6 +539,102 @@ fn closed_loop(
     Ok(tr)
 }
 
+/// C1 around the nominal plant at constant references for one trial, plant input `input` moved by
+/// `du` from t = 0 on top of C1's command: `[Tsec_evap_out, TSH]` (degC, K) at each sample.
+fn loop_response(plant_fmu: &Fmu, ctl_fmu: &Fmu, input: usize, du: f64) -> Result<Vec<[f64; 2]>> {
+    let ts = pid2018::TS;
+    let steps = (pid2018::DURATION / ts).round() as usize;
+    let (pmd, cmd) = (plant_fmu.model_description(), ctl_fmu.model_description());
+    let mut p = nominal_plant(plant_fmu, "plant", pid2018::DURATION)?;
+    let mut c = ctl_fmu.instantiate("controller", false)?;
+    c.setup_experiment(None, 0.0, Some(pid2018::DURATION))?;
+    c.enter_initialization_mode()?;
+    c.set_integer(&[vr(cmd, "controller")?, vr(cmd, "lffc")?], &[1, 0])?;
+    c.set_real(&[vr(cmd, "Ts")?], &[ts])?;
+    c.exit_initialization_mode()?;
+    let y_vr = [vr(pmd, OUTPUTS[0])?, vr(pmd, OUTPUTS[1])?];
+    let u_vr_p = [vr(pmd, INPUTS[0])?, vr(pmd, INPUTS[1])?];
+    let u_vr_c = [vr(cmd, INPUTS[0])?, vr(cmd, INPUTS[1])?];
+    let ym_vr_c = [vr(cmd, OUTPUTS[0])?, vr(cmd, OUTPUTS[1])?];
+    let r_vr_c = [vr(cmd, "Tsec_evap_out_ref")?, vr(cmd, "TSH_ref")?];
+    let mut y = [0.0; 2];
+    p.get_real(&y_vr, &mut y)?;
+    let r = y;
+    let mut out = Vec::with_capacity(steps);
+    let mut u = [0.0; 2];
+    for k in 0..steps {
+        let t = k as f64 * ts;
+        out.push(y);
+        c.set_real(&ym_vr_c, &y)?;
+        c.set_real(&r_vr_c, &r)?;
+        step(&mut c, "controller", t, ts)?;
+        c.get_real(&u_vr_c, &mut u)?;
+        u[input] += du;
+        p.set_real(&u_vr_p, &u)?;
+        step(&mut p, "plant", t, ts)?;
+        p.get_real(&y_vr, &mut y)?;
+    }
+    p.terminate()?;
+    c.terminate()?;
+    Ok(out)
+}
+
+/// The closed-loop model of C1 around the plant (module doc).
+fn loop_model(plant_fmu: &Fmu, ctl_fmu: &Fmu, plant_path: &Path) -> Result<ClosedLoopModel> {
+    let mut step_resp: [[Vec<f64>; 2]; 2] = Default::default();
+    for j in [AV, N] {
+        let plus = loop_response(plant_fmu, ctl_fmu, j, STEP[j])?;
+        let minus = loop_response(plant_fmu, ctl_fmu, j, -STEP[j])?;
+        for i in [TSEC, TSH] {
+            step_resp[i][j] = plus
+                .iter()
+                .zip(&minus)
+                .map(|(a, b)| (a[i] - b[i]) / (2.0 * STEP[j]))
+                .collect();
+        }
+    }
+    Ok(ClosedLoopModel {
+        format: MODEL_FORMAT.into(),
+        version: MODEL_VERSION,
+        description: format!(
+            "C1 (controller FMU start values) around {} at its nominal point, references and \
+             disturbances held; plant inputs Av and N each moved by +-{} % / +-{} Hz from t = 0 \
+             on top of C1's command; central difference per unit input; by `cargo run --release \
+             -p harness --example identify -- --loop-model FILE`",
+            plant_path.display(),
+            STEP[AV],
+            STEP[N]
+        ),
+        controller: 1,
+        ts: pid2018::TS,
+        step: step_resp,
+    })
+}
+
+/// Largest difference of two models' step responses, relative to each channel's peak.
+fn loop_model_differences(now: &ClosedLoopModel, committed: &ClosedLoopModel) -> Vec<String> {
+    let mut bad = Vec::new();
+    for i in [TSEC, TSH] {
+        for j in [AV, N] {
+            let (a, b) = (&now.step[i][j], &committed.step[i][j]);
+            let peak = b.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let diff = a
+                .iter()
+                .zip(b)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+            if a.len() != b.len() || diff > CHECK_TOL * peak {
+                bad.push(format!(
+                    "closed-loop model {}<-{}: differs from {LOOP_MODEL} by {:.1} % of its peak",
+                    OUTPUTS[i],
+                    INPUTS[j],
+                    100.0 * diff / peak
+                ));
+            }
+        }
+    }
+    bad
+}
+
 /// The closed-loop record as CSV beside the JSON, for plots and for a failed run's post-mortem.
 fn write_trace(tr: &Trial, controller: i32, dir: &Path) {
     let mut out = String::from("time,Tsec_evap_out_ref,Tsec_evap_out,TSH_ref,TSH,Av,N\n");
@@ -698,6 +805,8 @@ struct Args {
     scenario: PathBuf,
     check: bool,
     candidate: bool,
+    /// Where to write the closed-loop model (C6), if asked.
+    loop_model: Option<PathBuf>,
     rule: TauCRule,
     /// Extra controller parameters `NAME=VALUE` applied after the tuning (experiments).
     set: Vec<(String, f64)>,
@@ -711,6 +820,7 @@ fn args() -> Result<Args> {
         scenario: pid2018::standard_scenario_path(),
         check: false,
         candidate: false,
+        loop_model: None,
         rule: TauCRule::default(),
         set: Vec::new(),
     };
@@ -723,6 +833,7 @@ fn args() -> Result<Args> {
             "--out" => a.out = value()?.into(),
             "--scenario" => a.scenario = value()?.into(),
             "--check" => a.check = true,
+            "--loop-model" => a.loop_model = Some(value()?.into()),
             "--set" => {
                 let v = value()?;
                 let (n, x) = v
@@ -751,7 +862,7 @@ fn args() -> Result<Args> {
             }
             "-h" | "--help" => {
                 println!(
-                    "identify [--plant P.fmu] [--controller C.fmu] [--scenario S.csv] [--out J.json] [--check] [--candidate]"
+                    "identify [--plant P.fmu] [--controller C.fmu] [--scenario S.csv] [--out J.json] [--check] [--candidate] [--loop-model FILE]"
                 );
                 std::process::exit(0);
             }
@@ -840,10 +951,25 @@ fn run() -> Result<bool> {
     harness::cosim::util::write_atomic(&a.out, serde_json::to_string_pretty(&report)?.as_bytes())?;
     println!("\nwrote {}", a.out.display());
 
+    let lm = if a.check || a.loop_model.is_some() {
+        Some(loop_model(&plant, &ctl, &a.plant)?)
+    } else {
+        None
+    };
+    if let (Some(path), Some(lm)) = (&a.loop_model, &lm) {
+        harness::cosim::util::write_atomic(path, lm.to_json().as_bytes())?;
+        println!("wrote the closed-loop model {}", path.display());
+    }
     if !a.check {
         return Ok(true);
     }
     let mut bad = check_models(&models);
+    if let Some(lm) = &lm {
+        let text = std::fs::read_to_string(LOOP_MODEL).with_context(|| LOOP_MODEL.to_string())?;
+        let committed =
+            ClosedLoopModel::from_json(&text).map_err(|e| anyhow!("{LOOP_MODEL}: {e}"))?;
+        bad.extend(loop_model_differences(lm, &committed));
+    }
     bad.extend(check_start_values(&ctl, &committed)?);
     if !feas.c1_within_limits {
         bad.push("C1 sits on an input limit for more than 20 s".into());
