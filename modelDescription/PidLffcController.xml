@@ -319,11 +319,11 @@ after a completed trial. A trial stopped early leaves the file as it was (warnin
     </ScalarVariable>
     <!-- 67 -->
     <ScalarVariable name="ilc_s_Av" valueReference="59" description="norm-optimal ILC (lffc = 3): weight of the sample-to-sample variation of the Av feedforward (smoothness, input variation)" causality="parameter" variability="fixed">
-      <Real unit="1/%2" min="0" start="1e-4"/>
+      <Real unit="1/%2" min="0" start="1.0"/>
     </ScalarVariable>
     <!-- 68 -->
     <ScalarVariable name="ilc_s_N" valueReference="60" description="norm-optimal ILC (lffc = 3): weight of the sample-to-sample variation of the N feedforward (smoothness, input variation)" causality="parameter" variability="fixed">
-      <Real unit="1/Hz2" min="0" start="1e-3"/>
+      <Real unit="1/Hz2" min="0" start="10.0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -14,7 +14,7 @@ mkdir -p "$OUT"
 FMUS="
 FirstOrderLag|fmi2|--example first_order_lag|examples/libfirst_order_lag.so|fmi2/tests/data/FirstOrderLag.xml|-|-
 RefrigerationPlant|fmu-plant|--lib|libfmu_plant.so|modelDescription/RefrigerationPlant.xml|-|docs/fmu/RefrigerationPlant
-PidLffcController|fmu-controller|--lib|libfmu_controller.so|modelDescription/PidLffcController.xml|-|docs/fmu/PidLffcController
+PidLffcController|fmu-controller|--lib|libfmu_controller.so|modelDescription/PidLffcController.xml|fmu-controller/resources|docs/fmu/PidLffcController
 "
 
 cargo build --release --quiet -p fmi2 --bin fmi2-package --bin fmi2-md

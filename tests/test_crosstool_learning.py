@@ -8,7 +8,8 @@ the closed loop several times with the same file.
 - Three consecutive closed-loop runs under fmpy (fresh instances each time through fmpy's
   FMU2Slave, controller-first Gauss-Seidel as in crosscheck/fmpy_loop.py, because fmpy's own
   masters are Jacobi and `harness learn` is not) against three iterations of `harness learn`
-  with the same settings (C1 with LPF learning, gamma 0.1, tau 0, the standard scenario): the
+  with the same settings (C1 with LPF learning, gamma 0.1, tau 0 (C4), and C1 with the
+  norm-optimal ILC of lffc = 3 (C6), the standard scenario): the
   trajectories agree bit for bit, and J per iteration computed in Python from the fmpy runs with
   benchmark.md §3 (crosscheck/benchmark_indices.py, independent of the harness's Rust code)
   agrees with the harness's J within 1e-6 (measured: below 1e-15).
@@ -35,16 +36,27 @@ import fmpy_loop  # noqa: E402
 
 STOP, STEP = 1200.0, 1.0
 ITERATIONS = 3
-# The paper's C4 (LPF learning on C1), as `harness learn` takes it.
-ARM = {"base": 1, "lffc": 2, "gamma": 0.1, "tau": 0.0, "bsn_m": 9}
+# The paper's C4 (LPF learning on C1) and our C6 (norm-optimal ILC on C1, its model and weights
+# the FMU's own: the model from the FMU's resources folder), as `harness learn` takes them.
+ARMS = {
+    "C4": {"base": 1, "lffc": 2, "gamma": 0.1, "tau": 0.0, "bsn_m": 9},
+    "C6": {"base": 1, "lffc": 3, "gamma": 0.1, "tau": 0.0, "bsn_m": 9},
+}
 J_TOLERANCE = 1e-6
 
 
-def _controller_params(learning: bool, memory: Path | None) -> dict:
-    p = {"controller": ARM["base"], "Ts": STEP, "trial_length": STOP}
+@pytest.fixture(scope="module", params=sorted(ARMS))
+def arm(request):
+    return ARMS[request.param]
+
+
+def _controller_params(arm: dict, learning: bool, memory: Path | None) -> dict:
+    p = {"controller": arm["base"], "Ts": STEP, "trial_length": STOP}
     if learning:
-        p.update(lffc=ARM["lffc"], gamma=ARM["gamma"], tau=ARM["tau"], bsn_m=ARM["bsn_m"],
-                 learn=True, memory_file=str(memory))
+        p.update(lffc=arm["lffc"], gamma=arm["gamma"], tau=arm["tau"], bsn_m=arm["bsn_m"],
+                 learn=True)
+        if memory is not None:
+            p["memory_file"] = str(memory)
     else:
         p.update(lffc=0, learn=False)
     return p
@@ -86,17 +98,17 @@ def test_python_indices_match_a_hand_calculation():
 
 
 @pytest.fixture(scope="module")
-def work(tmp_path_factory):
-    return tmp_path_factory.mktemp("crosstool_learning")
+def work(tmp_path_factory, arm):
+    return tmp_path_factory.mktemp(f"crosstool_learning_lffc{arm['lffc']}")
 
 
 @pytest.fixture(scope="module")
-def harness_learn(work):
+def harness_learn(work, arm):
     out = work / "harness_learn"
     ct.run_harness(["learn", "--plant", ct.fmu_path(ct.PLANT), "--controller",
                     ct.fmu_path(ct.CONTROLLER), "--scenario", ct.standard_scenario_path(),
-                    "--base", ARM["base"], "--lffc", ARM["lffc"], "--gamma", ARM["gamma"],
-                    "--tau", ARM["tau"], "--bsn-m", ARM["bsn_m"], "-n", ITERATIONS,
+                    "--base", arm["base"], "--lffc", arm["lffc"], "--gamma", arm["gamma"],
+                    "--tau", arm["tau"], "--bsn-m", arm["bsn_m"], "-n", ITERATIONS,
                     "--reference", 1, "--out", out], timeout=600)
     summary = json.loads((out / "learn.json").read_text())
     runs = [ct.read_csv(out / f"iteration_{i:02d}.csv") for i in range(1, ITERATIONS + 1)]
@@ -104,15 +116,15 @@ def harness_learn(work):
 
 
 @pytest.fixture(scope="module")
-def fmpy_learn(work):
+def fmpy_learn(work, arm):
     """C1 once (the reference of J), then ITERATIONS learning trials, each a fresh fmpy run of
     the closed loop sharing one memory file. The references are made absolute with the steady
     outputs of the closed loop initialized under fmpy, as the harness does."""
     y0 = fmpy_loop.steady_outputs()
     sc = ct.absolute_scenario(ct.standard_scenario_path(), y0)
     memory = work / "fmpy_memory.bin"
-    reference = fmpy_loop.closed_loop(sc, STOP, STEP, _controller_params(False, None))
-    trials = [fmpy_loop.closed_loop(sc, STOP, STEP, _controller_params(True, memory))
+    reference = fmpy_loop.closed_loop(sc, STOP, STEP, _controller_params(arm, False, None))
+    trials = [fmpy_loop.closed_loop(sc, STOP, STEP, _controller_params(arm, True, memory))
               for _ in range(ITERATIONS)]
     return reference, trials, memory, y0
 
@@ -191,7 +203,7 @@ def test_harness_score_on_fmpys_result_files_matches_the_python_indices(fmpy_lea
 # --- fmpy's own master (container) against the harness's Jacobi on the SSP --------------------
 
 
-def test_learning_under_fmpys_container_matches_harness_jacobi(work):
+def test_learning_under_fmpys_container_matches_harness_jacobi(work, arm):
     ssp = ct.ssp_path()
     container = fmpy_container.closed_loop_container(work / "Loop.fmu", work / "unzip", STOP, STEP)
     sc = ct.absolute_scenario(ct.standard_scenario_path(), ct.plant_initial_outputs())
@@ -199,7 +211,7 @@ def test_learning_under_fmpys_container_matches_harness_jacobi(work):
     ct.write_csv(scenario, {n: sc[n] for n in sc.dtype.names})
     opts = {"StartTime": 0.0, "StopTime": STOP, "StepSize": STEP, "RelTol": 1e-6}
     mem_fmpy, mem_harness = work / "container_memory.bin", work / "jacobi_memory.bin"
-    params = _controller_params(True, None)
+    params = _controller_params(arm, True, None)
     for i in range(1, ITERATIONS + 1):
         a = ct.fmpy_simulate_cli(container, opts, work / f"container_{i}.csv", in_csv=scenario,
                                  start_values={**params, "memory_file": str(mem_fmpy)})

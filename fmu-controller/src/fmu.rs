@@ -150,7 +150,7 @@ pub const MODEL_RESOURCE: &str = "c1_closed_loop.json";
 pub const DEFAULT_ILC_WEIGHTS: IlcWeights = IlcWeights {
     q: [1.0, 0.01],
     r: [1e-5, 1e-4],
-    s: [1e-4, 1e-3],
+    s: [1.0, 10.0],
 };
 
 impl Default for Parameters {

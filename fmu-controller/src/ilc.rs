@@ -22,6 +22,11 @@
 //! model (a test checks it); `R` sets the speed, `S` the smoothness the fixed point keeps (input
 //! variation, IAVU).
 //!
+//! The first sample's feedforward stays 0 (`Δu[0] = -u[0]`, the CG runs on the other samples): a
+//! master initialises the plant at a steady state of the inputs at t = 0, so `u_F[0]` would move
+//! the trial's starting point, which the model (deviations from a steady start) does not see.
+//! Measured before this rule: `u_F[0]` of Av went -0.6, 1.2, -3.7, 9.5, -29 % over trials 2-6.
+//!
 //! Input limits: the new `u_F` is clamped per sample so that `nominal + u_F` lies within the
 //! limits, and the update is taken from the feedforward actually in force, so while an input
 //! saturates the learned signal stays at the limit instead of winding up beyond it.
@@ -343,12 +348,25 @@ impl NormOptimal {
                 .map(|j| a[j].iter().zip(&b[j]).map(|(x, y)| x * y).sum::<f64>())
                 .sum()
         };
+        // The first sample is held (module doc): CG on the others.
         let precond = |r: &[Vec<f64>; 2]| -> [Vec<f64>; 2] {
-            std::array::from_fn(|j| (0..n).map(|k| r[j][k] / self.diag[j][k]).collect())
+            std::array::from_fn(|j| {
+                (0..n)
+                    .map(|k| {
+                        if k == 0 {
+                            0.0
+                        } else {
+                            r[j][k] / self.diag[j][k]
+                        }
+                    })
+                    .collect()
+            })
         };
         let mut x: [Vec<f64>; 2] = [vec![0.0; n], vec![0.0; n]];
         let mut r = b.clone();
-        let b_norm = dot(b, b).sqrt();
+        r[0][0] = 0.0;
+        r[1][0] = 0.0;
+        let b_norm = dot(&r, &r).sqrt();
         if b_norm == 0.0 {
             return Ok((x, 0));
         }
@@ -356,7 +374,9 @@ impl NormOptimal {
         let mut p = z.clone();
         let mut rz = dot(&r, &z);
         for it in 1..=CG_MAX_ITER {
-            let ap = self.apply_a(&p);
+            let mut ap = self.apply_a(&p);
+            ap[0][0] = 0.0;
+            ap[1][0] = 0.0;
             let pap = dot(&p, &ap);
             if !(pap > 0.0 && pap.is_finite()) {
                 return Err(format!(
@@ -424,7 +444,13 @@ impl NormOptimal {
         Ok(std::array::from_fn(|j| {
             let (lo, hi) = (limits.min[j] - nominal[j], limits.max[j] - nominal[j]);
             (0..self.n)
-                .map(|k| (u[j][k] + du[j][k]).clamp(lo, hi))
+                .map(|k| {
+                    if k == 0 {
+                        0.0
+                    } else {
+                        (u[j][k] + du[j][k]).clamp(lo, hi)
+                    }
+                })
                 .collect()
         }))
     }
@@ -436,7 +462,11 @@ impl NormOptimal {
         // A deterministic start with every frequency in it.
         let mut v: [Vec<f64>; 2] = std::array::from_fn(|j| {
             (0..n)
-                .map(|k| ((k * 7919 + j * 104_729) % 1000) as f64 / 1000.0 - 0.5)
+                .map(|k| match k {
+                    // the held first sample is not part of the iteration
+                    0 => 0.0,
+                    _ => ((k * 7919 + j * 104_729) % 1000) as f64 / 1000.0 - 0.5,
+                })
                 .collect()
         });
         let norm = |v: &[Vec<f64>; 2]| v.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();

@@ -183,7 +183,7 @@ enum Cmd {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
     },
-    /// The whole campaign: C1..C5, CSVs, summary.json, report.md and plots.
+    /// The whole campaign: C1..C6, CSVs, summary.json, report.md and plots.
     Benchmark {
         #[command(flatten)]
         fmus: FmuArgs,
@@ -272,8 +272,9 @@ struct ArmArgs {
     /// Base controller: 1 = C1, 2 = C2, 3 = PI*.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=3))]
     base: i32,
-    /// 0 = none, 1 = BSN, 2 = LPF.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
+    /// 0 = none, 1 = BSN, 2 = LPF, 3 = norm-optimal ILC (C6 with --base 1; its weights by
+    /// --set ilc_q_Tsec=.. etc., its model by --set model_file=PATH, the FMU's own by default).
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=3))]
     lffc: i32,
     /// Trials (iterations) of the arm, at least 1.
     #[arg(long, short = 'n', default_value_t = 10)]

@@ -1,4 +1,4 @@
-//! The PID2018 campaign: C1..C5 on the standard scenario and its summary. [`crate::pid2018::report`]
+//! The PID2018 campaign: C1..C6 on the standard scenario and its summary. [`crate::pid2018::report`]
 //! writes its files; [`crate::pid2018::bench`] times it.
 
 use std::time::Instant;
@@ -34,7 +34,15 @@ pub const C5_ITERATIONS: usize = 20;
 pub const C5_GAMMA: f64 = 0.02;
 pub const C5_TAU: f64 = 0.0;
 
-/// C1..C5; C5 uses the tuned PI* gains when given, the controller's defaults otherwise;
+/// Learning iterations of C6 (C1 + norm-optimal ILC, ours, not the paper's): issue 13 asks for
+/// J by iteration 10 and every iteration to 20. Its weights are the controller FMU's start values
+/// (`ilc_*`), chosen on the nominal plant and standard scenario before any robustness run: the
+/// lowest J at iteration 10 among the settings of the grid q_TSH 0.001, 0.01, 0.1 by
+/// s_Av 0.03, 0.1, 0.3, 1 (s_N = 10 s_Av) whose RIAVU stayed <= 1.2 at every iteration
+/// (2026-12-18; README, "C6").
+pub const C6_ITERATIONS: usize = 20;
+
+/// C1..C6; C5 uses the tuned PI* gains when given, the controller's defaults otherwise;
 /// `common` controller settings go to every arm first.
 pub fn arms(pistar: Option<&TuneResult>, common: &[(String, String)]) -> Vec<Arm> {
     let learner = |label: &str, controller, lffc, gamma, tau, iterations| Arm {
@@ -58,6 +66,7 @@ pub fn arms(pistar: Option<&TuneResult>, common: &[(String, String)]) -> Vec<Arm
         learner("C3", 1, 1, 0.1, 0.0, 10),
         learner("C4", 1, 2, 0.1, 0.0, 20),
         c5,
+        learner("C6", 1, 3, 0.0, 0.0, C6_ITERATIONS),
     ];
     for a in &mut all {
         let own = std::mem::take(&mut a.extra);
@@ -303,12 +312,22 @@ pub(crate) mod tests {
             (1..=C5_ITERATIONS)
                 .map(|i| trial(i, 8.0 - 0.2 * i as f64))
                 .collect(),
+            (1..=C6_ITERATIONS)
+                .map(|i| trial(i, 12.0 - 0.4 * i as f64))
+                .collect(),
         ];
         Campaign {
             steady: (-22.6, 14.7),
             arms,
             results,
-            failures: vec![None, None, Some("C3: trial 5 failed".into()), None, None],
+            failures: vec![
+                None,
+                None,
+                Some("C3: trial 5 failed".into()),
+                None,
+                None,
+                None,
+            ],
             wall_seconds: 1.0,
             pistar_source: "test".into(),
             weights: Weights::default(),

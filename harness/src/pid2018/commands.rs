@@ -138,9 +138,9 @@ const LEARN_SETS: [(&str, &str); 7] = [
 
 /// What the campaign (`harness benchmark`) sets per arm.
 const CAMPAIGN_SETS: [(&str, &str); 8] = [
-    ("controller", "the campaign (each of C1..C5 is its own arm)"),
-    ("lffc", "the campaign (each of C1..C5 is its own arm)"),
-    ("learn", "the campaign (each of C1..C5 is its own arm)"),
+    ("controller", "the campaign (each of C1..C6 is its own arm)"),
+    ("lffc", "the campaign (each of C1..C6 is its own arm)"),
+    ("learn", "the campaign (each of C1..C6 is its own arm)"),
     ("memory_file", "the campaign (each arm has its own)"),
     (
         "gamma",

@@ -6,7 +6,7 @@
 //! - [`indices`]: the performance indices and J; [`score`]: the indices of a recorded run.
 //! - [`learning`]: trials and arms (N iterations of one controller and LFFC setting).
 //! - [`tune`]: PI*'s gains by Nelder-Mead; [`sweep`]: grids of learning settings.
-//! - [`campaign`]: C1..C5 and `summary.json`; [`report`]: its files and figures (and those of
+//! - [`campaign`]: C1..C6 and `summary.json`; [`report`]: its files and figures (and those of
 //!   `harness learn --out`); [`bench`]: timings; [`soak`]: many trials in one process, watching
 //!   memory and file descriptors.
 //! - [`commands`]: the work of each benchmark subcommand of the `harness` binary.

@@ -158,6 +158,7 @@ pub fn write(dir: &Path, c: &Campaign) -> anyhow::Result<()> {
         ("C4", "C4 (LPF)", "C1"),
         ("C5", "C5 (PI*+LPF)", "C1"),
         ("C5", "C5 (PI*+LPF)", "C2"),
+        ("C6", "C6 (C1+ILC)", "C1"),
     ] {
         let trials = c.by_label(label);
         if trials.is_empty() {
@@ -282,8 +283,23 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
     )?;
     writeln!(
         s,
-        "| PI* alone (C5 iteration 1, nothing learned yet) | C1 | - | {} | 1 |\n",
+        "| PI* alone (C5 iteration 1, nothing learned yet) | C1 | - | {} | 1 |",
         fmt_j(c.j("C5", "C1", Some(1)))
+    )?;
+    let c6_it = c
+        .by_label("C6")
+        .last()
+        .map_or("-".into(), |t| t.iteration.to_string());
+    writeln!(
+        s,
+        "| C6 = C1 + norm-optimal ILC (ours; target J <= 0.30 by iteration 10), iteration 10 | C1 \
+         | - | {} | 10 |",
+        fmt_j(c.j("C6", "C1", Some(10)))
+    )?;
+    writeln!(
+        s,
+        "| C6, last iteration | C1 | - | {} | {c6_it} |\n",
+        fmt_j(c.j("C6", "C1", None))
     )?;
 
     writeln!(s, "## Relative indices of the last iteration\n")?;
@@ -312,7 +328,13 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
     }
     writeln!(s, "\n## The shape of the paper's results\n")?;
     // C5 is the paper's comparison with C2 (its table 3 and convergence figure), and with C1.
-    for (l, reference) in [("C3", "C1"), ("C4", "C1"), ("C5", "C2"), ("C5", "C1")] {
+    for (l, reference) in [
+        ("C3", "C1"),
+        ("C4", "C1"),
+        ("C5", "C2"),
+        ("C5", "C1"),
+        ("C6", "C1"),
+    ] {
         let t = c.by_label(l);
         if t.is_empty() {
             writeln!(s, "- {l}: no completed trial")?;
@@ -373,7 +395,7 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
     }
     writeln!(
         s,
-        "Per-trial results: `C1.csv`, `C2.csv`, `C3_iterNN.csv`, `C4_iterNN.csv`, `C5_iterNN.csv` \
+        "Per-trial results: `C1.csv`, `C2.csv`, `C3_iterNN.csv`, `C4_iterNN.csv`, `C5_iterNN.csv`, `C6_iterNN.csv` \
          (fmpy's CSV format, with the references); every record in `summary.json`."
     )?;
     Ok(s)
