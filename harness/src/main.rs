@@ -162,12 +162,30 @@ enum Cmd {
         /// Controller parameters NAME=VALUE for every combination and the reference; repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
-        /// Write sweep.csv, sweep.json and j_iterations.svg here (default: print only).
+        /// Write sweep.csv, sweep.json and j_iterations.svg here (default: print only); with
+        /// --shard, the part file to write.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Run the combinations one after another (results are identical either way).
         #[arg(long)]
         serial: bool,
+        /// Run only shard K of N (K from 0 to N-1: the arms whose index is K modulo N) and
+        /// write a part file to --out for `harness merge` (default: the whole sweep).
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Check the arguments, the FMUs and --out, run nothing, and print the number of
+        /// combinations, arms and trials as JSON.
+        #[arg(long)]
+        dry_run: bool,
+    },
+    /// Merge the part files of `harness sweep --shard K/N` into the unsplit sweep's files.
+    Merge {
+        /// The part files, every shard of one sweep once.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Write sweep.csv, sweep.json and j_iterations.svg here (default: print only).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Nelder-Mead over the four PI gains minimising J against C1.
     Tune {
@@ -435,6 +453,8 @@ fn run(cli: Cli) -> Result<()> {
             set,
             out,
             serial,
+            shard,
+            dry_run,
         } => commands::sweep(
             &fmus.inputs(),
             arm.choice(),
@@ -442,7 +462,9 @@ fn run(cli: Cli) -> Result<()> {
             &set,
             out.as_deref(),
             !serial,
+            &commands::SweepMode { shard, dry_run },
         ),
+        Cmd::Merge { parts, out } => commands::merge(&parts, out.as_deref()),
         Cmd::Tune {
             fmus,
             max_iters,

@@ -1,4 +1,4 @@
-//! The work of the benchmark's subcommands of the `harness` binary (`learn`, `sweep`, `tune`,
+//! The work of the benchmark's subcommands of the `harness` binary (`learn`, `sweep`, `merge`, `tune`,
 //! `benchmark`, `score`, `bench`, `soak`, `absolute-scenario`, `ssp-pack --pid2018`): the binary only
 //! parses its arguments into these calls.
 
@@ -19,6 +19,7 @@ use crate::pid2018::learning::{Arm, progress_bar, reference_arm, run_arms};
 use crate::pid2018::report;
 use crate::pid2018::report::plots::{self, Panel, Series};
 use crate::pid2018::score;
+use crate::pid2018::shard;
 use crate::pid2018::soak;
 use crate::pid2018::sweep;
 use crate::pid2018::tune::{self, load_pistar};
@@ -365,6 +366,14 @@ pub fn run_learn(
     Ok(())
 }
 
+/// How `harness sweep` runs: whole, one shard (`--shard K/N`), or not at all (`--dry-run`).
+#[derive(Debug, Clone, Default)]
+pub struct SweepMode {
+    /// `K/N` as given.
+    pub shard: Option<String>,
+    pub dry_run: bool,
+}
+
 /// `harness sweep`: every combination of the `grid` axes (`NAME=V1,V2,...`) over the arm.
 pub fn sweep(
     inputs: &Inputs,
@@ -373,28 +382,42 @@ pub fn sweep(
     set: &[String],
     out: Option<&Path>,
     parallel: bool,
+    mode: &SweepMode,
 ) -> Result<()> {
+    let shard = mode.shard.as_deref().map(shard::Shard::parse).transpose()?;
     let set = name_values(set)?;
     let weights = inputs.weights()?;
     let offsets = inputs.scenario()?;
     let scenario = inputs.scenario_path();
     let (f, _keep) = inputs.fmus()?;
-    sweep::cli_sweep(
-        &f,
-        &offsets,
-        &scenario.display().to_string(),
-        sweep::Request {
-            base: arm.base,
-            lffc: arm.lffc,
-            iterations: arm.iterations,
-            reference: arm.reference,
-            grid,
-            set: &set,
-            weights,
-            parallel,
-            out,
-        },
-    )
+    let req = sweep::Request {
+        base: arm.base,
+        lffc: arm.lffc,
+        iterations: arm.iterations,
+        reference: arm.reference,
+        grid,
+        set: &set,
+        weights,
+        parallel,
+        out,
+    };
+    let label = scenario.display().to_string();
+    match shard {
+        _ if mode.dry_run => shard::cli_plan(&f, req, shard),
+        Some(s) => {
+            let files = shard::Inputs {
+                fmus: &f,
+                scenario: &scenario,
+            };
+            shard::cli_shard(files, &offsets, &label, req, s)
+        }
+        None => sweep::cli_sweep(&f, &offsets, &label, req),
+    }
+}
+
+/// `harness merge`: the parts of a sharded sweep as the unsplit sweep's files.
+pub fn merge(parts: &[PathBuf], out: Option<&Path>) -> Result<()> {
+    shard::cli_merge(parts, out)
 }
 
 /// `harness tune`: PI*'s gains into `out`.

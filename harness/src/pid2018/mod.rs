@@ -5,7 +5,8 @@
 //!
 //! - [`indices`]: the performance indices and J; [`score`]: the indices of a recorded run.
 //! - [`learning`]: trials and arms (N iterations of one controller and LFFC setting).
-//! - [`tune`]: PI*'s gains by Nelder-Mead; [`sweep`]: grids of learning settings.
+//! - [`tune`]: PI*'s gains by Nelder-Mead; [`sweep`]: grids of learning settings; [`shard`]:
+//!   a sweep split into shards and merged again.
 //! - [`campaign`]: C1..C5 and `summary.json`; [`report`]: its files and figures (and those of
 //!   `harness learn --out`); [`bench`]: timings; [`soak`]: many trials in one process, watching
 //!   memory and file descriptors.
@@ -21,6 +22,7 @@ pub mod indices;
 pub mod learning;
 pub mod report;
 pub mod score;
+pub mod shard;
 pub mod soak;
 pub mod sweep;
 pub mod tune;

@@ -361,29 +361,62 @@ pub struct Sweep {
     pub wall_seconds: f64,
 }
 
-/// Run every combination of `grid` for `setup.base.iterations` trials on the scenario
-/// `offsets` (references as offsets from this plant's steady outputs, as `learn` takes them).
-pub fn run(
+/// What a sweep keeps of one arm: (iteration, absolute indices) of each completed trial, and
+/// why the next trial failed, if one did.
+pub type Kept = (Vec<(usize, Absolute)>, Option<String>);
+
+/// The arms of a sweep, in the order shards and outcomes count them: the reference
+/// controller's first, then one per combination in the grid's order.
+pub fn arms(grid: &Grid, setup: &Setup) -> Vec<Arm> {
+    let mut arms = vec![learning::reference_arm(setup.reference, &setup.base.extra)];
+    arms.extend(grid.combinations().iter().map(|c| grid.arm(&setup.base, c)));
+    arms
+}
+
+/// Run the arms of [`arms`] whose index `wanted` accepts on the scenario `offsets`
+/// (references as offsets from this plant's steady outputs, as `learn` takes them): the
+/// steady outputs and (arm index, what was kept) of each arm run.
+pub fn run_arms(
     lp: &Loop,
     offsets: &Scenario,
-    grid: Grid,
-    setup: Setup,
+    grid: &Grid,
+    setup: &Setup,
+    wanted: impl Fn(usize) -> bool,
     parallel: bool,
     progress: &(dyn Fn(&str, usize) + Sync),
-) -> Result<Sweep> {
-    let t0 = Instant::now();
+) -> Result<((f64, f64), Vec<(usize, Kept)>)> {
     let steady = lp.steady_outputs()?;
     let sc = pid2018::absolute_scenario(offsets, steady)?;
-    let combos = grid.combinations();
-    // the reference runs beside the combinations: one more arm of one trial
-    let mut arms = vec![learning::reference_arm(setup.reference, &setup.base.extra)];
-    arms.extend(combos.iter().map(|c| grid.arm(&setup.base, c)));
-    let keep = |(trials, failure): learning::ArmOutcome| {
-        let kept: Vec<(usize, Absolute)> =
-            trials.iter().map(|t| (t.iteration, t.absolute)).collect();
+    let (index, arms): (Vec<usize>, Vec<Arm>) = arms(grid, setup)
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| wanted(*i))
+        .unzip();
+    let keep = |(trials, failure): learning::ArmOutcome| -> Kept {
+        let kept = trials.iter().map(|t| (t.iteration, t.absolute)).collect();
         (kept, failure)
     };
-    let mut outcomes = learning::run_arms_with(lp, &sc, &arms, parallel, progress, &keep)?;
+    let outcomes = learning::run_arms_with(lp, &sc, &arms, parallel, progress, &keep)?;
+    Ok((steady, index.into_iter().zip(outcomes).collect()))
+}
+
+/// The sweep from what every arm of [`arms`] kept, in that order: each combination's relative
+/// indices and J against the reference's trial.
+pub fn assemble(
+    grid: Grid,
+    setup: Setup,
+    steady: (f64, f64),
+    mut outcomes: Vec<Kept>,
+    wall_seconds: f64,
+) -> Result<Sweep> {
+    let mut arms = arms(&grid, &setup);
+    if outcomes.len() != arms.len() {
+        bail!(
+            "{} arm outcomes for a sweep of {} arms",
+            outcomes.len(),
+            arms.len()
+        );
+    }
     let rest = outcomes.split_off(1);
     let (ref_trials, ref_failure) = outcomes.pop().expect("the reference arm");
     let reference = match (ref_failure, ref_trials.first()) {
@@ -393,6 +426,7 @@ pub fn run(
             f.unwrap_or_else(|| "no trial".into())
         ),
     };
+    let combos = grid.combinations();
     let mut combinations = Vec::with_capacity(rest.len());
     for ((combo, arm), (trials, failure)) in combos.into_iter().zip(arms.drain(1..)).zip(rest) {
         let records = trials
@@ -419,8 +453,24 @@ pub fn run(
         steady,
         reference,
         combinations,
-        wall_seconds: t0.elapsed().as_secs_f64(),
+        wall_seconds,
     })
+}
+
+/// Run every combination of `grid` for `setup.base.iterations` trials on the scenario
+/// `offsets` (see [`run_arms`]), the reference beside them as one more arm of one trial.
+pub fn run(
+    lp: &Loop,
+    offsets: &Scenario,
+    grid: Grid,
+    setup: Setup,
+    parallel: bool,
+    progress: &(dyn Fn(&str, usize) + Sync),
+) -> Result<Sweep> {
+    let t0 = Instant::now();
+    let (steady, outcomes) = run_arms(lp, offsets, &grid, &setup, |_| true, parallel, progress)?;
+    let kept = outcomes.into_iter().map(|(_, k)| k).collect();
+    assemble(grid, setup, steady, kept, t0.elapsed().as_secs_f64())
 }
 
 impl Sweep {
@@ -600,7 +650,6 @@ impl Sweep {
             },
             "combinations": combinations,
             "records": records,
-            "wall_seconds": self.wall_seconds,
         })
     }
 
@@ -694,24 +743,15 @@ pub struct Request<'a> {
     pub out: Option<&'a Path>,
 }
 
-/// `harness sweep`: check the grid, run it, print the table and write the files.
-pub fn cli_sweep(
-    fmus: &pid2018::Fmus,
-    offsets: &Scenario,
-    scenario: &str,
-    req: Request,
-) -> Result<()> {
-    if req.iterations == 0 {
-        bail!("-n: at least one iteration");
-    }
-    // the syntax first: a malformed grid is refused before the FMUs are unpacked
+/// The grid and the setup of a request, checked against the controller of `lp` (PI*'s tuned
+/// gains on the base arm for `--base 3`).
+pub fn prepare(lp: &Loop, req: &Request) -> Result<(Grid, Setup)> {
+    let md = lp.controller.model_description();
     let axes = req
         .grid
         .iter()
         .map(|s| parse_axis(s))
         .collect::<Result<Vec<_>>>()?;
-    let lp = Loop::open(fmus)?;
-    let md = lp.controller.model_description();
     let grid = Grid::new(axes, md, req.lffc)?;
     check_base(&grid, req.base, req.lffc, req.iterations)?;
     let mut base = base_arm(req.base, req.lffc, req.iterations, req.set, md, &grid)?;
@@ -723,21 +763,45 @@ pub fn cli_sweep(
             .collect();
         base.extra.splice(0..0, tuned);
     }
+    let setup = Setup {
+        base,
+        reference: req.reference,
+        weights: req.weights,
+    };
+    Ok((grid, setup))
+}
+
+/// Refuse what no sweep can run, before the FMUs are unpacked: no iteration, or a grid of
+/// malformed syntax.
+pub fn check_request(req: &Request) -> Result<()> {
+    if req.iterations == 0 {
+        bail!("-n: at least one iteration");
+    }
+    for s in req.grid {
+        parse_axis(s)?;
+    }
+    Ok(())
+}
+
+/// `harness sweep`: check the grid, run it, print the table and write the files.
+pub fn cli_sweep(
+    fmus: &pid2018::Fmus,
+    offsets: &Scenario,
+    scenario: &str,
+    req: Request,
+) -> Result<()> {
+    check_request(&req)?;
+    let lp = Loop::open(fmus)?;
+    let (grid, setup) = prepare(&lp, &req)?;
     // the folder is checked before the trials run, and written all-or-nothing after them
     let staged = req
         .out
         .map(|dir| crate::cosim::util::Staged::new(dir, "--out", "sweep.json"))
         .transpose()?;
-    let n = grid.count();
-    let pb = crate::pid2018::learning::progress_bar((n * req.iterations + 1) as u64);
+    let pb = crate::pid2018::learning::progress_bar((grid.count() * req.iterations + 1) as u64);
     let tick = |label: &str, i: usize| {
         pb.set_message(format!("{label} it {i}"));
         pb.inc(1);
-    };
-    let setup = Setup {
-        base,
-        reference: req.reference,
-        weights: req.weights,
     };
     let s = run(&lp, offsets, grid, setup, req.parallel, &tick)?;
     pb.finish_and_clear();
@@ -746,42 +810,62 @@ pub fn cli_sweep(
     } else {
         "serial".into()
     };
-    let done: usize = s
-        .combinations
-        .iter()
-        .map(|c| c.records.len())
-        .sum::<usize>()
-        + 1;
-    let text = format!(
-        "{}{n} combinations, {done} of {} trials completed, {:.2} s wall ({mode})\n",
-        s.table(),
-        n * req.iterations + 1,
-        s.wall_seconds
-    );
-    let complete = !s.ranked().is_empty();
-    // the files before the table: a closed stdout (`| head`) must not cost the results
-    let written = match (complete, staged, req.out) {
-        (true, Some(st), Some(dir)) => s
-            .write(st.path(), scenario)
-            .and_then(|()| Ok(st.commit()?))
-            .map(|()| eprintln!("wrote {}", dir.display()))
-            .map_err(|e| anyhow!("{}: {e:#}", dir.display())),
-        _ => Ok(()),
-    };
-    // the table even when the files could not be written: the run's work is in it
-    std::io::stdout()
-        .lock()
-        .write_all(text.as_bytes())
-        .map_err(|e| anyhow!("stdout: {e}"))?;
-    written?;
-    if !complete {
-        bail!("no combination completed its {} iterations", req.iterations);
+    let how = format!("{:.2} s wall ({mode})", s.wall_seconds);
+    s.finish(staged, req.out, scenario, &how)
+}
+
+impl Sweep {
+    /// Trials completed (the reference's included) and trials asked for.
+    pub fn trials(&self) -> (usize, usize) {
+        let done: usize = self.combinations.iter().map(|c| c.records.len()).sum();
+        let n = self.combinations.len();
+        (done + 1, n * self.setup.base.iterations + 1)
     }
-    let failed = s.failed().count();
-    if failed > 0 {
-        eprintln!("{failed} of {n} combinations failed (listed above); the others are kept");
+
+    /// What `harness sweep` and `harness merge` end with: the files into `staged` (committed
+    /// to `out`) when a combination completed, then the table with `how` (how the trials
+    /// ran) on stdout; an error when no combination completed.
+    pub fn finish(
+        &self,
+        staged: Option<crate::cosim::util::Staged>,
+        out: Option<&Path>,
+        scenario: &str,
+        how: &str,
+    ) -> Result<()> {
+        let n = self.combinations.len();
+        let (done, total) = self.trials();
+        let text = format!(
+            "{}{n} combinations, {done} of {total} trials completed, {how}\n",
+            self.table()
+        );
+        let complete = !self.ranked().is_empty();
+        // the files before the table: a closed stdout (`| head`) must not cost the results
+        let written = match (complete, staged, out) {
+            (true, Some(st), Some(dir)) => self
+                .write(st.path(), scenario)
+                .and_then(|()| Ok(st.commit()?))
+                .map(|()| eprintln!("wrote {}", dir.display()))
+                .map_err(|e| anyhow!("{}: {e:#}", dir.display())),
+            _ => Ok(()),
+        };
+        // the table even when the files could not be written: the run's work is in it
+        std::io::stdout()
+            .lock()
+            .write_all(text.as_bytes())
+            .map_err(|e| anyhow!("stdout: {e}"))?;
+        written?;
+        if !complete {
+            bail!(
+                "no combination completed its {} iterations",
+                self.setup.base.iterations
+            );
+        }
+        let failed = self.failed().count();
+        if failed > 0 {
+            eprintln!("{failed} of {n} combinations failed (listed above); the others are kept");
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 #[cfg(test)]
