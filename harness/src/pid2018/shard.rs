@@ -461,7 +461,7 @@ fn merge(paths: &[PathBuf]) -> Result<(Sweep, String, f64)> {
     for (p, path) in parts.iter().zip(paths).skip(1) {
         if p.sweep != first.sweep {
             bail!(
-                "{}: a part of another sweep than {name} (its {} differs)",
+                "{}: a part of another sweep than {name} (they differ in `{}`)",
                 path.display(),
                 differing(&first.sweep, &p.sweep)
             );

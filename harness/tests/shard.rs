@@ -1,0 +1,193 @@
+//! `harness sweep --shard K/N` and `harness merge` on the packaged FMUs (issue 16): the merged
+//! parts are the unsplit sweep's files byte for byte, and bad shards and bad sets of parts are
+//! refused with one line and nothing written.
+
+use std::path::{Path, PathBuf};
+
+mod common;
+
+use common::fmus;
+
+const FILES: [&str; 3] = ["sweep.csv", "sweep.json", "j_iterations.svg"];
+
+/// C1 + LPF over 2 x 2 settings, two iterations, weights that are not all 1: five arms.
+fn args(tau: &str) -> Vec<String> {
+    let f = fmus();
+    let mut a: Vec<String> = vec!["sweep".into(), "--plant".into()];
+    a.push(f.plant.display().to_string());
+    a.push("--controller".into());
+    a.push(f.controller.display().to_string());
+    for s in [
+        "--lffc",
+        "2",
+        "-n",
+        "2",
+        "--weights",
+        "1,2,1,1,1,1,0.5,0.5",
+        "--grid",
+        "gamma=0.1,0.2",
+        "--grid",
+    ] {
+        a.push(s.into());
+    }
+    a.push(tau.into());
+    a
+}
+
+fn run(args: &[String], extra: &[&str]) -> (bool, String, String) {
+    let mut all = args.to_vec();
+    all.extend(extra.iter().map(|s| s.to_string()));
+    common::harness(&all)
+}
+
+/// Shard `k/n` of the sweep with `tau` into `dir/name`.
+fn shard(dir: &Path, tau: &str, k: usize, n: usize) -> PathBuf {
+    let p = dir.join(format!("{tau}-{k}-of-{n}.json"));
+    let (ok, stdout, err) = run(
+        &args(tau),
+        &["--shard", &format!("{k}/{n}"), "--out", p.to_str().unwrap()],
+    );
+    assert!(ok, "{err}");
+    assert!(stdout.starts_with(&format!("shard {k}/{n}: ")), "{stdout}");
+    p
+}
+
+fn merge(parts: &[&PathBuf], out: &Path) -> (bool, String, String) {
+    let mut a: Vec<String> = vec!["merge".into()];
+    a.extend(parts.iter().map(|p| p.display().to_string()));
+    a.extend(["--out".into(), out.display().to_string()]);
+    common::harness(&a)
+}
+
+/// One line on stderr, `error: ...` holding `needle`, and a failure.
+fn refused((ok, _, err): (bool, String, String), needle: &str) {
+    assert!(!ok, "accepted: {err}");
+    let lines: Vec<&str> = err.trim().lines().collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(lines[0].contains(needle), "`{needle}` not in: {err}");
+}
+
+#[test]
+fn merged_shards_are_the_unsplit_sweep_and_bad_sets_of_parts_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let whole = d.join("whole");
+    let (ok, table, err) = run(&args("tau=0,5"), &["--out", whole.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let two = [shard(d, "tau=0,5", 0, 2), shard(d, "tau=0,5", 1, 2)];
+    let five: Vec<PathBuf> = (0..5).map(|k| shard(d, "tau=0,5", k, 5)).collect();
+    // any order of the parts
+    for (name, parts) in [
+        ("two", vec![&two[1], &two[0]]),
+        ("five", five.iter().rev().collect()),
+    ] {
+        let out = d.join(name);
+        let (ok, merged, err) = merge(&parts, &out);
+        assert!(ok, "{err}");
+        for f in FILES {
+            let (a, b) = (
+                std::fs::read(whole.join(f)).unwrap(),
+                std::fs::read(out.join(f)).unwrap(),
+            );
+            assert!(a == b, "{name}: {f} differs from the unsplit sweep's");
+        }
+        // the same table, only the last line says how the trials ran
+        let body = |t: &str| -> Vec<String> {
+            let lines: Vec<String> = t.lines().map(String::from).collect();
+            lines[..lines.len() - 1].to_vec()
+        };
+        assert_eq!(body(&table), body(&merged));
+        assert!(
+            merged
+                .lines()
+                .last()
+                .unwrap()
+                .contains(&format!("merged from {} parts", parts.len())),
+            "{merged}"
+        );
+    }
+    let out = d.join("refused");
+    let other = shard(d, "tau=0,10", 1, 2);
+    refused(merge(&[&two[0], &other], &out), "they differ in `grid`");
+    refused(merge(&[&two[0]], &out), "shard 1/2 missing");
+    refused(
+        merge(&[&five[0], &five[1], &five[3]], &out),
+        "shard 2/5, 4/5 missing",
+    );
+    refused(
+        merge(&[&two[0], &two[1], &two[0]], &out),
+        "shard 0/2 is given twice",
+    );
+    refused(merge(&[&two[0], &five[1]], &out), "different splits");
+    let not_a_part = whole.join("sweep.json");
+    refused(
+        merge(&[&two[0], &not_a_part], &out),
+        "not a part file of `harness sweep --shard`",
+    );
+    assert!(!out.exists(), "a refused merge wrote {}", out.display());
+    // the same settings and scenario path, but the file changed between the shards
+    let steps = d.join("scenario.csv");
+    let standard = std::fs::read_to_string(harness::pid2018::standard_scenario_path()).unwrap();
+    let mut a = args("tau=0,5");
+    a.extend(["--scenario".into(), steps.display().to_string()]);
+    let parts: Vec<PathBuf> = [(0, &standard), (1, &standard.replace("-2.5", "-2.0"))]
+        .into_iter()
+        .map(|(k, text)| {
+            std::fs::write(&steps, text).unwrap();
+            let p = d.join(format!("edited-{k}.json"));
+            let (ok, _, err) = run(
+                &a,
+                &["--shard", &format!("{k}/2"), "--out", p.to_str().unwrap()],
+            );
+            assert!(ok, "{err}");
+            p
+        })
+        .collect();
+    refused(
+        merge(&[&parts[0], &parts[1]], &out),
+        "they differ in `inputs`",
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn bad_shards_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let part = dir.path().join("part.json");
+    let p = part.to_str().unwrap();
+    for (shard, needle) in [
+        ("0/0", "--shard 0/0: N must be at least 1"),
+        ("3/2", "--shard 3/2: K runs from 0 to N-1"),
+        ("2/2", "K runs from 0 to N-1 (0 to 1 here)"),
+        ("garbage", "--shard `garbage`: expected K/N"),
+        ("1/x", "`x` is not a whole number"),
+        (
+            "6/9",
+            "the sweep has 5 arms (4 combinations and the reference)",
+        ),
+    ] {
+        refused(
+            run(&args("tau=0,5"), &["--shard", shard, "--out", p]),
+            needle,
+        );
+        assert!(!part.exists(), "--shard {shard} wrote the part");
+    }
+    refused(
+        run(&args("tau=0,5"), &["--shard", "0/2"]),
+        "give --out FILE",
+    );
+    refused(
+        run(
+            &args("tau=0,5"),
+            &["--shard", "0/2", "--out", dir.path().to_str().unwrap()],
+        ),
+        "is a folder",
+    );
+    // the plan, for choosing N
+    let (ok, stdout, err) = run(&args("tau=0,5"), &["--dry-run"]);
+    assert!(ok, "{err}");
+    let plan: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(plan["arms"], 5);
+    assert_eq!(plan["trials"], 9);
+}
