@@ -389,7 +389,10 @@ pub fn cli_shard(
         pb.set_message(format!("{label} it {i}"));
         pb.inc(1);
     };
-    let (steady, outcomes) = sweep::run_arms(
+    let sweep::Ran {
+        steady,
+        arms: outcomes,
+    } = sweep::run_arms(
         &lp,
         offsets,
         &grid,

@@ -373,9 +373,14 @@ pub fn arms(grid: &Grid, setup: &Setup) -> Vec<Arm> {
     arms
 }
 
+/// What [`run_arms`] ran: the plant's steady outputs, and each arm's index with what it kept.
+pub struct Ran {
+    pub steady: (f64, f64),
+    pub arms: Vec<(usize, Kept)>,
+}
+
 /// Run the arms of [`arms`] whose index `wanted` accepts on the scenario `offsets`
-/// (references as offsets from this plant's steady outputs, as `learn` takes them): the
-/// steady outputs and (arm index, what was kept) of each arm run.
+/// (references as offsets from this plant's steady outputs, as `learn` takes them).
 pub fn run_arms(
     lp: &Loop,
     offsets: &Scenario,
@@ -384,7 +389,7 @@ pub fn run_arms(
     wanted: impl Fn(usize) -> bool,
     parallel: bool,
     progress: &(dyn Fn(&str, usize) + Sync),
-) -> Result<((f64, f64), Vec<(usize, Kept)>)> {
+) -> Result<Ran> {
     let steady = lp.steady_outputs()?;
     let sc = pid2018::absolute_scenario(offsets, steady)?;
     let (index, arms): (Vec<usize>, Vec<Arm>) = arms(grid, setup)
@@ -397,7 +402,10 @@ pub fn run_arms(
         (kept, failure)
     };
     let outcomes = learning::run_arms_with(lp, &sc, &arms, parallel, progress, &keep)?;
-    Ok((steady, index.into_iter().zip(outcomes).collect()))
+    Ok(Ran {
+        steady,
+        arms: index.into_iter().zip(outcomes).collect(),
+    })
 }
 
 /// The sweep from what every arm of [`arms`] kept, in that order: each combination's relative
@@ -468,9 +476,9 @@ pub fn run(
     progress: &(dyn Fn(&str, usize) + Sync),
 ) -> Result<Sweep> {
     let t0 = Instant::now();
-    let (steady, outcomes) = run_arms(lp, offsets, &grid, &setup, |_| true, parallel, progress)?;
-    let kept = outcomes.into_iter().map(|(_, k)| k).collect();
-    assemble(grid, setup, steady, kept, t0.elapsed().as_secs_f64())
+    let ran = run_arms(lp, offsets, &grid, &setup, |_| true, parallel, progress)?;
+    let kept = ran.arms.into_iter().map(|(_, k)| k).collect();
+    assemble(grid, setup, ran.steady, kept, t0.elapsed().as_secs_f64())
 }
 
 impl Sweep {
