@@ -173,6 +173,30 @@ class Progress:
             print(line, file=sys.stderr, flush=True)
 
 
+def finished(client, futures, patience: float):
+    """Each shard's result as it ends; refused when the cluster has had no worker for
+    `patience` seconds (Dask would wait for one for ever)."""
+    from distributed import wait
+
+    pending, alone_since = list(futures), None
+    while pending:
+        try:
+            done, rest = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            done, rest = [], pending
+        pending = list(rest)
+        for f in done:
+            yield f.result()
+        if done or client.scheduler_info()["workers"]:
+            alone_since = None
+        elif alone_since is None:
+            alone_since = time.monotonic()
+        elif time.monotonic() - alone_since > patience:
+            raise Refused(
+                f"no worker left on the scheduler for {patience:g} s ({len(pending)} shards not run)"
+            )
+
+
 def connect(opts):
     """A client on the scheduler, or on a LocalCluster of `--local` workers; and the cluster."""
     from distributed import Client, LocalCluster
@@ -216,7 +240,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--shards", type=int, help="number of tasks (default: one per arm of the sweep)")
     ap.add_argument("--harness", help="the harness binary here (default: this repository's target/release/harness)")
     ap.add_argument("--worker-harness", help="the harness binary on the workers, a path or a name on their PATH (default: --harness)")
-    ap.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to reach the scheduler and see a worker (default 10)")
+    ap.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to reach the scheduler and to wait for a worker when none is left (default 10)")
     opts = ap.parse_args(mine)
     if rest is None:
         raise Refused("give the harness sweep arguments after `--`")
@@ -230,8 +254,6 @@ def main(argv: list[str]) -> int:
     logging.getLogger("distributed").setLevel(logging.CRITICAL)
     client, cluster = connect(opts)
     try:
-        from distributed import as_completed
-
         workers = len(client.scheduler_info()["workers"])
         tag = uuid.uuid4().hex[:8]
         cwd = os.getcwd()
@@ -250,8 +272,7 @@ def main(argv: list[str]) -> int:
         ]
         progress, parts, busy, ran = Progress(shards), {}, 0.0, {}
         try:
-            for f in as_completed(futures):
-                k, data, seconds, worker = f.result()
+            for k, data, seconds, worker in finished(client, futures, opts.connect_timeout):
                 parts[k], busy = data, busy + seconds
                 ran[worker] = ran.get(worker, 0) + 1
                 progress.step()

@@ -247,4 +247,23 @@ def test_a_bad_scheduler_or_a_worker_without_the_harness_is_one_error_line(tmp_p
             run("--scheduler", c.address, "--worker-harness", "/nonexistent/harness")
         )
         assert "no harness binary at /nonexistent/harness" in line, line
+        # every worker lost in the middle: an error after --connect-timeout, not a hang
+        t0 = time.monotonic()
+        lost = subprocess.Popen(
+            driver(tmp_path, "--scheduler", c.address, "--connect-timeout", "3"), cwd=tmp_path,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )
+        try:
+            while not any(shards_running(w.pid) for w in c.workers):
+                assert time.monotonic() - t0 < RUN_TIMEOUT and lost.poll() is None
+                time.sleep(0.005)
+            for w in c.workers:
+                w.kill()
+            _, err = lost.communicate(timeout=RUN_TIMEOUT)
+        finally:
+            if lost.poll() is None:
+                lost.kill()
+                lost.wait()
+        p = subprocess.CompletedProcess(lost.args, lost.returncode, "", err)
+        assert "no worker left on the scheduler for 3 s" in one_error_line(p), err
     assert not (tmp_path / "dask").exists()
