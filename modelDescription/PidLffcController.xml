@@ -13,7 +13,9 @@ inputs: they are the command the first fmi2DoStep will output if the inputs do n
 Learning: with lffc > 0 and memory_file set, the learned feedforward is loaded at initialization
 (missing file = first trial; corrupt, truncated or mismatched file = fmi2Error, file untouched) and,
 with learn = true, the next feedforward u_F + gamma H(u_C) is written atomically at fmi2Terminate
-after a completed trial. A trial stopped early leaves the file as it was (warning). -->
+after a completed trial (lffc = 3: the norm-optimal update from the trial's tracking error through
+the closed-loop model of model_file, by default resources/c1_closed_loop.json). A trial stopped
+early leaves the file as it was (warning). -->
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="PidLffcController"
