@@ -171,8 +171,15 @@ impl Model for FirstOrderLag {
         }
         self.steps += 1;
         // A per-thread buffer with a destructor, as real models keep for scratch space: it makes
-        // the importer's tests cover threads that outlive the loaded library.
-        STEP_TRACE.with(|trace| trace.borrow_mut().push(t));
+        // the importer's tests cover threads that outlive the loaded library. Bounded, as
+        // scratch space is: the harness's long-run test measures that memory stays flat.
+        STEP_TRACE.with(|trace| {
+            let mut trace = trace.borrow_mut();
+            if trace.len() == 1024 {
+                trace.clear();
+            }
+            trace.push(t);
+        });
         StepOutcome::Ok
     }
 }

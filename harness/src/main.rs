@@ -69,8 +69,8 @@ enum Cmd {
         /// Do not save states before each step (faster; a Discard then ends the run).
         #[arg(long)]
         no_rollback: bool,
-        /// Allow more than 1000000 communication steps (the table is held in memory: a run
-        /// that would not fit is refused either way).
+        /// Allow more than 1000000 communication steps (rows stream to the output file, so
+        /// memory stays flat; a file the disk could not hold is refused either way).
         #[arg(long)]
         long_run: bool,
         /// Result CSV (fmpy's format).

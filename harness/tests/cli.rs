@@ -777,17 +777,154 @@ fn a_stop_time_needing_too_many_steps_or_too_much_memory_is_refused_before_the_f
         &args,
         &["1000000000000 steps", "more than 1000000", "--long-run"],
     );
-    // asked for: 1e12 points cannot be held by any machine this runs on, so still refused
+    // asked for: the rows stream to the file, but 1e12 of them (12 TB at the least) fit on no
+    // disk this runs on, so still refused
     let mut long = args.to_vec();
     long.push("--long-run");
     let t0 = std::time::Instant::now();
-    assert_fails(&long, &["GB for the recorded table", "memory available"]);
+    assert_fails(&long, &["need at least", "GB for", "free there"]);
     assert!(t0.elapsed().as_secs() < 10, "refused only after running");
     assert!(!out.exists());
     // just under the limit runs
     let (ok, _, err) = harness(&["simulate", l, "--stop", "5e5", "--step", "0.5", "-o", o]);
     assert!(ok, "{err}");
     assert_eq!(read_csv(&out).1.len(), 1_000_001);
+}
+
+/// Peak resident size (kB) of one `harness` run, as the kernel accounts that child alone.
+// reaped by wait4, which std's wait does not replace (it gives no rusage)
+#[allow(clippy::zombie_processes)]
+fn peak_rss_kb(args: &[&str]) -> u64 {
+    use std::process::Stdio;
+    let child = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let (mut status, pid) = (0, child.id() as i32);
+    // SAFETY: waits for our own child; rusage is plain data for the kernel to fill.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut ru) };
+    assert_eq!(r, pid);
+    assert!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "{args:?}: status {status}"
+    );
+    ru.ru_maxrss as u64
+}
+
+#[test]
+fn a_long_run_streams_its_rows_so_its_memory_does_not_grow_with_the_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("long.csv");
+    let (lag, o) = (lag_fmu(), out.to_str().unwrap().to_string());
+    let run = |stop: &str| {
+        let args = [
+            "simulate",
+            lag.to_str().unwrap(),
+            "--stop",
+            stop,
+            "--step",
+            "1",
+            "-o",
+            &o,
+        ];
+        peak_rss_kb(&args)
+    };
+    let short = run("1e5");
+    let long = run("1e6");
+    // held in memory, the 900 000 more rows of time and y would be 14 MB (and up to twice that
+    // while the vectors grow); streamed, the peak is the same within allocator noise
+    assert!(
+        long < short + 2048,
+        "peak RSS {short} kB for 1e5 steps, {long} kB for 1e6"
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(text.lines().count(), 1 + 1_000_001);
+    assert!(
+        text.ends_with("1000000.0,2.0\n"),
+        "{}",
+        &text[text.len() - 40..]
+    );
+}
+
+#[test]
+fn the_streamed_csv_is_the_in_memory_table_byte_for_byte() {
+    use harness::cosim::{Options, Scenario, system};
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.csv");
+    std::fs::write(&input, "time,u\n0,0\n0.5,0\n0.5,1\n2,-0.25\n3,-0.25\n").unwrap();
+    let out = dir.path().join("out.csv");
+    let lag = lag_fmu();
+    let (ok, _, err) = harness(&[
+        "simulate",
+        lag.to_str().unwrap(),
+        "--input",
+        input.to_str().unwrap(),
+        "--stop",
+        "3",
+        "--step",
+        "0.1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let mut loaded = system::load(&lag, Some(Scenario::read(&input).unwrap())).unwrap();
+    let opts = Options {
+        stop: 3.0,
+        step: 0.1,
+        print_warnings: false,
+        ..Default::default()
+    };
+    let r = loaded.master.run(&opts).unwrap();
+    assert_eq!(r.table.time.len(), 31);
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), r.table.to_csv());
+}
+
+#[test]
+fn an_interrupted_simulate_leaves_the_previous_file_and_nothing_beside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.csv");
+    std::fs::write(&out, "previous\n").unwrap();
+    let lag = lag_fmu();
+    let args = [
+        "simulate",
+        lag.to_str().unwrap(),
+        "--stop",
+        "1e6",
+        "--step",
+        "1",
+    ];
+    let child = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(args)
+        .args(["-o", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // interrupted while its rows stream into the temporary file beside the output
+    let t0 = std::time::Instant::now();
+    let partial = loop {
+        let tmp = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p != &out && std::fs::metadata(p).is_ok_and(|m| m.len() > 1 << 16));
+        if let Some(p) = tmp {
+            break p;
+        }
+        assert!(t0.elapsed().as_secs() < 20, "no temporary file appeared");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    };
+    // SAFETY: a signal to our own child.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let status = child.wait_with_output().unwrap();
+    assert_eq!(status.status.code(), Some(128 + libc::SIGINT), "{status:?}");
+    assert!(!partial.exists(), "{} left behind", partial.display());
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "previous\n");
 }
 
 #[test]

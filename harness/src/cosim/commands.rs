@@ -8,10 +8,11 @@ use anyhow::{Result, anyhow, bail};
 use fmi2::model_description::ModelDescription;
 
 use crate::cosim::describe::{self, describe};
-use crate::cosim::master::{Algorithm, Options};
+use crate::cosim::master::{Algorithm, CsvStream, Options};
 use crate::cosim::scenario::Scenario;
 use crate::cosim::ssp::{self, Endpoint, Value};
 use crate::cosim::system;
+use crate::cosim::util;
 
 /// `NAME=VALUE` split at the first `=`.
 pub fn split_eq(s: &str) -> Result<(&str, &str)> {
@@ -167,63 +168,78 @@ pub fn simulate(req: &Simulate) -> Result<()> {
         );
     }
     let output = &req.output;
-    let r = match loaded.master.run(&opts) {
+    let names = loaded.master.recorded_names().to_vec();
+    // rows stream to the file, so memory stays flat; a file the disk cannot hold is refused
+    // before the first step (each value takes at least "0.0" and a separator)
+    let points = loaded.master.points(&opts)?;
+    let least = points as f64 * (names.len() + 1) as f64 * 4.0;
+    if let Some(free) = util::free_space(output).filter(|f| least > *f as f64) {
+        bail!(
+            "--stop {stop}: {points} points of {} variables need at least {:.1} GB for {}, more \
+             than the {:.1} GB free there: shorten the run or take a larger step",
+            names.len(),
+            least / 1e9,
+            output.display(),
+            free as f64 / 1e9
+        );
+    }
+    let mut csv = CsvStream::create(output, &names)?;
+    let r = match loaded.master.run_into(&opts, &mut csv) {
         Ok(r) => r,
         Err(e) => {
             // keep what was computed: every row up to the failure
-            if let Some(rows) = loaded.master.take_failed_rows() {
-                rows.write_csv(output)?;
+            let rows = csv.rows();
+            if rows > 0 {
+                csv.commit()?;
                 eprintln!(
-                    "wrote {} ({} points up to the failure)",
-                    output.display(),
-                    rows.time.len()
+                    "wrote {} ({rows} points up to the failure)",
+                    output.display()
                 );
             }
             return Err(e.into());
         }
     };
-    r.table.write_csv(output)?;
+    let rows = csv.rows();
+    let hint = match (&scenario, csv.first_row()) {
+        (Some(s), Some(first)) => offsets_hint(s, &names, first),
+        _ => None,
+    };
+    csv.commit()?;
     if let Some((unit, t)) = r.terminated_early {
         // the rows up to the end are kept (they show what went wrong); the run still failed
         let why = r.end_messages.join(" | ");
-        let hint = scenario
-            .as_ref()
-            .and_then(|s| offsets_hint(s, &r.table))
-            .map(|h| format!("; {h}"))
-            .unwrap_or_default();
+        let hint = hint.map(|h| format!("; {h}")).unwrap_or_default();
         bail!(
             "`{unit}` ended the simulation at t = {t} s, before the stop time {stop} s: {why}{hint} \
-             (the {} points up to t = {t} s are in {})",
-            r.table.time.len(),
+             (the {rows} points up to t = {t} s are in {})",
             output.display()
         );
     }
     // A run may also finish on references that look like offsets: say so, the numbers are
     // probably not what the user meant.
-    if let Some(h) = scenario.as_ref().and_then(|s| offsets_hint(s, &r.table)) {
+    if let Some(h) = hint {
         eprintln!("warning: {h}");
     }
     eprintln!(
-        "wrote {} ({} points, {} variables)",
+        "wrote {} ({rows} points, {} variables)",
         output.display(),
-        r.table.time.len(),
-        r.table.names.len()
+        names.len()
     );
     Ok(())
 }
 
 /// Why an input's references may be wrong, when they look like offsets: a column `X_ref` that
-/// is 0 at the start while the recorded output `X` (or `comp.X`) is far from 0 there.
-pub fn offsets_hint(input: &Scenario, table: &crate::cosim::master::Table) -> Option<String> {
+/// is 0 at the start while the recorded output `X` (or `comp.X`) is far from 0 there; `names`
+/// are the recorded columns and `first` their values at the start.
+pub fn offsets_hint(input: &Scenario, names: &[String], first: &[f64]) -> Option<String> {
     for (j, name) in input.names.iter().enumerate() {
         let Some(out) = name.strip_suffix("_ref") else {
             continue;
         };
-        let Some(y) = table
-            .names
+        let Some(y) = names
             .iter()
             .position(|n| n == out || n.ends_with(&format!(".{out}")))
-            .and_then(|i| table.columns[i].first())
+            .and_then(|i| first.get(i))
         else {
             continue;
         };
@@ -331,30 +347,25 @@ pub fn ssp_pack(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cosim::master::Table;
 
-    fn table(y0: f64) -> Table {
-        Table {
-            names: vec!["plant.TSH".into()],
-            time: vec![0.0, 1.0],
-            columns: vec![vec![y0, y0]],
-        }
+    fn hint(input: &Scenario, y0: f64) -> Option<String> {
+        offsets_hint(input, &["plant.TSH".into()], &[y0])
     }
 
     #[test]
     fn references_starting_at_zero_far_from_the_output_are_named_as_offsets() {
         let offsets = Scenario::parse("time,TSH_ref\n0,0\n10,-0.3\n").unwrap();
-        let h = offsets_hint(&offsets, &table(9.5)).expect("a hint");
+        let h = hint(&offsets, 9.5).expect("a hint");
         assert!(
             h.contains("`TSH_ref` is 0") && h.contains("look like offsets"),
             "{h}"
         );
         // absolute references, or an output that is itself near 0, give none
         let absolute = Scenario::parse("time,TSH_ref\n0,9.5\n10,9.2\n").unwrap();
-        assert_eq!(offsets_hint(&absolute, &table(9.5)), None);
-        assert_eq!(offsets_hint(&offsets, &table(0.2)), None);
+        assert_eq!(hint(&absolute, 9.5), None);
+        assert_eq!(hint(&offsets, 0.2), None);
         // a column without a recorded output of its name says nothing
         let other = Scenario::parse("time,Av_ref\n0,0\n").unwrap();
-        assert_eq!(offsets_hint(&other, &table(9.5)), None);
+        assert_eq!(hint(&other, 9.5), None);
     }
 }

@@ -197,31 +197,122 @@ impl Table {
     /// decimal for every value.
     pub fn to_csv(&self) -> String {
         let mut s = String::with_capacity(self.time.len() * (self.names.len() + 1) * 20);
-        s.push_str("\"time\"");
-        for n in &self.names {
-            s.push_str(",\"");
-            s.push_str(n);
-            s.push('"');
-        }
-        s.push('\n');
-        // `{:?}` is the shortest round-trip decimal, as Python's `str` gives
+        csv_header(&self.names, &mut s);
         for (i, t) in self.time.iter().enumerate() {
-            let _ = write!(s, "{t:?}");
-            for c in &self.columns {
-                let _ = write!(s, ",{:?}", c[i]);
-            }
-            s.push('\n');
+            csv_row(*t, self.columns.iter().map(|c| c[i]), &mut s);
         }
         s
     }
 
     pub fn write_csv(&self, path: &std::path::Path) -> Result<(), MasterError> {
-        crate::cosim::util::write_atomic(path, self.to_csv().as_bytes()).map_err(|source| {
-            MasterError::Io {
-                path: path.display().to_string(),
-                source,
-            }
-        })
+        crate::cosim::util::write_atomic(path, self.to_csv().as_bytes())
+            .map_err(|e| io_error(path, e))
+    }
+}
+
+fn io_error(path: &std::path::Path, source: std::io::Error) -> MasterError {
+    MasterError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+fn csv_header(names: &[String], s: &mut String) {
+    s.push_str("\"time\"");
+    for n in names {
+        s.push_str(",\"");
+        s.push_str(n);
+        s.push('"');
+    }
+    s.push('\n');
+}
+
+/// `{:?}` is the shortest round-trip decimal, as Python's `str` gives.
+fn csv_row(t: f64, values: impl Iterator<Item = f64>, s: &mut String) {
+    let _ = write!(s, "{t:?}");
+    for v in values {
+        let _ = write!(s, ",{v:?}");
+    }
+    s.push('\n');
+}
+
+/// Where a run's rows go as they are made (see [`Master::run_into`]).
+pub trait Recorder {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<(), MasterError>;
+}
+
+impl Recorder for Table {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<(), MasterError> {
+        self.time.push(t);
+        for (c, v) in self.columns.iter_mut().zip(values) {
+            c.push(*v);
+        }
+        Ok(())
+    }
+}
+
+/// Rows written to a CSV file as they come, in [`Table::to_csv`]'s format, so that memory does
+/// not grow with the run. The file is all-or-nothing: written beside `path` and renamed into
+/// place by [`CsvStream::commit`]; dropped without a commit, or interrupted, it leaves nothing.
+pub struct CsvStream {
+    out: std::io::BufWriter<crate::cosim::util::AtomicFile>,
+    path: std::path::PathBuf,
+    line: String,
+    rows: u64,
+    first: Option<Vec<f64>>,
+}
+
+impl CsvStream {
+    pub fn create(path: &std::path::Path, names: &[String]) -> Result<CsvStream, MasterError> {
+        let file = crate::cosim::util::AtomicFile::create(path).map_err(|e| io_error(path, e))?;
+        let mut s = CsvStream {
+            out: std::io::BufWriter::with_capacity(1 << 16, file),
+            path: path.to_path_buf(),
+            line: String::new(),
+            rows: 0,
+            first: None,
+        };
+        csv_header(names, &mut s.line);
+        s.write_line()?;
+        Ok(s)
+    }
+
+    fn write_line(&mut self) -> Result<(), MasterError> {
+        use std::io::Write as _;
+        let r = self.out.write_all(self.line.as_bytes());
+        self.line.clear();
+        r.map_err(|e| io_error(&self.path, e))
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// The values of the first row (time not included).
+    pub fn first_row(&self) -> Option<&[f64]> {
+        self.first.as_deref()
+    }
+
+    /// Put the file in place.
+    pub fn commit(self) -> Result<(), MasterError> {
+        let path = self.path;
+        self.out
+            .into_inner()
+            .map_err(|e| io_error(&path, e.into_error()))?
+            .commit()
+            .map_err(|e| io_error(&path, e))
+    }
+}
+
+impl Recorder for CsvStream {
+    fn record(&mut self, t: f64, values: &[f64]) -> Result<(), MasterError> {
+        if self.first.is_none() {
+            self.first = Some(values.to_vec());
+        }
+        csv_row(t, values.iter().copied(), &mut self.line);
+        self.rows += 1;
+        self.write_line()
     }
 }
 
@@ -333,10 +424,11 @@ fn base_type_of(v: &fmi2::model_description::ScalarVariable) -> BaseType {
     v.base_type()
 }
 
-/// Outcome of a completed or early-terminated run.
+/// Outcome of a completed or early-terminated run; `table` holds its rows ([`Master::run`]), or
+/// is `()` when a [`Recorder`] took them ([`Master::run_into`]).
 #[derive(Debug, Clone)]
-pub struct RunResult {
-    pub table: Table,
+pub struct RunResult<T = Table> {
+    pub table: T,
     /// Set when a unit ended the run early (Discard with terminated): (unit, time).
     pub terminated_early: Option<(String, f64)>,
     /// What that unit logged about it.
@@ -566,7 +658,7 @@ impl Master {
     }
 
     /// After [`Master::run`] failed: every row recorded up to the failure, so that a caller can
-    /// keep them (`harness simulate` writes them to the output CSV).
+    /// keep them ([`Master::run_into`] hands them over as they come instead).
     pub fn take_failed_rows(&mut self) -> Option<Table> {
         self.failed_rows.take()
     }
@@ -1243,33 +1335,9 @@ impl Master {
     }
 
     /// Run from `opts.start` to `opts.stop`: initialize (resetting first when this master ran
-    /// before), step, record every communication point, terminate.
+    /// before), step, record every communication point in the result's table, terminate.
     pub fn run(&mut self, opts: &Options) -> Result<RunResult, MasterError> {
-        let wall = Instant::now();
-        if !(opts.step.is_finite() && opts.step > 0.0) {
-            return Err(MasterError::Config(format!(
-                "step size must be positive, got {}",
-                opts.step
-            )));
-        }
-        if !(opts.stop.is_finite() && opts.start.is_finite() && opts.stop >= opts.start) {
-            return Err(MasterError::Config(format!(
-                "stop time {} is before start time {}",
-                opts.stop, opts.start
-            )));
-        }
-        let (n_full, partial) = self.plan(opts)?;
-        self.prof = Prof {
-            on: opts.profile,
-            inside: Duration::ZERO,
-        };
-        let names = self.units.iter().map(|u| u.name.clone()).collect();
-        self.warnings = Warnings::new(names, opts.print_warnings);
-        // a Discard's reasons are the messages since the last look: not an earlier run's
-        for u in &mut self.units {
-            u.slave.take_messages();
-        }
-        let n_points = n_full.saturating_add(1 + partial as u64);
+        let n_points = self.points(opts)?;
         // the table is held in memory: a run whose table could not be is refused before its
         // first step, not killed by the allocator hours into it
         let bytes = n_points as f64 * (self.slot_names.len() + 1) as f64 * 8.0;
@@ -1289,8 +1357,69 @@ impl Master {
             time: Vec::with_capacity(cap),
             columns: vec![Vec::with_capacity(cap); self.slot_names.len()],
         };
+        match self.run_into(opts, &mut table) {
+            Ok(r) => Ok(RunResult {
+                table,
+                terminated_early: r.terminated_early,
+                end_messages: r.end_messages,
+                warnings: r.warnings,
+                fmu_time: r.fmu_time,
+                wall_time: r.wall_time,
+            }),
+            Err(e) => {
+                self.failed_rows = Some(table);
+                Err(e)
+            }
+        }
+    }
+
+    /// The points a run of `opts` records (the start and every communication point), after the
+    /// checks [`Master::run`] makes before any FMU call.
+    pub fn points(&self, opts: &Options) -> Result<u64, MasterError> {
+        let (n_full, partial) = self.checked_plan(opts)?;
+        Ok(n_full.saturating_add(1 + partial as u64))
+    }
+
+    /// [`Master::plan`] of times that make sense.
+    fn checked_plan(&self, opts: &Options) -> Result<(u64, bool), MasterError> {
+        if !(opts.step.is_finite() && opts.step > 0.0) {
+            return Err(MasterError::Config(format!(
+                "step size must be positive, got {}",
+                opts.step
+            )));
+        }
+        if !(opts.stop.is_finite() && opts.start.is_finite() && opts.stop >= opts.start) {
+            return Err(MasterError::Config(format!(
+                "stop time {} is before start time {}",
+                opts.stop, opts.start
+            )));
+        }
+        self.plan(opts)
+    }
+
+    /// As [`Master::run`], each point handed to `rec` as it is reached, so that memory does not
+    /// grow with the run (a [`CsvStream`] writes them out). On an error the points up to the
+    /// failure have been handed over.
+    pub fn run_into(
+        &mut self,
+        opts: &Options,
+        rec: &mut dyn Recorder,
+    ) -> Result<RunResult<()>, MasterError> {
+        let wall = Instant::now();
+        let (n_full, partial) = self.checked_plan(opts)?;
+        self.failed_rows = None;
+        self.prof = Prof {
+            on: opts.profile,
+            inside: Duration::ZERO,
+        };
+        let names = self.units.iter().map(|u| u.name.clone()).collect();
+        self.warnings = Warnings::new(names, opts.print_warnings);
+        // a Discard's reasons are the messages since the last look: not an earlier run's
+        for u in &mut self.units {
+            u.slave.take_messages();
+        }
         let mut t = opts.start;
-        let outcome = self.simulate(opts, n_full, partial, &mut t, &mut table);
+        let outcome = self.simulate(opts, n_full, partial, &mut t, rec);
         // warnings of the calls before a failure are shown too
         for ui in 0..self.units.len() {
             self.poll_warnings(ui, t);
@@ -1301,19 +1430,12 @@ impl Master {
                 eprintln!("{line}");
             }
         }
-        self.failed_rows = None;
         let Ending {
             terminated_early,
             end_messages,
-        } = match outcome {
-            Ok(o) => o,
-            Err(e) => {
-                self.failed_rows = Some(table);
-                return Err(e);
-            }
-        };
+        } = outcome?;
         Ok(RunResult {
-            table,
+            table: (),
             terminated_early,
             end_messages,
             warnings: warnings.into_list(),
@@ -1330,19 +1452,13 @@ impl Master {
         n_full: u64,
         partial: bool,
         t: &mut f64,
-        table: &mut Table,
+        rec: &mut dyn Recorder,
     ) -> Result<Ending, MasterError> {
-        let record = |table: &mut Table, t: f64, values: &[f64]| {
-            table.time.push(t);
-            for (c, v) in table.columns.iter_mut().zip(values) {
-                c.push(*v);
-            }
-        };
         self.initialize(opts)?;
         for ui in 0..self.units.len() {
             self.poll_warnings(ui, opts.start);
         }
-        record(table, opts.start, &self.values);
+        rec.record(opts.start, &self.values)?;
         let mut terminated_early = None;
         let mut end_messages = Vec::new();
         let pb = if opts.progress {
@@ -1371,7 +1487,7 @@ impl Master {
                 break;
             }
             *t = next;
-            record(table, *t, &self.values);
+            rec.record(*t, &self.values)?;
         }
         pb.finish_and_clear();
         for ui in 0..self.units.len() {

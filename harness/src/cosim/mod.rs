@@ -44,6 +44,9 @@ pub mod ssp;
 pub mod system;
 pub mod util;
 
-pub use master::{Algorithm, InputRoute, Link, Master, MasterError, Options, RunResult, Table};
+pub use master::{
+    Algorithm, CsvStream, InputRoute, Link, Master, MasterError, Options, Recorder, RunResult,
+    Table,
+};
 pub use scenario::Scenario;
 pub use ssp::{Endpoint, Value};

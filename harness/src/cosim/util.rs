@@ -70,22 +70,93 @@ pub fn remove_partial_output_on_interrupt() {}
 /// Write through a temporary file in the same directory and rename, so a failed or interrupted
 /// write never leaves a truncated file where a good one was.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let mut tmp = tempfile::NamedTempFile::new_in(&dir)?;
-    let tmp_path = tmp.path().to_path_buf();
-    register(&tmp_path);
-    let r = (|| {
-        tmp.write_all(bytes)?;
-        tmp.as_file().sync_all()?;
-        readable(tmp.as_file())?;
-        tmp.persist(path).map_err(|e| e.error)?;
-        Ok(())
-    })();
-    unregister(&tmp_path);
-    r
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes)?;
+    f.commit()
+}
+
+/// A file written all-or-nothing, as it is produced: the bytes go to a temporary file beside
+/// `path`, which [`AtomicFile::commit`] renames into place. Dropped without a commit (a failed
+/// run) or interrupted, the temporary file is removed and `path` stays as it was.
+pub struct AtomicFile {
+    tmp: Option<tempfile::NamedTempFile>,
+    target: PathBuf,
+}
+
+impl AtomicFile {
+    pub fn create(path: &Path) -> std::io::Result<AtomicFile> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let tmp = tempfile::NamedTempFile::new_in(&dir)?;
+        register(tmp.path());
+        Ok(AtomicFile {
+            tmp: Some(tmp),
+            target: path.to_path_buf(),
+        })
+    }
+
+    fn file(&mut self) -> &mut tempfile::NamedTempFile {
+        self.tmp.as_mut().expect("not committed")
+    }
+
+    pub fn commit(mut self) -> std::io::Result<()> {
+        let tmp = self.tmp.take().expect("committed once");
+        let tmp_path = tmp.path().to_path_buf();
+        let target = self.target.clone();
+        let r = (move || {
+            tmp.as_file().sync_all()?;
+            readable(tmp.as_file())?;
+            tmp.persist(&target).map_err(|e| e.error)?;
+            Ok(())
+        })();
+        // after the rename: an interrupt before it still removes the temporary file
+        unregister(&tmp_path);
+        r
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file().write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file().flush()
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        // the NamedTempFile removes itself
+        if let Some(t) = &self.tmp {
+            unregister(t.path());
+        }
+    }
+}
+
+/// Bytes free for an unprivileged user on the file system `path` would be written to, if known.
+pub fn free_space(path: &Path) -> Option<u64> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+        // SAFETY: a valid NUL-terminated path and a zeroed struct for the call to fill.
+        let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+        if unsafe { libc::statvfs(c.as_ptr(), &mut st) } != 0 {
+            return None;
+        }
+        Some(st.f_bavail as u64 * st.f_frsize as u64)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        None
+    }
 }
 
 /// Temporary files are created owner-only; a result file is an ordinary file (0644).
