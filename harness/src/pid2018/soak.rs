@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result, anyhow, bail};
 
-use crate::cosim::master::Options;
+use crate::cosim::master::{MasterError, Options, Recorder};
 use crate::cosim::scenario::Scenario;
 use crate::pid2018::{self, Loop};
 
@@ -17,6 +17,16 @@ fn rss_kb_and_fds() -> Result<(u64, usize)> {
         .ok_or_else(|| anyhow!("no VmRSS in /proc/self/status"))?;
     let fds = std::fs::read_dir("/proc/self/fd")?.count();
     Ok((rss, fds))
+}
+
+/// Soak trials keep no rows, only their count: memory must not depend on the trial length.
+struct Count(u64);
+
+impl Recorder for Count {
+    fn record(&mut self, _t: f64, _values: &[f64]) -> Result<(), MasterError> {
+        self.0 += 1;
+        Ok(())
+    }
 }
 
 /// `trials` trials of `length` s (the scenario's end by default) with LFFC `lffc` (learning
@@ -53,14 +63,24 @@ pub fn cli_soak(
         print_warnings: false,
         ..Default::default()
     };
+    let expected = m.points(&opts)?;
     let (rss_start, fds_start) = rss_kb_and_fds()?;
     let t0 = std::time::Instant::now();
     let mut base = None;
     let mut peak = 0;
     for k in 1..=trials {
-        let r = m.run(&opts).with_context(|| format!("soak trial {k}"))?;
+        let mut points = Count(0);
+        let r = m
+            .run_into(&opts, &mut points)
+            .with_context(|| format!("soak trial {k}"))?;
         if let Some((unit, t)) = r.terminated_early {
             bail!("soak trial {k}: `{unit}` ended it early at t = {t} s");
+        }
+        if points.0 != expected {
+            bail!(
+                "soak trial {k}: {} points recorded, not {expected}",
+                points.0
+            );
         }
         let (rss, fds) = rss_kb_and_fds()?;
         peak = peak.max(rss);
