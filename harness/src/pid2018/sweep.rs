@@ -605,7 +605,8 @@ impl Sweep {
     }
 
     /// J against iteration for every combination with a completed trial: with two or more axes
-    /// one panel per value of the first, at most one palette of series a panel.
+    /// one panel per value of the first, at most one palette of series a panel, all panels on
+    /// one J scale.
     pub fn plot(&self, path: &Path) -> Result<()> {
         let grouped = self.grid.axes.len() > 1;
         let mut groups: Vec<(String, Vec<Series>)> = Vec::new();
@@ -647,16 +648,25 @@ impl Sweep {
         if groups.is_empty() {
             return Ok(());
         }
+        // one J scale for every panel, said in the titles: panels are compared by eye
+        let shared = if groups.len() > 1 {
+            " (J scale shared by the panels)"
+        } else {
+            ""
+        };
         let panels: Vec<Panel> = groups
             .into_iter()
             .map(|(g, series)| Panel {
-                title: format!("J against C{} by iteration{g}", self.setup.reference),
+                title: format!(
+                    "J against C{} by iteration{g}{shared}",
+                    self.setup.reference
+                ),
                 x_label: "iteration".into(),
                 y_label: "J".into(),
                 series,
             })
             .collect();
-        plots::panels(path, &panels).map_err(|e| anyhow!("{}: {e}", path.display()))
+        plots::panels_one_y_scale(path, &panels).map_err(|e| anyhow!("{}: {e}", path.display()))
     }
 
     /// `sweep.csv`, the plot and `sweep.json` (last: the record of a complete write) in `dir`,
@@ -958,7 +968,11 @@ mod tests {
     /// A sweep of three tau values by hand: one falls to 0.5, one ends at 0.7 after a rise,
     /// one failed after a trial.
     fn synthetic() -> Sweep {
-        let g = grid(&["gamma=0.1", "tau=0,5,10"], 2).unwrap();
+        synthetic_on(&["gamma=0.1", "tau=0,5,10"])
+    }
+
+    fn synthetic_on(axes: &[&str]) -> Sweep {
+        let g = grid(axes, 2).unwrap();
         let base = base_arm(3, 2, 3, &[], &md(), &g).unwrap();
         let combos = g.combinations();
         let c = |i: usize, js: &[f64], failure: Option<&str>| Combination {
@@ -991,6 +1005,35 @@ mod tests {
             },
             wall_seconds: 0.5,
         }
+    }
+
+    #[test]
+    fn panels_of_the_first_axis_share_one_j_scale_and_say_so() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("j.svg");
+        // gamma = 0.1: tau = 0 and 5; gamma = 0.2: tau = 0 (failed after a trial)
+        synthetic_on(&["gamma=0.1,0.2", "tau=0,5"])
+            .plot(&p)
+            .unwrap();
+        let svg = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(svg.matches("(J scale shared by the panels)").count(), 2);
+        // the y tick labels of both panels are the same numbers
+        let ticks = |panel: &str| {
+            let mut t: Vec<String> = panel
+                .split("text-anchor=\"end\"")
+                .skip(1)
+                .filter_map(|e| {
+                    let v = &e[e.find('>')? + 1..];
+                    Some(v[..v.find('<')?].trim().to_string())
+                })
+                .filter(|v| v.parse::<f64>().is_ok())
+                .collect();
+            t.sort();
+            t
+        };
+        let (a, b) = svg.split_at(svg.find("gamma = 0.2").unwrap());
+        assert!(!ticks(a).is_empty());
+        assert_eq!(ticks(a), ticks(b));
     }
 
     #[test]

@@ -57,8 +57,31 @@ fn range(it: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Stacked panels sharing the figure width; written through a temporary file.
+/// Chart layout, in pixels: the plotting area is the panel less these.
+const MARGIN: u32 = 10;
+const Y_LABEL_AREA: u32 = 70;
+/// plotters' legend box: 5 px from the plotting area's edge, 10 px inside, 30 px of line sample.
+const LEGEND_INSET: u32 = 5;
+const LEGEND_PAD: u32 = 10;
+const LEGEND_SAMPLE: u32 = 30;
+
+/// Stacked panels sharing the figure width, each on its own y-scale; written through a
+/// temporary file.
 pub fn panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
+    draw(path, panels, None)
+}
+
+/// As [`panels`], every panel on one y-scale (the panels' values are to be compared).
+pub fn panels_one_y_scale(path: &Path, panels: &[Panel]) -> Result<(), String> {
+    let y = range(
+        panels
+            .iter()
+            .flat_map(|p| p.series.iter().flat_map(|s| s.y.iter().copied())),
+    );
+    draw(path, panels, Some(y))
+}
+
+fn draw(path: &Path, panels: &[Panel], y_range: Option<(f64, f64)>) -> Result<(), String> {
     let h = 320 * panels.len() as u32;
     let mut svg = String::new();
     {
@@ -67,9 +90,24 @@ pub fn panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
         let areas = root.split_evenly((panels.len(), 1));
         for (area, p) in areas.iter().zip(panels) {
             let (x0, x1) = range(p.series.iter().flat_map(|s| s.x.iter().copied()));
-            // room on the right for the legend, so that it does not cover the curves' ends
-            let x1 = x1 + 0.25 * (x1 - x0);
-            let (y0, y1) = range(p.series.iter().flat_map(|s| s.y.iter().copied()));
+            // room on the right for the legend box, so that it covers no curve: the data end
+            // left of the box by a margin (plotters sizes the box by the same text estimate)
+            let font: TextStyle = ("sans-serif", 12).into_font().into();
+            let text_w = p
+                .series
+                .iter()
+                .map(|s| area.estimate_text_size(&s.name, &font).map_or(0, |d| d.0))
+                .max()
+                .unwrap_or(0);
+            let plot_w = area
+                .dim_in_pixel()
+                .0
+                .saturating_sub(2 * MARGIN + Y_LABEL_AREA) as f64;
+            let box_w = (text_w + LEGEND_SAMPLE + 2 * LEGEND_PAD + LEGEND_INSET) as f64;
+            let data_w = (plot_w - box_w - LEGEND_PAD as f64).max(0.5 * plot_w);
+            let x1 = x0 + (x1 - x0) * plot_w / data_w;
+            let (y0, y1) =
+                y_range.unwrap_or_else(|| range(p.series.iter().flat_map(|s| s.y.iter().copied())));
             // iterations and other counts: integer ticks only, without a `.0`
             let counts = p
                 .series
@@ -86,9 +124,9 @@ pub fn panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
             };
             let mut chart = ChartBuilder::on(area)
                 .caption(&p.title, ("sans-serif", 18))
-                .margin(10)
+                .margin(MARGIN)
                 .x_label_area_size(40)
-                .y_label_area_size(70)
+                .y_label_area_size(Y_LABEL_AREA)
                 .build_cartesian_2d(x0..x1, y0..y1)
                 .map_err(|e| e.to_string())?;
             chart
@@ -118,6 +156,9 @@ pub fn panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
                 .configure_series_labels()
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
+                .margin(LEGEND_PAD)
+                .legend_area_size(LEGEND_SAMPLE)
+                .label_font(font.clone())
                 .position(SeriesLabelPosition::UpperRight)
                 .draw()
                 .map_err(|e| e.to_string())?;
@@ -130,6 +171,119 @@ pub fn panels(path: &Path, panels: &[Panel]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    type Curve = Vec<(f64, f64)>;
+
+    /// (x, y, width, height) of the `<rect>`s with a black border, and the points of the
+    /// curves (polylines wider than the axes' 1 px, longer than the legend's two-point samples),
+    /// in pixels, panel by panel (top to bottom).
+    fn legend_boxes_and_curves(svg: &str) -> (Vec<[f64; 4]>, Vec<Curve>) {
+        let attr = |e: &str, a: &str| -> Option<String> {
+            let v = &e[e.find(&format!(" {a}=\""))? + a.len() + 3..];
+            Some(v[..v.find('"')?].to_string())
+        };
+        let num = |e: &str, a: &str| attr(e, a).and_then(|v| v.parse::<f64>().ok());
+        let boxes = svg
+            .split("<rect")
+            .skip(1)
+            .filter(|e| attr(e, "stroke").as_deref() == Some("#000000"))
+            .filter_map(|e| {
+                Some([
+                    num(e, "x")?,
+                    num(e, "y")?,
+                    num(e, "width")?,
+                    num(e, "height")?,
+                ])
+            })
+            .collect();
+        let curves = svg
+            .split("<polyline")
+            .skip(1)
+            .filter(|e| num(e, "stroke-width").is_some_and(|w| w > 1.0))
+            .filter_map(|e| {
+                let pts = attr(e, "points")?;
+                let pts: Vec<(f64, f64)> = pts
+                    .split_whitespace()
+                    .filter_map(|p| {
+                        let (x, y) = p.split_once(',')?;
+                        Some((x.parse().ok()?, y.parse().ok()?))
+                    })
+                    .collect();
+                (pts.len() > 2).then_some(pts)
+            })
+            .collect();
+        (boxes, curves)
+    }
+
+    #[test]
+    fn the_legend_covers_no_curve_however_long_its_labels() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("l.svg");
+        let x: Vec<f64> = (1..=20).map(|k| k as f64).collect();
+        // curves that end high, under where an upper-right legend sits
+        let rising = |a: f64| x.iter().map(|v| a * v).collect::<Vec<f64>>();
+        let panel = |names: [&str; 3]| Panel {
+            title: "J".into(),
+            x_label: "iteration".into(),
+            y_label: "J".into(),
+            series: names
+                .iter()
+                .zip([1.0, 0.98, 0.96])
+                .map(|(n, a)| Series::new(*n, &x, &rising(a)))
+                .collect(),
+        };
+        panels(
+            &p,
+            &[
+                panel(["a", "b", "c"]),
+                panel([
+                    "gamma=0.05 tau=100 bsn_m=9 forgetting=0.99",
+                    "gamma=0.1 tau=100 bsn_m=9 forgetting=0.99",
+                    "C3 = C1 + BSN LFFC (m 9, gamma 0.1)",
+                ]),
+            ],
+        )
+        .unwrap();
+        let (boxes, curves) = legend_boxes_and_curves(&std::fs::read_to_string(&p).unwrap());
+        assert_eq!((boxes.len(), curves.len()), (2, 6), "{boxes:?}");
+        for (k, c) in curves.iter().enumerate() {
+            let [bx, by, _, bh] = boxes[k / 3];
+            for &(x, y) in c {
+                assert!(
+                    x < bx || y > by + bh,
+                    "panel {}: curve point ({x}, {y}) under the legend at x {bx}, y {by}..{}",
+                    k / 3,
+                    by + bh
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn one_y_scale_puts_equal_values_at_equal_heights_in_every_panel() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.svg");
+        let x: Vec<f64> = (1..=5).map(|k| k as f64).collect();
+        let panel = |y: f64| Panel {
+            title: "J".into(),
+            x_label: "iteration".into(),
+            y_label: "J".into(),
+            series: vec![
+                Series::new("flat", &x, &[y; 5]),
+                Series::new("one", &x, &[1.0; 5]),
+            ],
+        };
+        panels_one_y_scale(&p, &[panel(0.5), panel(2.0)]).unwrap();
+        let (_, curves) = legend_boxes_and_curves(&std::fs::read_to_string(&p).unwrap());
+        // J = 1 sits at the same height within each panel (panel height 320 px)
+        let (a, b) = (curves[1][0].1, curves[3][0].1 - 320.0);
+        assert!((a - b).abs() < 1.0, "J = 1 at {a} and {b} px");
+        // each on its own scale, it does not
+        panels(&p, &[panel(0.5), panel(2.0)]).unwrap();
+        let (_, curves) = legend_boxes_and_curves(&std::fs::read_to_string(&p).unwrap());
+        let (a, b) = (curves[1][0].1, curves[3][0].1 - 320.0);
+        assert!((a - b).abs() > 10.0, "J = 1 at {a} and {b} px");
+    }
 
     #[test]
     fn writes_an_svg_with_every_series_and_label() {
