@@ -2,7 +2,9 @@
 //! `python` blocks and the indented command lines of README.md, harness/README.md,
 //! scenarios/README.md and docs/, each in a scratch folder that holds the built FMUs and the
 //! scenarios. A command that fails, or that writes neither its output file nor anything on
-//! stdout, fails the test; the commands not run are listed with their reason.
+//! stdout, fails the test; the commands not run are listed with their reason. Every harness
+//! subcommand must be among those run (a synopsis with placeholders is not run, so each has an
+//! example under it in harness/README.md).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -216,4 +218,24 @@ fn every_documented_command_runs_and_writes_something() {
         failed.join("\n  ")
     );
     assert!(ran.len() >= 3, "too few commands ran: {ran:?}");
+    // every subcommand is run by some documented command, not only shown as a synopsis
+    let help = Command::new(harness).arg("--help").output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout).to_string();
+    let subcommands: Vec<&str> = help
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    assert!(subcommands.len() >= 10, "{help}");
+    let unrun: Vec<&&str> = subcommands
+        .iter()
+        .filter(|c| !ran.iter().any(|r| r.contains(&format!("harness {c} "))))
+        .collect();
+    assert!(
+        unrun.is_empty(),
+        "subcommands that no documented command runs: {unrun:?}"
+    );
 }
