@@ -296,10 +296,7 @@ def loop_work(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def loop_scenario(loop_work):
-    s = ct.absolute_scenario(ct.standard_scenario_path(), ct.plant_initial_outputs())
-    path = loop_work / "standard_abs.csv"
-    ct.write_csv(path, {n: s[n] for n in s.dtype.names})
-    return path
+    return ct.write_absolute_standard_scenario(loop_work / "standard_abs.csv")
 
 
 def _measurements_at_plant_start() -> dict:

@@ -49,10 +49,7 @@ def work(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def scenario(work):
-    s = ct.absolute_scenario(ct.standard_scenario_path(), ct.plant_initial_outputs())
-    path = work / "standard_abs.csv"
-    ct.write_csv(path, {n: s[n] for n in s.dtype.names})
-    return path
+    return ct.write_absolute_standard_scenario(work / "standard_abs.csv")
 
 
 @pytest.fixture(scope="module")

@@ -428,5 +428,12 @@ def absolute_scenario(offsets_csv: Path, y0: dict) -> np.ndarray:
     return out
 
 
+def write_absolute_standard_scenario(path: Path) -> Path:
+    """The standard scenario with absolute references for the plant as built, written to path."""
+    s = absolute_scenario(standard_scenario_path(), plant_initial_outputs())
+    write_csv(path, {n: s[n] for n in s.dtype.names})
+    return path
+
+
 def standard_scenario_path() -> Path:
     return require(SCENARIOS / "standard.csv", "scenario")
