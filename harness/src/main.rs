@@ -69,8 +69,8 @@ enum Cmd {
         /// Do not save states before each step (faster; a Discard then ends the run).
         #[arg(long)]
         no_rollback: bool,
-        /// Allow more than 1000000 communication steps (the table is held in memory: a run
-        /// that would not fit is refused either way).
+        /// Allow more than 1000000 communication steps (rows stream to the output file, so
+        /// memory stays flat; a file the disk could not hold is refused either way).
         #[arg(long)]
         long_run: bool,
         /// Result CSV (fmpy's format).
@@ -261,8 +261,8 @@ enum Cmd {
         /// Trial length, s (the standard scenario's 1200 s by default).
         #[arg(long)]
         length: Option<f64>,
-        /// 0 = no learning, 1 = BSN, 2 = LPF.
-        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=2))]
+        /// 0 = no learning, 1 = BSN, 2 = LPF, 3 = norm-optimal ILC (C6).
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=3))]
         lffc: i32,
         /// Largest allowed growth of the resident size after the first 100 trials, MB.
         #[arg(long, default_value_t = 5.0)]
