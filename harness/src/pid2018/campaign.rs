@@ -339,8 +339,8 @@ pub(crate) mod tests {
         let c = campaign();
         let s = c.summary().unwrap();
         let runs = s["runs"].as_array().unwrap();
-        // (1 + 1 + 4 + 20 + 20) trials, each against C1 and C2
-        assert_eq!(runs.len(), 2 * 46);
+        // (1 + 1 + 4 + 20 + 20 + 20) trials, each against C1 and C2
+        assert_eq!(runs.len(), 2 * 66);
         for r in runs {
             let idx = r["indices"].as_object().unwrap();
             assert_eq!(idx.len(), 8);
