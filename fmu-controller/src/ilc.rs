@@ -265,28 +265,36 @@ impl NormOptimal {
 
     /// `G v`: the outputs' response to the feedforward `v`.
     pub fn apply_g(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
-        let vh = [self.spectrum(&v[0], false), self.spectrum(&v[1], false)];
-        std::array::from_fn(|i| {
-            let mut acc: Vec<Complex<f64>> = (0..2 * self.n)
-                .map(|f| self.h[i][0][f] * vh[0][f] + self.h[i][1][f] * vh[1][f])
-                .collect();
-            self.ifft.process(&mut acc);
-            let scale = 1.0 / acc.len() as f64;
-            acc[..self.n].iter().map(|c| c.re * scale).collect()
-        })
+        self.product(v, false)
     }
 
     /// `Gᵀ w`: `(Gᵀ w)_j[k] = Σ_i Σ_m h_ij[m] w_i[k + m]`, by convolving the reversed signal.
     pub fn apply_gt(&self, w: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
-        let wh = [self.spectrum(&w[0], true), self.spectrum(&w[1], true)];
-        std::array::from_fn(|j| {
+        self.product(w, true)
+    }
+
+    /// `G v`, or `Gᵀ v` when `transposed` (blocks swapped, signal reversed in and out).
+    fn product(&self, v: &[Vec<f64>; 2], transposed: bool) -> [Vec<f64>; 2] {
+        let vh = [
+            self.spectrum(&v[0], transposed),
+            self.spectrum(&v[1], transposed),
+        ];
+        let h = |out: usize, inp: usize| {
+            if transposed {
+                &self.h[inp][out]
+            } else {
+                &self.h[out][inp]
+            }
+        };
+        std::array::from_fn(|o| {
+            let (h0, h1) = (h(o, 0), h(o, 1));
             let mut acc: Vec<Complex<f64>> = (0..2 * self.n)
-                .map(|f| self.h[0][j][f] * wh[0][f] + self.h[1][j][f] * wh[1][f])
+                .map(|f| h0[f] * vh[0][f] + h1[f] * vh[1][f])
                 .collect();
             self.ifft.process(&mut acc);
             let scale = 1.0 / acc.len() as f64;
             (0..self.n)
-                .map(|k| acc[self.n - 1 - k].re * scale)
+                .map(|k| acc[if transposed { self.n - 1 - k } else { k }].re * scale)
                 .collect()
         })
     }
