@@ -232,6 +232,26 @@ only fmi2SetupExperiment gives a tolerance. -->
     <ScalarVariable name="tol" valueReference="214" description="relative tolerance of the integrator inside a communication step" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="1e-12" max="0.01" start="1e-06"/>
     </ScalarVariable>
+    <!-- 43 -->
+    <ScalarVariable name="factor_evap_heat_transfer" valueReference="215" description="uncertainty factor on every evaporator conductance (alpha_evap_tp, alpha_evap_sh, ua_evap_sec); 1 = the calibrated plant, for robustness studies" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0.2" max="5" start="1"/>
+    </ScalarVariable>
+    <!-- 44 -->
+    <ScalarVariable name="factor_cond_heat_transfer" valueReference="216" description="uncertainty factor on every condenser conductance (alpha_cond_sh, alpha_cond_tp, alpha_cond_sc, ua_cond_sec); 1 = the calibrated plant" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0.2" max="5" start="1"/>
+    </ScalarVariable>
+    <!-- 45 -->
+    <ScalarVariable name="factor_valve_cv" valueReference="217" description="uncertainty factor on the valve flow coefficient valve_cv; 1 = the calibrated plant" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0.2" max="5" start="1"/>
+    </ScalarVariable>
+    <!-- 46 -->
+    <ScalarVariable name="factor_eta_v" valueReference="218" description="uncertainty factor on the compressor's volumetric efficiency (its flow at a given N and pressure ratio); 1 = the calibrated plant" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0.2" max="5" start="1"/>
+    </ScalarVariable>
+    <!-- 47 -->
+    <ScalarVariable name="factor_eta_is" valueReference="219" description="uncertainty factor on the compressor's isentropic efficiency (shaft power, discharge enthalpy); 1 = the calibrated plant" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0.2" max="5" start="1"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

@@ -116,11 +116,11 @@ pub fn evaluate(
     let (pe, h_suc, rho_suc, s_suc) = (suc.p, suc.h, suc.rho, suc.s);
     let h_shell = suc.h_shell;
     let pi = pc / pe;
-    let eta_v = 1.0 - c.clearance * (pi.powf(1.0 / c.kappa) - 1.0);
+    let eta_v = c.eta_v_factor * (1.0 - c.clearance * (pi.powf(1.0 / c.kappa) - 1.0));
     if eta_v.is_nan() || eta_v <= 0.0 {
         return Err(CompressorError::NoFlow(eta_v));
     }
-    let eta_is = c.eta_is_max - c.eta_is_curv * (pi / c.pi_opt).ln().powi(2);
+    let eta_is = c.eta_is_factor * (c.eta_is_max - c.eta_is_curv * (pi / c.pi_opt).ln().powi(2));
     if eta_is.is_nan() || eta_is <= 0.05 {
         return Err(CompressorError::NoEfficiency(eta_is));
     }

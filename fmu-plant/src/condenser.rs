@@ -129,14 +129,25 @@ pub fn evaluate(
         0.0,
     ];
     let t_zone = [v1.t, two_phase_temperature(&sat), z3.t];
-    let per = hx.perimeter();
     // Single-phase zones as ε-NTU exchanges of their through-flow: the vapour enters at the
     // discharge-line temperature, the liquid at the bubble temperature.
     let t_in = fluid::vapour_t(p, bc.h_in)?;
     let q_ref = [
-        single_phase_heat(hx.alpha_sh * per * l1, bc.m_in, v1.cp, t_in, s.tw[0]),
-        hx.alpha_tp * per * l2 * (s.tw[1] - t_zone[1]),
-        single_phase_heat(hx.alpha_sc * per * l3, bc.m_out, z3.cp, sat.t_f, s.tw[2]),
+        single_phase_heat(
+            hx.ua_per_length(hx.alpha_sh) * l1,
+            bc.m_in,
+            v1.cp,
+            t_in,
+            s.tw[0],
+        ),
+        hx.ua_per_length(hx.alpha_tp) * l2 * (s.tw[1] - t_zone[1]),
+        single_phase_heat(
+            hx.ua_per_length(hx.alpha_sc) * l3,
+            bc.m_out,
+            z3.cp,
+            sat.t_f,
+            s.tw[2],
+        ),
     ];
 
     let mut z = [[0.0; 5]; 4];
@@ -156,7 +167,8 @@ pub fn evaluate(
     // Air crosses the coil once: each zone gets its length share of the stream at the inlet.
     let cap = bc.m_sec * bc.cp_sec;
     let fractions = [l1 / hx.length, l2 / hx.length, l3 / hx.length];
-    let (q_sec, t_sec_out) = secondary_cross_flow(bc.t_sec_in, cap, hx.ua_sec, fractions, s.tw);
+    let (q_sec, t_sec_out) =
+        secondary_cross_flow(bc.t_sec_in, cap, hx.ua_secondary(), fractions, s.tw);
 
     Ok(CondBalance {
         z,

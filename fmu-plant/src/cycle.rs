@@ -289,7 +289,13 @@ pub fn evaluate(
     };
     let comp = compressor::evaluate(&p.comp, u.n_sat(), &suction, &sat_c, u.t_surr)?;
     let rho_valve_in = condenser::outlet_zone(&sat_c, cs.h_out)?.rho_out;
-    let m_valve = valve::mass_flow(p.valve.cv, u.av_sat(), rho_valve_in, cs.p, es.p)?;
+    let m_valve = valve::mass_flow(
+        p.valve.cv * p.valve.cv_factor,
+        u.av_sat(),
+        rho_valve_in,
+        cs.p,
+        es.p,
+    )?;
     let cp_e = secondary::glycol_cp(u.te_sec_in);
     let cp_c = secondary::air_cp(u.tc_sec_in);
     if !(u.me_sec > 0.0 && u.mc_sec > 0.0) {

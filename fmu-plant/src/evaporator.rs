@@ -154,9 +154,9 @@ pub fn evaluate(
     let t2 = v2.t;
     // The vapour enters its zone at the dew temperature.
     let q_ref = [
-        hx.alpha_tp * hx.perimeter() * l1 * (s.tw[0] - t1),
+        hx.ua_per_length(hx.alpha_tp) * l1 * (s.tw[0] - t1),
         single_phase_heat(
-            hx.alpha_sh * hx.perimeter() * l2,
+            hx.ua_per_length(hx.alpha_sh) * l2,
             bc.m_out,
             v2.cp,
             sat.t,
@@ -178,7 +178,8 @@ pub fn evaluate(
 
     // Secondary enters at the refrigerant outlet end: zone 2 first.
     let cap = bc.m_sec * bc.cp_sec;
-    let share = [hx.ua_sec * l1 / hx.length, hx.ua_sec * l2 / hx.length];
+    let ua = hx.ua_secondary();
+    let share = [ua * l1 / hx.length, ua * l2 / hx.length];
     let (q_sec, t_sec_out) = secondary_counter_flow(bc.t_sec_in, cap, share, s.tw, [1, 0]);
 
     Ok(EvapBalance {
@@ -252,7 +253,7 @@ pub fn evaluate_flooded(
         a * l * tp.drho_h_dgamma * dg_dx1 / hfg,
     ];
     let t1 = two_phase_temperature(&sat);
-    let q1 = hx.alpha_tp * hx.perimeter() * l * (s.tw[0] - t1);
+    let q1 = hx.ua_per_length(hx.alpha_tp) * l * (s.tw[0] - t1);
     let z = [u, m, [1.0, 0.0, 0.0, 0.0]];
     let f = [
         bc.m_in * bc.h_in - bc.m_out * s.h_out + q1,
@@ -261,7 +262,7 @@ pub fn evaluate_flooded(
     ];
     let cap = bc.m_sec * bc.cp_sec;
     let (q_sec, t_sec_out) =
-        secondary_counter_flow(bc.t_sec_in, cap, [hx.ua_sec, 0.0], s.tw, [1, 0]);
+        secondary_counter_flow(bc.t_sec_in, cap, [hx.ua_secondary(), 0.0], s.tw, [1, 0]);
     Ok(EvapBalance {
         z,
         f,

@@ -10,7 +10,7 @@ use fmi2::export::{InstanceContext, Level, Log, Model, StepOutcome};
 use crate::compressor::CompressorError;
 use crate::cycle::{CycleError, Mode, NX, Outputs};
 use crate::fluid;
-use crate::params::{Inputs, Params, T_ZERO_CELSIUS};
+use crate::params::{Inputs, Params, T_ZERO_CELSIUS, UNCERTAINTY_FACTOR_RANGE};
 use crate::plant::Plant;
 
 /// Value references and GUID, generated at build time.
@@ -110,6 +110,10 @@ fn in_range(name: &str, v: f64, range: (f64, f64), unit: &str) -> Result<f64, St
     }
 }
 
+fn factor(name: &str, v: f64) -> Result<f64, String> {
+    in_range(name, v, UNCERTAINTY_FACTOR_RANGE, "")
+}
+
 /// A failure that means "the plant left the region its equations describe" ends the step with
 /// Discard; anything else (reverse flow, a singular system) is an Error.
 fn is_out_of_validity(c: &Option<CycleError>) -> bool {
@@ -131,7 +135,8 @@ impl Model for RefrigerationPlant {
         include_str!("../../modelDescription/RefrigerationPlant.xml");
     // Bump when the serde fields of the struct (or of anything it holds) change. 2: revision 2
     // (the glycol in transit, the wet-suction warning flag, the exchangers' secondary volume).
-    const STATE_LAYOUT_VERSION: u32 = 2;
+    // 3: the uncertainty factors.
+    const STATE_LAYOUT_VERSION: u32 = 3;
 
     fn instantiate(_ctx: &InstanceContext) -> Result<Self, String> {
         fluid::preload();
@@ -204,6 +209,11 @@ impl Model for RefrigerationPlant {
             vr::WALL_CAPACITY_EVAP => p.evap.wall_capacity,
             vr::WALL_CAPACITY_COND => p.cond.wall_capacity,
             vr::TOL => p.numerics.tol,
+            vr::FACTOR_EVAP_HEAT_TRANSFER => p.evap.heat_transfer_factor,
+            vr::FACTOR_COND_HEAT_TRANSFER => p.cond.heat_transfer_factor,
+            vr::FACTOR_VALVE_CV => p.valve.cv_factor,
+            vr::FACTOR_ETA_V => p.comp.eta_v_factor,
+            vr::FACTOR_ETA_IS => p.comp.eta_is_factor,
             _ => {
                 let o = self.outputs()?;
                 match r {
@@ -270,6 +280,15 @@ impl Model for RefrigerationPlant {
                 p.numerics.tol = in_range("tol", v, (1e-12, 1e-2), "")?;
                 self.tol_set = true;
             }
+            vr::FACTOR_EVAP_HEAT_TRANSFER => {
+                p.evap.heat_transfer_factor = factor("factor_evap_heat_transfer", v)?
+            }
+            vr::FACTOR_COND_HEAT_TRANSFER => {
+                p.cond.heat_transfer_factor = factor("factor_cond_heat_transfer", v)?
+            }
+            vr::FACTOR_VALVE_CV => p.valve.cv_factor = factor("factor_valve_cv", v)?,
+            vr::FACTOR_ETA_V => p.comp.eta_v_factor = factor("factor_eta_v", v)?,
+            vr::FACTOR_ETA_IS => p.comp.eta_is_factor = factor("factor_eta_is", v)?,
             _ => return Err(format!("Real variable {r} cannot be set")),
         }
         // Until initialisation ends, any change moves the initial steady state; afterwards only
@@ -368,7 +387,7 @@ mod tests {
                 n += 1;
             }
         }
-        assert_eq!(n, 9 + 14);
+        assert_eq!(n, 9 + 14 + 5);
     }
 
     #[test]

@@ -47,6 +47,10 @@ pub struct Exchanger {
     /// Secondary fluid held in the exchanger, m³: its residence is a transport delay of the
     /// outlet temperature (0: none).
     pub sec_volume: f64,
+    /// Uncertainty factor on every conductance of the exchanger (both refrigerant-side
+    /// coefficients and the secondary side), 1 = the calibrated plant: a robustness study's
+    /// handle on the least certain physics (issue 13), not a design value.
+    pub heat_transfer_factor: f64,
 }
 
 impl Exchanger {
@@ -57,6 +61,14 @@ impl Exchanger {
     /// Refrigerant-side wetted perimeter, m.
     pub fn perimeter(&self) -> f64 {
         std::f64::consts::PI * self.d_i
+    }
+    /// Refrigerant-side conductance per metre of a zone of coefficient `alpha`, W/(m K).
+    pub fn ua_per_length(&self, alpha: f64) -> f64 {
+        self.heat_transfer_factor * alpha * self.perimeter()
+    }
+    /// Secondary-side conductance of the whole length, W/K.
+    pub fn ua_secondary(&self) -> f64 {
+        self.heat_transfer_factor * self.ua_sec
     }
 }
 
@@ -80,6 +92,10 @@ pub struct Compressor {
     /// follows the compressor discharge enthalpy with this lag. It keeps every refrigerant storage
     /// a function of the state alone (not of N), so the charge is an exact invariant.
     pub tau_discharge: f64,
+    /// Uncertainty factors on the volumetric efficiency η_v (the flow at a given speed and
+    /// pressure ratio) and on the isentropic efficiency η_is; 1 = the calibrated plant.
+    pub eta_v_factor: f64,
+    pub eta_is_factor: f64,
 }
 
 /// Expansion valve data.
@@ -87,7 +103,13 @@ pub struct Compressor {
 pub struct Valve {
     /// Flow coefficient of ṁ = cv (Av/100) sqrt(ρ_in (Pc - Pe)), m².
     pub cv: f64,
+    /// Uncertainty factor on `cv`, 1 = the calibrated plant.
+    pub cv_factor: f64,
 }
+
+/// Range of every uncertainty factor the FMU accepts: beyond a factor of 5 either way the
+/// calibrated nominal point is no longer near the plant's.
+pub const UNCERTAINTY_FACTOR_RANGE: (f64, f64) = (0.2, 5.0);
 
 /// Integrator settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -171,6 +193,7 @@ impl Params {
             alpha_sc: 300.0,
             ua_sec: CALIBRATED_EVAP_UA_SEC,
             sec_volume: evap_glycol_volume(),
+            heat_transfer_factor: 1.0,
         };
         let cond = Exchanger {
             length: 12.0,
@@ -182,6 +205,7 @@ impl Params {
             ua_sec: COND_UA_AIR,
             // About 1.5 L of air in the coil: 12 ms of residence, negligible.
             sec_volume: 0.0,
+            heat_transfer_factor: 1.0,
         };
         let comp = Compressor {
             displacement: CALIBRATED_DISPLACEMENT,
@@ -192,6 +216,8 @@ impl Params {
             pi_opt: 5.0,
             ua_shell: 0.3,
             tau_discharge: 5.0,
+            eta_v_factor: 1.0,
+            eta_is_factor: 1.0,
         };
         Self {
             evap,
@@ -199,6 +225,7 @@ impl Params {
             comp,
             valve: Valve {
                 cv: CALIBRATED_VALVE_CV,
+                cv_factor: 1.0,
             },
             charge: CALIBRATED_CHARGE,
             numerics: Numerics {
@@ -366,6 +393,36 @@ impl Params {
                 self.charge,
                 "kg",
                 "calibrated to 5 K of subcooling at the nominal point: with 3 K the subcooled zone is 0.5 m and a flooding evaporator drains it (the commonest end of the envelope runs then)",
+            ),
+            r(
+                "evap.heat_transfer_factor",
+                e.heat_transfer_factor,
+                "1",
+                "uncertainty factor on every evaporator conductance (alpha_tp, alpha_sh, ua_sec): 1; robustness studies set 0.8 or 1.2",
+            ),
+            r(
+                "cond.heat_transfer_factor",
+                c.heat_transfer_factor,
+                "1",
+                "uncertainty factor on every condenser conductance (alpha_sh, alpha_tp, alpha_sc, ua_sec): 1",
+            ),
+            r(
+                "comp.eta_v_factor",
+                k.eta_v_factor,
+                "1",
+                "uncertainty factor on the volumetric efficiency (the flow at a given N and pressure ratio): 1",
+            ),
+            r(
+                "comp.eta_is_factor",
+                k.eta_is_factor,
+                "1",
+                "uncertainty factor on the isentropic efficiency (the shaft power and discharge enthalpy): 1",
+            ),
+            r(
+                "valve.cv_factor",
+                self.valve.cv_factor,
+                "1",
+                "uncertainty factor on the valve coefficient: 1",
             ),
             r(
                 "numerics.tol",
