@@ -201,7 +201,31 @@ enum Cmd {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
     },
-    /// The whole campaign: C1..C6, CSVs, summary.json, report.md and plots.
+    /// C6 (C1 + norm-optimal ILC, its model from the nominal plant) learning on perturbed
+    /// plants: each uncertainty factor of the plant alone at each level, then all together.
+    Robust {
+        #[command(flatten)]
+        fmus: FmuArgs,
+        /// C6's learning iterations on each plant.
+        #[arg(long, short = 'n', default_value_t = 20)]
+        iterations: usize,
+        /// Factor levels, comma-separated (each in [0.2, 5]).
+        #[arg(long, value_delimiter = ',', default_value = "0.8,1.2")]
+        levels: Vec<f64>,
+        /// Controller parameters NAME=VALUE for C6 and its C1 reference (e.g. ilc_s_Av);
+        /// repeatable.
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// Write robust.md, robust.json and the plots here (default: print only; an existing
+        /// folder is replaced as a whole).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run the plants one after another (results are identical either way).
+        #[arg(long)]
+        serial: bool,
+    },
+    /// The whole campaign: C1..C6, the C4 variant table and C6 on perturbed plants; CSVs,
+    /// summary.json, report.md and plots.
     Benchmark {
         #[command(flatten)]
         fmus: FmuArgs,
@@ -211,6 +235,10 @@ enum Cmd {
         /// Run the trials one after another (results are identical either way).
         #[arg(long)]
         serial: bool,
+        /// Only the C1-C6 arms: no C4 variant table and no robustness study (about a fifth of
+        /// the time).
+        #[arg(long)]
+        quick: bool,
         /// Controller parameters NAME=VALUE for every arm (e.g. C1 gains); repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
@@ -472,12 +500,30 @@ fn run(cli: Cli) -> Result<()> {
             out,
             set,
         } => commands::tune(&fmus.inputs(), max_iters, &out, &set),
+        Cmd::Robust {
+            fmus,
+            iterations,
+            levels,
+            set,
+            out,
+            serial,
+        } => commands::robust(
+            &fmus.inputs(),
+            &commands::Robust {
+                iterations,
+                levels,
+                set,
+                out,
+                parallel: !serial,
+            },
+        ),
         Cmd::Benchmark {
             fmus,
             out,
             serial,
+            quick,
             set,
-        } => commands::benchmark(&fmus.inputs(), &out, !serial, &set),
+        } => commands::benchmark(&fmus.inputs(), &out, !serial, !quick, &set),
         Cmd::Score {
             run,
             reference,

@@ -127,6 +127,8 @@ pub fn cli_bench(
             pistar_source: src,
             common,
             weights: Weights::default(),
+            // the C1-C6 arms, as timed before the variant table and robustness study existed
+            extended: false,
         };
         // best of `repeat` of each: one run of each reads noise as a speed-up
         let mut best = [f64::INFINITY; 2];

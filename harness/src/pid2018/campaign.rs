@@ -8,6 +8,8 @@ use serde_json::json;
 use crate::cosim::scenario::Scenario;
 use crate::pid2018::indices::{self, Absolute, Weights};
 use crate::pid2018::learning::{Arm, TrialResult, run_arms_partial};
+use crate::pid2018::robust::{self, Study};
+use crate::pid2018::sweep::{self, Grid, Sweep};
 use crate::pid2018::tune::TuneResult;
 use crate::pid2018::{self, Loop};
 
@@ -41,6 +43,16 @@ pub const C5_TAU: f64 = 0.0;
 /// s_Av 0.03, 0.1, 0.3, 1 (s_N = 10 s_Av) whose RIAVU stayed <= 1.2 at every iteration
 /// (2026-12-18; README, "C6").
 pub const C6_ITERATIONS: usize = 20;
+
+/// The learning options that are not the paper's (Q-filter, forgetting, per-channel gains),
+/// each as a one-axis `harness sweep` from C4's arm: the report's variant table (issue 13),
+/// not new defaults. The default of each (q_tau 0, forgetting 0, factors 1) is C4 itself.
+pub const VARIANTS: [(&str, &str); 4] = [
+    ("q_tau", "5,20,50"),
+    ("forgetting", "0.01,0.05"),
+    ("gamma_Av_factor", "0.5"),
+    ("gamma_N_factor", "0.5,0"),
+];
 
 /// C1..C6; C5 uses the tuned PI* gains when given, the controller's defaults otherwise;
 /// `common` controller settings go to every arm first.
@@ -77,6 +89,10 @@ pub fn arms(pistar: Option<&TuneResult>, common: &[(String, String)]) -> Vec<Arm
 
 pub struct Campaign {
     pub steady: (f64, f64),
+    /// The C4 variants of [`VARIANTS`], one sweep per option (empty when not run).
+    pub variants: Vec<Sweep>,
+    /// C6 on perturbed plants (when run).
+    pub robust: Option<Study>,
     pub arms: Vec<Arm>,
     pub results: Vec<Vec<TrialResult>>,
     /// Why an arm stopped before its last iteration (the trials before are kept).
@@ -185,6 +201,26 @@ pub struct Setup<'a> {
     /// Controller settings for every arm.
     pub common: &'a [(String, String)],
     pub weights: Weights,
+    /// Also run the variant table and the robustness study (the README's run does).
+    pub extended: bool,
+}
+
+/// The number of trials [`run`] runs, for a progress bar.
+pub fn trial_count(arms: &[Arm], extended: bool) -> usize {
+    let own: usize = arms.iter().map(|a| a.iterations).sum();
+    if !extended {
+        return own;
+    }
+    let c4 = arms
+        .iter()
+        .find(|a| a.label == "C4")
+        .map_or(0, |a| a.iterations);
+    let variants: usize = VARIANTS
+        .iter()
+        .map(|(_, v)| 1 + c4 * v.split(',').count())
+        .sum();
+    let plants = robust::perturbations(&robust::LEVELS).len();
+    own + variants + plants * (1 + C6_ITERATIONS)
 }
 
 /// Run the campaign on the standard scenario (offsets added to this plant's steady outputs).
@@ -207,8 +243,43 @@ pub fn run(
             anyhow::bail!("reference controller failed: {f}");
         }
     }
+    let (mut variants, mut robust) = (Vec::new(), None);
+    // a campaign with a failed arm is refused by its callers: no use running the rest
+    if setup.extended && failures.iter().all(Option::is_none) {
+        let by = |l: &str| arms.iter().find(|a| a.label == l).expect("known arm");
+        let md = lp.controller.model_description();
+        for (name, values) in VARIANTS {
+            let axis = (
+                name.to_string(),
+                values.split(',').map(String::from).collect(),
+            );
+            let grid = Grid::new(vec![axis], md, by("C4").lffc)?;
+            let base = Arm {
+                label: "C4".into(),
+                ..by("C4").clone()
+            };
+            let s = sweep::Setup {
+                base,
+                reference: 1,
+                weights: setup.weights,
+            };
+            variants.push(sweep::run(lp, offsets, grid, s, parallel, progress)?);
+        }
+        let plants = robust::perturbations(&robust::LEVELS);
+        robust = Some(robust::run(
+            lp,
+            offsets,
+            &plants,
+            by("C6"),
+            &setup.weights,
+            parallel,
+            progress,
+        )?);
+    }
     Ok(Campaign {
         steady,
+        variants,
+        robust,
         arms,
         results,
         failures,
@@ -318,6 +389,8 @@ pub(crate) mod tests {
         ];
         Campaign {
             steady: (-22.6, 14.7),
+            variants: Vec::new(),
+            robust: None,
             arms,
             results,
             failures: vec![

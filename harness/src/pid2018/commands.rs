@@ -217,7 +217,7 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         bail!("-n 0: learning needs at least one iteration");
     }
     if req.memory.is_some() && lffc == 0 {
-        bail!("--memory: only an arm that learns (--lffc 1 or 2) has a memory");
+        bail!("--memory: only an arm that learns (--lffc 1, 2 or 3) has a memory");
     }
     if controller == 3 {
         // the same PI* as the campaign's C5; --set values still win
@@ -435,17 +435,31 @@ pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Resu
 }
 
 /// `harness benchmark`: the campaign into `out`.
-pub fn benchmark(inputs: &Inputs, out: &Path, parallel: bool, set: &[String]) -> Result<()> {
+pub fn benchmark(
+    inputs: &Inputs,
+    out: &Path,
+    parallel: bool,
+    extended: bool,
+    set: &[String],
+) -> Result<()> {
     let common = refuse_reserved("benchmark", set, &CAMPAIGN_SETS)?;
     let (f, _keep) = inputs.fmus()?;
     run_benchmark(
         &f,
         &inputs.scenario()?,
         out,
-        parallel,
+        &Run { parallel, extended },
         &common,
         inputs.weights()?,
     )
+}
+
+/// How a campaign runs: in parallel or not; with the variant table and robustness study or
+/// only the C1-C6 arms.
+#[derive(Debug, Clone, Copy)]
+pub struct Run {
+    pub parallel: bool,
+    pub extended: bool,
 }
 
 /// `harness benchmark` on opened inputs: run the campaign, write its files, print the J table.
@@ -453,17 +467,14 @@ pub fn run_benchmark(
     fmus: &pid2018::Fmus,
     offsets: &Scenario,
     out: &Path,
-    parallel: bool,
+    how: &Run,
     common: &[(String, String)],
     weights: Weights,
 ) -> anyhow::Result<()> {
     let staged = crate::cosim::util::Staged::new(out, "--out", "report.md")?;
     let lp = Loop::open(fmus)?;
     let (pistar, src) = load_pistar()?;
-    let total: usize = campaign::arms(pistar.as_ref(), common)
-        .iter()
-        .map(|a| a.iterations)
-        .sum();
+    let total = campaign::trial_count(&campaign::arms(pistar.as_ref(), common), how.extended);
     let pb = crate::pid2018::learning::progress_bar(total as u64);
     let tick = |label: &str, i: usize| {
         pb.set_message(format!("{label} {i}"));
@@ -474,8 +485,9 @@ pub fn run_benchmark(
         pistar_source: src,
         common,
         weights,
+        extended: how.extended,
     };
-    let c = campaign::run(&lp, offsets, setup, parallel, &tick)?;
+    let c = campaign::run(&lp, offsets, setup, how.parallel, &tick)?;
     pb.finish_and_clear();
     // a campaign with a failed arm is not a result: the previous folder stays as it was
     let failed: Vec<&str> = c.failures.iter().flatten().map(String::as_str).collect();
@@ -501,10 +513,116 @@ pub fn run_benchmark(
     }
     println!("{:<44} {:>8} {:>8.4}", "C2", "C1", c.j("C2", "C1", None)?);
     println!(
+        "{:<44} {:>8} {:>8.4}   (target 0.30)",
+        "C6 iteration 10",
+        "C1",
+        c.j("C6", "C1", Some(10))?
+    );
+    println!(
+        "{:<44} {:>8} {:>8.4}",
+        "C6 last iteration",
+        "C1",
+        c.j("C6", "C1", None)?
+    );
+    if let Some(r) = &c.robust {
+        let pass = r.outcomes.iter().filter(|o| o.passes(r.iterations)).count();
+        println!(
+            "robustness: C6 passes on {pass} of {} plants (J <= {} against C1 on the same plant, \
+             converging); table in report.md",
+            r.outcomes.len(),
+            crate::pid2018::robust::J_TARGET
+        );
+    }
+    println!(
         "wrote {} (campaign {:.1} s wall)",
         out.join("report.md").display(),
         c.wall_seconds
     );
+    Ok(())
+}
+
+/// `harness robust`.
+#[derive(Debug, Clone)]
+pub struct Robust {
+    /// C6's learning iterations on each plant.
+    pub iterations: usize,
+    /// The factor levels: each factor alone at each, then all at each.
+    pub levels: Vec<f64>,
+    /// Controller parameters NAME=VALUE for C6 and its C1 reference.
+    pub set: Vec<String>,
+    pub out: Option<PathBuf>,
+    pub parallel: bool,
+}
+
+/// What `harness robust` sets itself, besides the campaign's.
+const ROBUST_SETS: [(&str, &str); 1] = [(
+    "plant.factor_*",
+    "--levels (each plant of the study has its own factors)",
+)];
+
+pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
+    let reserved: Vec<(&str, &str)> = CAMPAIGN_SETS.iter().chain(&ROBUST_SETS).copied().collect();
+    let common = refuse_reserved("robust", &req.set, &reserved)?;
+    if req.iterations < 2 {
+        bail!(
+            "-n {}: convergence needs at least two iterations",
+            req.iterations
+        );
+    }
+    let (lo, hi) = (0.2, 5.0);
+    if req.levels.is_empty() {
+        bail!("--levels: give at least one factor level, e.g. 0.8,1.2");
+    }
+    for &k in &req.levels {
+        if !(lo..=hi).contains(&k) {
+            bail!("--levels {k}: each level must lie in [{lo}, {hi}] (the plant's factor range)");
+        }
+    }
+    let staged = req
+        .out
+        .as_deref()
+        .map(|d| crate::cosim::util::Staged::new(d, "--out", "robust.json"))
+        .transpose()?;
+    let (f, _keep) = inputs.fmus()?;
+    let offsets = inputs.scenario()?;
+    let weights = inputs.weights()?;
+    let lp = Loop::open(&f)?;
+    let mut c6 = campaign::arms(None, &common)
+        .into_iter()
+        .find(|a| a.label == "C6")
+        .expect("the campaign has C6");
+    c6.iterations = req.iterations;
+    let plants = crate::pid2018::robust::perturbations(&req.levels);
+    let pb = progress_bar((plants.len() * req.iterations) as u64);
+    let tick = |label: &str, i: usize| {
+        pb.set_message(format!("{label} {i}"));
+        pb.inc(1);
+    };
+    let study =
+        crate::pid2018::robust::run(&lp, &offsets, &plants, &c6, &weights, req.parallel, &tick)?;
+    pb.finish_and_clear();
+    print!("{}", study.table());
+    let pass = study
+        .outcomes
+        .iter()
+        .filter(|o| o.passes(study.iterations))
+        .count();
+    println!(
+        "C6 passes on {pass} of {} plants (converging: no rise of either ||e|| above {} x, the \
+         last below {} of the first; J <= {} against C1 on the same plant); {:.1} s wall",
+        study.outcomes.len(),
+        crate::pid2018::robust::MAX_RISE,
+        crate::pid2018::robust::MAX_LAST_SHARE,
+        crate::pid2018::robust::J_TARGET,
+        study.wall_seconds
+    );
+    if let (Some(staged), Some(out)) = (staged, &req.out) {
+        study.write(staged.path())?;
+        staged
+            .commit()
+            .with_context(|| format!("--out {}", out.display()))?;
+        println!("wrote {}", out.join("robust.md").display());
+    }
     Ok(())
 }
 

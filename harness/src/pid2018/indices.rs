@@ -237,6 +237,32 @@ impl Trial {
             iavu: [iavu(&self.u[0]), iavu(&self.u[1])],
         })
     }
+
+    /// 2-norm of each tracking error over the trial, sqrt(Ts Σ (r - y)²), in K s^0.5
+    /// (ILC's convergence measure; issue 13).
+    pub fn error_norms(&self) -> [f64; 2] {
+        [0, 1].map(|i| {
+            let s: f64 = self.r[i]
+                .iter()
+                .zip(&self.y[i])
+                .map(|(r, y)| (r - y) * (r - y))
+                .sum();
+            (self.ts * s).sqrt()
+        })
+    }
+
+    /// Seconds each input spends on one of its `limits` (within 1e-9): the samples on a limit
+    /// times Ts.
+    pub fn seconds_on_limits(&self, limits: &[(f64, f64); 2]) -> [f64; 2] {
+        [0, 1].map(|i| {
+            let (lo, hi) = limits[i];
+            let on = self.u[i]
+                .iter()
+                .filter(|u| **u <= lo + 1e-9 || **u >= hi - 1e-9)
+                .count();
+            on as f64 * self.ts
+        })
+    }
 }
 
 /// Ratios of a controller's indices to a reference controller's.
@@ -277,6 +303,22 @@ mod tests {
             ],
             u: [vec![10.0, 12.0, 11.0, 11.0, 15.0], vec![30.0; 5]],
         }
+    }
+
+    #[test]
+    fn error_norms_and_limit_time_by_hand() {
+        let t = small();
+        // e1² = 0, .25, 1, 0, .0625 -> 1.3125 * Ts 2 = 2.625; e2² = 0, 0, 1, .25, 0 -> 2.5
+        let n = t.error_norms();
+        assert!((n[0] - 2.625f64.sqrt()).abs() < 1e-12, "{n:?}");
+        assert!((n[1] - 2.5f64.sqrt()).abs() < 1e-12, "{n:?}");
+        // Av on 10 once (t = 0) and on 15 (the upper limit here) once; N on 30 all five.
+        let on = t.seconds_on_limits(&[(10.0, 15.0), (30.0, 50.0)]);
+        assert_eq!(on, [4.0, 10.0]);
+        assert_eq!(
+            t.seconds_on_limits(&[(0.0, 100.0), (0.0, 100.0)]),
+            [0.0, 0.0]
+        );
     }
 
     #[test]

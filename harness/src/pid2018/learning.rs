@@ -76,7 +76,43 @@ impl TrialResult {
     pub fn j(&self, reference: &Absolute, w: &Weights) -> Result<f64, indices::IndexError> {
         Ok(indices::combined(&self.relative(reference)?, w))
     }
+
+    /// Times at which a reference steps (either output's) by more than 1e-6 K, s: the
+    /// interpolation between a scenario's rows leaves the last bits of a held value unsteady.
+    pub fn reference_steps(&self) -> Vec<f64> {
+        let s = &self.signals;
+        (1..s.time.len())
+            .filter(|&k| (0..2).any(|i| (s.r[i][k] - s.r[i][k - 1]).abs() > 1e-6))
+            .map(|k| s.time[k])
+            .collect()
+    }
+
+    /// The learned feedforward's size at a reference step at `t` (the kick build-up of issue
+    /// 13): the range, max - min, of (Av_ff, N_ff) within [`KICK_WINDOW`] s either side of it.
+    /// Either side, since a non-causal update (C6) may move before the step.
+    pub fn kick(&self, t: f64) -> [f64; 2] {
+        ["controller.Av_ff", "controller.N_ff"].map(|name| {
+            let Some(u) = self.table.column(name) else {
+                return f64::NAN;
+            };
+            let (lo, hi) = self
+                .table
+                .time
+                .iter()
+                .zip(u)
+                .filter(|(tk, _)| (**tk - t).abs() <= KICK_WINDOW)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, v)| {
+                    (lo.min(*v), hi.max(*v))
+                });
+            hi - lo
+        })
+    }
 }
+
+/// Half-width of the window around a reference step in which [`TrialResult::kick`] measures
+/// the learned input, s: the proportional kick of C1 is over within a few samples, and 10 s
+/// stay short of the next step (150 s or more later in the standard scenario).
+pub const KICK_WINDOW: f64 = 10.0;
 
 fn column<'a>(t: &'a Table, name: &str) -> Result<&'a [f64], MasterError> {
     t.column(name)
@@ -292,8 +328,17 @@ pub fn run_arms_with<T: Send>(
     keep: &(dyn Fn(ArmOutcome) -> T + Sync),
 ) -> Result<Vec<T>, MasterError> {
     let one = |a: &Arm| run_arm_partial(lp, scenario, a, |i| progress(&a.label, i)).map(keep);
+    map_items(arms, parallel, &one)
+}
+
+/// `f` on every item, in parallel or one after another; results in the items' order.
+pub fn map_items<I: Sync, T: Send>(
+    items: &[I],
+    parallel: bool,
+    f: &(dyn Fn(&I) -> Result<T, MasterError> + Sync),
+) -> Result<Vec<T>, MasterError> {
     if !parallel {
-        return arms.iter().map(one).collect();
+        return items.iter().map(f).collect();
     }
     // A scoped pool: its threads are joined before we return, so none outlives the FMUs'
     // libraries (a thread that ran FMU code and exits after the library was unloaded crashes
@@ -301,7 +346,7 @@ pub fn run_arms_with<T: Send>(
     rayon::ThreadPoolBuilder::new()
         .build_scoped(
             |thread| thread.run(),
-            |pool| pool.install(|| arms.par_iter().map(one).collect()),
+            |pool| pool.install(|| items.par_iter().map(f).collect()),
         )
         .map_err(|e| MasterError::Config(format!("thread pool: {e}")))?
 }

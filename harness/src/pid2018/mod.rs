@@ -21,6 +21,7 @@ pub mod commands;
 pub mod indices;
 pub mod learning;
 pub mod report;
+pub mod robust;
 pub mod score;
 pub mod shard;
 pub mod soak;
@@ -69,6 +70,11 @@ pub const REFERENCE_OFFSETS: [(&str, &str); 2] = [
     ("Tsec_evap_out_ref", "plant.Tsec_evap_out"),
     ("TSH_ref", "plant.TSH"),
 ];
+
+/// The benchmark's input limits, (low, high) for Av (%) and N (Hz) (benchmark.md §1): the
+/// controller saturates its commands to them (a test checks these against the controller's
+/// own constants).
+pub const INPUT_LIMITS: [(f64, f64); 2] = [(10.0, 100.0), (30.0, 50.0)];
 
 pub const TS: f64 = 1.0;
 pub const DURATION: f64 = 1200.0;
@@ -176,7 +182,16 @@ impl Loop {
 
     /// Steady outputs at the nominal point: the plant's outputs after initialization.
     pub fn steady_outputs(&self) -> Result<(f64, f64), MasterError> {
+        self.steady_outputs_with(&[])
+    }
+
+    /// As [`Loop::steady_outputs`], with parameters `UNIT.NAME = VALUE` set first (a perturbed
+    /// plant's factors, for instance).
+    pub fn steady_outputs_with(&self, set: &[(String, String)]) -> Result<(f64, f64), MasterError> {
         let mut m = self.master("-steady", None)?;
+        for (name, value) in set {
+            m.set_text(name, value)?;
+        }
         let r = m.run(&crate::cosim::master::Options {
             start: 0.0,
             stop: 0.0,

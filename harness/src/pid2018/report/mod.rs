@@ -184,7 +184,214 @@ pub fn write(dir: &Path, c: &Campaign) -> anyhow::Result<()> {
         )
         .map_err(|e| anyhow::anyhow!("j_iterations.svg: {e}"))?;
     }
+    if let Some(r) = &c.robust {
+        r.write(dir)?;
+    }
     write_atomic(&dir.join("report.md"), report(c)?.as_bytes())?;
+    Ok(())
+}
+
+/// The learning arms the per-iteration tables show, with the reference of their J.
+const PER_ITERATION: [(&str, &str); 4] = [("C3", "C1"), ("C4", "C1"), ("C5", "C2"), ("C6", "C1")];
+
+/// Per iteration of each learning arm: J and the eight relative indices; the tracking errors'
+/// 2-norms, the seconds on a limit and the learned feedforward's size at each reference step.
+fn per_iteration(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
+    use std::fmt::Write;
+    writeln!(s, "## Per iteration\n")?;
+    writeln!(
+        s,
+        "For each learning arm: J and the eight relative indices; then the 2-norm of each \
+         tracking error, sqrt(Ts sum e^2) in K s^0.5, the seconds each input spends on a limit, \
+         and the learned feedforward's size at each reference step (max - min of Av_ff, N_ff \
+         within {} s either side of it: the kick build-up).\n",
+        crate::pid2018::learning::KICK_WINDOW
+    )?;
+    for (label, reference) in PER_ITERATION {
+        let trials = c.by_label(label);
+        let Some(first) = trials.first() else {
+            continue;
+        };
+        let r = c.reference(reference);
+        writeln!(s, "### {label} (J against {reference})\n")?;
+        write!(s, "| iteration | J |")?;
+        for n in indices::RELATIVE_NAMES {
+            write!(s, " {n} |")?;
+        }
+        writeln!(s, "\n|---|---|{}", "---|".repeat(8))?;
+        for t in trials {
+            let rel = t.relative(&r)?;
+            write!(
+                s,
+                "| {} | {:.4} |",
+                t.iteration,
+                indices::combined(&rel, &c.weights)
+            )?;
+            for v in rel.0 {
+                write!(s, " {v:.4} |")?;
+            }
+            writeln!(s)?;
+        }
+        let steps = first.reference_steps();
+        write!(s, "\n| iteration | ‖e1‖ | ‖e2‖ | s on a limit (Av, N) |")?;
+        for t in &steps {
+            write!(s, " Av_ff at {t:.0} s |")?;
+        }
+        for t in &steps {
+            write!(s, " N_ff at {t:.0} s |")?;
+        }
+        writeln!(s, "\n|---|---|---|---|{}", "---|".repeat(2 * steps.len()))?;
+        for t in trials {
+            let e = t.signals.error_norms();
+            let lim = t.signals.seconds_on_limits(&crate::pid2018::INPUT_LIMITS);
+            write!(
+                s,
+                "| {} | {:.4} | {:.4} | {:.0}, {:.0} |",
+                t.iteration, e[0], e[1], lim[0], lim[1]
+            )?;
+            let kicks: Vec<[f64; 2]> = steps.iter().map(|at| t.kick(*at)).collect();
+            for k in &kicks {
+                write!(s, " {:.3} |", k[0])?;
+            }
+            for k in &kicks {
+                write!(s, " {:.3} |", k[1])?;
+            }
+            writeln!(s)?;
+        }
+        writeln!(s)?;
+    }
+    Ok(())
+}
+
+/// The C4 variants: one `harness sweep` per option, each row against C4 itself.
+fn variants(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
+    use std::fmt::Write;
+    if c.variants.is_empty() {
+        return Ok(());
+    }
+    writeln!(s, "## Variants of C4 (`harness sweep`)\n")?;
+    writeln!(
+        s,
+        "The learning options that are not the paper's, each swept alone from C4 (gamma 0.1, tau \
+         0, 20 iterations); J against C1. They are not defaults of C3-C5. Each block is \
+         `harness sweep --base 1 --lffc 2 -n 20 --grid NAME=VALUES`.\n"
+    )?;
+    writeln!(
+        s,
+        "| option | value | J it 1 | J it 10 | J last | best J (iteration) | falls every iteration | RIAVU1, RIAVU2 last |"
+    )?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|")?;
+    let c1 = c.reference("C1");
+    let c4 = c.by_label("C4");
+    if let Some(last) = c4.last() {
+        let js = c4
+            .iter()
+            .map(|t| t.j(&c1, &c.weights))
+            .collect::<Result<Vec<_>, _>>()?;
+        let (bi, bj) =
+            js.iter().enumerate().fold(
+                (0, f64::INFINITY),
+                |b, (i, j)| if *j < b.1 { (i, *j) } else { b },
+            );
+        let rel = last.relative(&c1)?;
+        writeln!(
+            s,
+            "| (C4) | defaults | {:.4} | {} | {:.4} | {bj:.4} ({}) | {} | {:.4}, {:.4} |",
+            js[0],
+            js.get(9).map_or("-".into(), |j| format!("{j:.4}")),
+            js[js.len() - 1],
+            c4[bi].iteration,
+            if crate::pid2018::learning::falls_every_iteration(&js) {
+                "yes"
+            } else {
+                "no"
+            },
+            rel.0[6],
+            rel.0[7]
+        )?;
+    }
+    for sw in &c.variants {
+        let axis = &sw.grid.axes[0];
+        for comb in &sw.combinations {
+            let value = &axis.texts[comb.combo[0]];
+            let Some(last) = comb.records.last() else {
+                writeln!(
+                    s,
+                    "| {} | {value} | failed: {} | | | | | |",
+                    axis.name,
+                    comb.failure.clone().unwrap_or_default()
+                )?;
+                continue;
+            };
+            let at10 = comb
+                .records
+                .iter()
+                .find(|r| r.iteration == 10)
+                .map_or("-".into(), |r| format!("{:.4}", r.j));
+            let (best, at) = comb.best().unwrap_or((f64::NAN, 0));
+            let failed = comb
+                .failure
+                .as_ref()
+                .map_or(String::new(), |f| format!(" (stopped: {f})"));
+            writeln!(
+                s,
+                "| {} | {value} | {:.4} | {at10} | {:.4}{failed} | {best:.4} ({at}) | {} | {:.4}, {:.4} |",
+                axis.name,
+                comb.records[0].j,
+                last.j,
+                if comb.falls() { "yes" } else { "no" },
+                last.relative.0[6],
+                last.relative.0[7]
+            )?;
+        }
+    }
+    writeln!(s)?;
+    Ok(())
+}
+
+/// C6 on perturbed plants.
+fn robustness(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
+    use std::fmt::Write;
+    let Some(r) = &c.robust else { return Ok(()) };
+    use crate::pid2018::robust::{J_TARGET, MAX_LAST_SHARE, MAX_RISE, Study};
+    writeln!(
+        s,
+        "## Robustness: C6 on perturbed plants (`harness robust`)\n"
+    )?;
+    let pass = r.outcomes.iter().filter(|o| o.passes(r.iterations)).count();
+    writeln!(
+        s,
+        "C6's closed-loop model is the nominal plant's (the FMU's resource); each plant sets the \
+         plant FMU's uncertainty factors named in its label (start 1), C1 runs once on it as \
+         the reference, and C6 learns {} iterations. A plant passes when every iteration \
+         completed, neither tracking error's 2-norm rose by more than {:.0} % from one \
+         iteration to the next, both ended below {MAX_LAST_SHARE} of their first, and the \
+         last J is at most {J_TARGET}. **C6 passes on {pass} of {} plants.** The settings of \
+         C6 were fixed on the nominal plant before this study was run.\n",
+        r.iterations,
+        (MAX_RISE - 1.0) * 100.0,
+        r.outcomes.len()
+    )?;
+    s.push_str(&r.table());
+    writeln!(s, "\n![C6 J by iteration on every plant](robust_j.svg)\n")?;
+    let links: Vec<String> = r
+        .outcomes
+        .iter()
+        .filter(|o| !o.iterations.is_empty())
+        .map(|o| {
+            format!(
+                "[{}](robust/{}.svg)",
+                o.perturbation.label,
+                Study::file_stem(&o.perturbation.label)
+            )
+        })
+        .collect();
+    writeln!(
+        s,
+        "J and the error norms by iteration, one figure per plant: {}. Every iteration's \
+         figures are in `robust.json`.\n",
+        links.join(", ")
+    )?;
     Ok(())
 }
 
@@ -354,6 +561,36 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
             t[t.len() - 1].iteration,
             if falls { "yes" } else { "no" }
         )?;
+        // the kick build-up, largest over the reference steps, at iteration 2 and the last
+        if reference == "C1" && t.len() > 2 {
+            let largest = |tr: &TrialResult| -> [f64; 2] {
+                tr.reference_steps()
+                    .iter()
+                    .map(|at| tr.kick(*at))
+                    .fold([0.0f64; 2], |m, k| [m[0].max(k[0]), m[1].max(k[1])])
+            };
+            let (a, b) = (largest(&t[1]), largest(&t[t.len() - 1]));
+            let e = |tr: &TrialResult| tr.signals.error_norms();
+            let (e1, el) = (e(&t[0]), e(&t[t.len() - 1]));
+            writeln!(
+                s,
+                "  - its largest learned kick at a reference step: Av_ff {:.3} -> {:.3} %, N_ff \
+                 {:.3} -> {:.3} Hz (iteration {} -> {}); tracking-error 2-norms ‖e1‖ {:.4} -> \
+                 {:.4}, ‖e2‖ {:.4} -> {:.4} (iteration {} -> {})",
+                a[0],
+                b[0],
+                a[1],
+                b[1],
+                t[1].iteration,
+                t[t.len() - 1].iteration,
+                e1[0],
+                el[0],
+                e1[1],
+                el[1],
+                t[0].iteration,
+                t[t.len() - 1].iteration
+            )?;
+        }
     }
     if let (Ok(j3), Ok(j4)) = (c.j("C3", "C1", None), c.j("C4", "C1", None)) {
         writeln!(
@@ -393,6 +630,9 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
         writeln!(s, "![feedback over iterations](feedback.svg)\n")?;
         writeln!(s, "![inputs](inputs.svg)\n")?;
     }
+    per_iteration(c, &mut s)?;
+    variants(c, &mut s)?;
+    robustness(c, &mut s)?;
     writeln!(
         s,
         "Per-trial results: `C1.csv`, `C2.csv`, `C3_iterNN.csv`, `C4_iterNN.csv`, `C5_iterNN.csv`, `C6_iterNN.csv` \

@@ -1,0 +1,489 @@
+//! Robustness of C6 (issue 13, step 4): C1 + norm-optimal ILC, its closed-loop model identified
+//! on the nominal plant, learning on perturbed plants.
+//!
+//! A perturbed plant is the plant FMU with some of its uncertainty factors (`factor_*`, start
+//! value 1) set to 0.8 or 1.2. On each, C1 runs once (the reference of its relative indices:
+//! the same perturbed plant) and C6 learns for N iterations; the references are offsets from
+//! that plant's own steady outputs, as for the nominal plant.
+//!
+//! Acceptance, from the issue: it converges (no iteration raises either tracking error's
+//! 2-norm by more than 5 %, and the last is below half the first) and the last J against C1 is
+//! at most 0.40.
+
+use std::path::Path;
+
+use serde_json::json;
+
+use crate::cosim::master::MasterError;
+use crate::cosim::scenario::Scenario;
+use crate::pid2018::indices::{self, Relative, Weights};
+use crate::pid2018::learning::{self, Arm, TrialResult};
+use crate::pid2018::report::plots::{PALETTE_SIZE, Panel, Series, panels, panels_one_y_scale};
+use crate::pid2018::{self, INPUT_LIMITS, Loop};
+
+/// The plant's uncertainty factors and what each scales.
+pub const FACTORS: [(&str, &str); 5] = [
+    ("factor_evap_heat_transfer", "evaporator heat transfer"),
+    ("factor_cond_heat_transfer", "condenser heat transfer"),
+    ("factor_valve_cv", "valve coefficient"),
+    ("factor_eta_v", "volumetric efficiency"),
+    ("factor_eta_is", "isentropic efficiency"),
+];
+
+/// The levels each factor takes, one at a time and all together.
+pub const LEVELS: [f64; 2] = [0.8, 1.2];
+
+/// No iteration may raise a tracking error's 2-norm by more than this factor.
+pub const MAX_RISE: f64 = 1.05;
+/// The last iteration's 2-norm must be below this share of the first's.
+pub const MAX_LAST_SHARE: f64 = 0.5;
+/// The last J against C1 on the same plant must not exceed this.
+pub const J_TARGET: f64 = 0.40;
+
+/// One plant: a label and the factors set on it (none: the nominal plant).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Perturbation {
+    pub label: String,
+    pub factors: Vec<(&'static str, f64)>,
+}
+
+impl Perturbation {
+    /// The plant parameters as the master takes them.
+    pub fn settings(&self) -> Vec<(String, String)> {
+        self.factors
+            .iter()
+            .map(|(n, v)| (format!("{}.{n}", pid2018::PLANT), format!("{v:?}")))
+            .collect()
+    }
+}
+
+/// The nominal plant, then each factor at each level alone, then all factors at each level.
+pub fn perturbations(levels: &[f64]) -> Vec<Perturbation> {
+    let mut out = vec![Perturbation {
+        label: "nominal".into(),
+        factors: Vec::new(),
+    }];
+    for (name, _) in FACTORS {
+        for &k in levels {
+            out.push(Perturbation {
+                label: format!("{name}={k}"),
+                factors: vec![(name, k)],
+            });
+        }
+    }
+    for &k in levels {
+        out.push(Perturbation {
+            label: format!("all={k}"),
+            factors: FACTORS.iter().map(|(n, _)| (*n, k)).collect(),
+        });
+    }
+    out
+}
+
+/// One C6 iteration on one plant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Iteration {
+    pub iteration: usize,
+    pub j: f64,
+    pub relative: Relative,
+    /// 2-norms of the two tracking errors, K s^0.5.
+    pub e_norm: [f64; 2],
+    /// Seconds each input spent on a limit.
+    pub on_limits: [f64; 2],
+}
+
+impl Iteration {
+    fn of(t: &TrialResult, c1: &TrialResult, w: &Weights) -> Result<Iteration, MasterError> {
+        let relative = t
+            .relative(&c1.absolute)
+            .map_err(|e| MasterError::Config(format!("indices: {e}")))?;
+        Ok(Iteration {
+            iteration: t.iteration,
+            j: indices::combined(&relative, w),
+            relative,
+            e_norm: t.signals.error_norms(),
+            on_limits: t.signals.seconds_on_limits(&INPUT_LIMITS),
+        })
+    }
+}
+
+/// What one plant gave.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub perturbation: Perturbation,
+    /// This plant's steady outputs at the nominal inputs.
+    pub steady: (f64, f64),
+    /// C1's tracking-error 2-norms on this plant.
+    pub c1_e_norm: [f64; 2],
+    /// Seconds C1's inputs spent on a limit on this plant (saturation that is the plant's and
+    /// the scenario's, not the learning's).
+    pub c1_on_limits: [f64; 2],
+    pub iterations: Vec<Iteration>,
+    /// Why the plant's run stopped early (C1 failed, or a C6 trial did).
+    pub failure: Option<String>,
+}
+
+impl Outcome {
+    /// The largest ratio of one iteration's error 2-norm to the one before, per output.
+    pub fn max_rise(&self) -> [f64; 2] {
+        [0, 1].map(|i| {
+            self.iterations
+                .windows(2)
+                .map(|w| w[1].e_norm[i] / w[0].e_norm[i])
+                .fold(f64::NAN, f64::max)
+        })
+    }
+
+    /// The last iteration's error 2-norm over the first's, per output.
+    pub fn last_share(&self) -> [f64; 2] {
+        [0, 1].map(
+            |i| match (self.iterations.first(), self.iterations.last()) {
+                (Some(f), Some(l)) => l.e_norm[i] / f.e_norm[i],
+                _ => f64::NAN,
+            },
+        )
+    }
+
+    pub fn last_j(&self) -> Option<f64> {
+        self.iterations.last().map(|i| i.j)
+    }
+
+    /// The issue's test: every iteration completed, each error's 2-norm never rose by more
+    /// than [`MAX_RISE`] and ended below [`MAX_LAST_SHARE`] of its first, J <= [`J_TARGET`].
+    pub fn passes(&self, iterations: usize) -> bool {
+        self.failure.is_none()
+            && self.iterations.len() == iterations
+            && self.max_rise().iter().all(|r| *r <= MAX_RISE)
+            && self.last_share().iter().all(|s| *s < MAX_LAST_SHARE)
+            && self.last_j().is_some_and(|j| j <= J_TARGET)
+    }
+}
+
+/// The study's result.
+pub struct Study {
+    pub iterations: usize,
+    pub outcomes: Vec<Outcome>,
+    pub wall_seconds: f64,
+}
+
+/// Run C1 once and `c6` (its `iterations`) on each plant of `plants`, in parallel over plants
+/// or one after another (identical results). `offsets` is the scenario with references as
+/// offsets from the steady outputs.
+pub fn run(
+    lp: &Loop,
+    offsets: &Scenario,
+    plants: &[Perturbation],
+    c6: &Arm,
+    weights: &Weights,
+    parallel: bool,
+    progress: &(dyn Fn(&str, usize) + Sync),
+) -> Result<Study, MasterError> {
+    let t0 = std::time::Instant::now();
+    let one = |p: &Perturbation| -> Result<Outcome, MasterError> {
+        let settings = p.settings();
+        let steady = lp.steady_outputs_with(&settings)?;
+        let sc = pid2018::absolute_scenario(offsets, steady)?;
+        let with = |arm: &Arm, label: &str| {
+            let mut a = arm.clone();
+            a.label = format!("{label} {}", p.label);
+            a.extra = settings.iter().cloned().chain(a.extra).collect();
+            a
+        };
+        let c1_arm = with(&learning::reference_arm(1, &c6.extra), "C1");
+        let (c1, f1) = learning::run_arm_partial(lp, &sc, &c1_arm, |_| {})?;
+        let mut out = Outcome {
+            perturbation: p.clone(),
+            steady,
+            c1_e_norm: [f64::NAN; 2],
+            c1_on_limits: [f64::NAN; 2],
+            iterations: Vec::new(),
+            failure: None,
+        };
+        let Some(c1) = c1.first() else {
+            out.failure = Some(f1.unwrap_or_else(|| "C1 completed no trial".into()));
+            return Ok(out);
+        };
+        out.c1_e_norm = c1.signals.error_norms();
+        out.c1_on_limits = c1.signals.seconds_on_limits(&INPUT_LIMITS);
+        let arm = with(c6, "C6");
+        let (trials, failure) =
+            learning::run_arm_partial(lp, &sc, &arm, |i| progress(&p.label, i))?;
+        out.iterations = trials
+            .iter()
+            .map(|t| Iteration::of(t, c1, weights))
+            .collect::<Result<_, _>>()?;
+        out.failure = failure;
+        Ok(out)
+    };
+    let outcomes = learning::map_items(plants, parallel, &one)?;
+    Ok(Study {
+        iterations: c6.iterations,
+        outcomes,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+impl Study {
+    pub fn all_pass(&self) -> bool {
+        self.outcomes.iter().all(|o| o.passes(self.iterations))
+    }
+
+    /// The table, as Markdown.
+    pub fn table(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "| plant | steady Tsec_evap_out, TSH | J it 1 | J it 10 | J last | max rise of ‖e1‖, ‖e2‖ | last/first ‖e1‖, ‖e2‖ | s on a limit: C1, C6 (worst iteration) | passes |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+        for o in &self.outcomes {
+            let j_at = |k: usize| {
+                o.iterations
+                    .iter()
+                    .find(|i| i.iteration == k)
+                    .map_or("-".into(), |i| format!("{:.4}", i.j))
+            };
+            let last = o.last_j().map_or("-".into(), |j| format!("{j:.4}"));
+            let (r, l) = (o.max_rise(), o.last_share());
+            let limit = o
+                .iterations
+                .iter()
+                .map(|i| i.on_limits[0] + i.on_limits[1])
+                .fold(0.0, f64::max);
+            let _ = writeln!(
+                s,
+                "| {} | {:.3} degC, {:.3} K | {} | {} | {last} | {:.3}, {:.3} | {:.3}, {:.3} | {:.0}, {limit:.0} | {} |",
+                o.perturbation.label,
+                o.steady.0,
+                o.steady.1,
+                j_at(1),
+                j_at(10),
+                r[0],
+                r[1],
+                l[0],
+                l[1],
+                o.c1_on_limits[0] + o.c1_on_limits[1],
+                match (&o.failure, o.passes(self.iterations)) {
+                    (Some(f), _) => format!("no: {f}"),
+                    (None, true) => "yes".into(),
+                    (None, false) => "no".into(),
+                }
+            );
+        }
+        s
+    }
+
+    /// `robust.json`: every plant's factors and every iteration's figures.
+    pub fn json(&self) -> serde_json::Value {
+        let plants: Vec<serde_json::Value> = self
+            .outcomes
+            .iter()
+            .map(|o| {
+                json!({
+                    "plant": o.perturbation.label,
+                    "factors": o.perturbation.factors.iter()
+                        .map(|(n, v)| (n.to_string(), json!(v)))
+                        .collect::<serde_json::Map<_, _>>(),
+                    "steady_outputs": {"Tsec_evap_out": o.steady.0, "TSH": o.steady.1},
+                    "c1_e_norm": o.c1_e_norm,
+                    "c1_seconds_on_limits": o.c1_on_limits,
+                    "failure": o.failure,
+                    "max_rise": o.max_rise(),
+                    "last_share": o.last_share(),
+                    "passes": o.passes(self.iterations),
+                    "iterations": o.iterations.iter().map(|i| json!({
+                        "iteration": i.iteration,
+                        "J": i.j,
+                        "indices": i.relative.to_map(),
+                        "e_norm": i.e_norm,
+                        "seconds_on_limits": i.on_limits,
+                    })).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        json!({
+            "controller": "C6",
+            "reference": "C1 on the same plant",
+            "iterations": self.iterations,
+            "criteria": {"max_rise": MAX_RISE, "max_last_share": MAX_LAST_SHARE, "j_target": J_TARGET},
+            "plants": plants,
+        })
+    }
+}
+
+impl Study {
+    /// A file-name form of a plant's label.
+    pub fn file_stem(label: &str) -> String {
+        label
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '.' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect()
+    }
+
+    /// `robust.json`, `robust.md` (the table), `robust_j.svg` (J by iteration of every plant,
+    /// one J scale) and `robust/<plant>.svg` (J and both error norms, relative to the first
+    /// iteration, with the targets) in `dir`.
+    pub fn write(&self, dir: &Path) -> anyhow::Result<()> {
+        use crate::cosim::util::write_atomic;
+        let sub = dir.join("robust");
+        std::fs::create_dir_all(&sub)?;
+        let line = |name: &str, y: f64| Series::new(name, &[1.0, self.iterations as f64], &[y, y]);
+        let mut overview: Vec<Series> = Vec::new();
+        for o in &self.outcomes {
+            if o.iterations.is_empty() {
+                continue;
+            }
+            let x: Vec<f64> = o.iterations.iter().map(|i| i.iteration as f64).collect();
+            let j: Vec<f64> = o.iterations.iter().map(|i| i.j).collect();
+            let share = |c: usize| -> Vec<f64> {
+                let first = o.iterations[0].e_norm[c];
+                o.iterations.iter().map(|i| i.e_norm[c] / first).collect()
+            };
+            let panel = |title: String, y: &str, series| Panel {
+                title,
+                x_label: "iteration".into(),
+                y_label: y.into(),
+                series,
+            };
+            let path = sub.join(format!("{}.svg", Self::file_stem(&o.perturbation.label)));
+            panels(
+                &path,
+                &[
+                    panel(
+                        format!(
+                            "C6 on {}: J against C1 on the same plant",
+                            o.perturbation.label
+                        ),
+                        "J",
+                        vec![Series::new("C6", &x, &j), line("target 0.40", J_TARGET)],
+                    ),
+                    panel(
+                        "tracking-error 2-norms over the first iteration's".into(),
+                        "||e|| / ||e|| it 1",
+                        vec![
+                            Series::new("Tsec_evap_out", &x, &share(0)),
+                            Series::new("TSH", &x, &share(1)),
+                            line("target 0.5", MAX_LAST_SHARE),
+                        ],
+                    ),
+                ],
+            )
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            overview.push(Series::new(o.perturbation.label.clone(), &x, &j));
+        }
+        let groups: Vec<Panel> = overview
+            .chunks(PALETTE_SIZE - 1)
+            .map(|c| {
+                let mut series: Vec<Series> = c
+                    .iter()
+                    .map(|s| Series::new(s.name.clone(), &s.x, &s.y))
+                    .collect();
+                series.push(line("target 0.40", J_TARGET));
+                Panel {
+                    title: "C6 J against C1 on the same plant, by iteration (one J scale)".into(),
+                    x_label: "iteration".into(),
+                    y_label: "J".into(),
+                    series,
+                }
+            })
+            .collect();
+        if !groups.is_empty() {
+            let path = dir.join("robust_j.svg");
+            panels_one_y_scale(&path, &groups)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        }
+        write_atomic(&dir.join("robust.md"), self.table().as_bytes())?;
+        write_atomic(
+            &dir.join("robust.json"),
+            serde_json::to_string_pretty(&self.json())?.as_bytes(),
+        )?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn iteration(k: usize, j: f64, e: [f64; 2]) -> Iteration {
+        Iteration {
+            iteration: k,
+            j,
+            relative: Relative([j; 8]),
+            e_norm: e,
+            on_limits: [0.0; 2],
+        }
+    }
+
+    fn outcome(e: &[[f64; 2]], j_last: f64) -> Outcome {
+        let n = e.len();
+        Outcome {
+            perturbation: perturbations(&LEVELS)[1].clone(),
+            steady: (-22.0, 14.0),
+            c1_e_norm: [1.0, 1.0],
+            c1_on_limits: [0.0, 0.0],
+            iterations: e
+                .iter()
+                .enumerate()
+                .map(|(k, e)| iteration(k + 1, if k + 1 == n { j_last } else { 0.9 }, *e))
+                .collect(),
+            failure: None,
+        }
+    }
+
+    #[test]
+    fn plants_are_nominal_each_factor_at_each_level_and_all_together() {
+        let p = perturbations(&LEVELS);
+        assert_eq!(p.len(), 1 + FACTORS.len() * 2 + 2);
+        assert!(p[0].factors.is_empty());
+        assert_eq!(p[1].factors, vec![("factor_evap_heat_transfer", 0.8)]);
+        assert_eq!(p[2].factors, vec![("factor_evap_heat_transfer", 1.2)]);
+        assert_eq!(p[11].factors.len(), 5);
+        assert!(p[12].factors.iter().all(|(_, k)| *k == 1.2));
+        assert_eq!(
+            p[1].settings(),
+            vec![(
+                "plant.factor_evap_heat_transfer".to_string(),
+                "0.8".to_string()
+            )]
+        );
+    }
+
+    #[test]
+    fn the_criteria_are_the_issues() {
+        // falls by half and more, never rises: passes with J 0.39, not with 0.41
+        let good = [[4.0, 2.0], [3.0, 1.5], [1.9, 0.9]];
+        assert!(outcome(&good, 0.39).passes(3));
+        assert!(!outcome(&good, 0.41).passes(3));
+        // one iteration 6 % up fails, 4 % passes
+        let up6 = [[4.0, 2.0], [3.0, 1.5], [3.18, 0.9], [1.0, 0.5]];
+        let up4 = [[4.0, 2.0], [3.0, 1.5], [3.12, 0.9], [1.0, 0.5]];
+        assert!((outcome(&up6, 0.3).max_rise()[0] - 1.06).abs() < 1e-12);
+        assert!(!outcome(&up6, 0.3).passes(4));
+        assert!(outcome(&up4, 0.3).passes(4));
+        // the second error ends at 0.6 of its first: not converged enough
+        let slow = [[4.0, 2.0], [3.0, 1.5], [1.9, 1.2]];
+        assert!((outcome(&slow, 0.3).last_share()[1] - 0.6).abs() < 1e-12);
+        assert!(!outcome(&slow, 0.3).passes(3));
+        // fewer iterations than asked, or a failure, never passes
+        assert!(!outcome(&good, 0.3).passes(4));
+        let mut failed = outcome(&good, 0.3);
+        failed.failure = Some("C6 trial 4: Discard".into());
+        assert!(!failed.passes(3));
+        let table = Study {
+            iterations: 3,
+            outcomes: vec![outcome(&good, 0.39), failed],
+            wall_seconds: 0.0,
+        }
+        .table();
+        assert!(table.contains("| yes |"), "{table}");
+        assert!(table.contains("no: C6 trial 4: Discard"), "{table}");
+    }
+}
