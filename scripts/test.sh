@@ -31,17 +31,18 @@ else
 fi
 
 # After the venv: the documented-commands test runs the README's Python lines too.
-step "cargo test (release)"
-cargo test --workspace --release
+# The `ci` profile (Cargo.toml): release speed, a fraction of the release profile's link time.
+step "cargo test (ci profile)"
+cargo test --workspace --profile ci
 
 # The committed plant models and C1/C2 gains against the plant FMU as built now (benchmark.md
 # §4): gains cannot drift from the plant, C1 never touches a limit, C2 beats C1.
 step "identify --check"
-cargo run --release --quiet -p harness --example identify -- --check --out target/identify-check.json
+cargo run --profile ci --quiet -p harness --example identify -- --check --out target/identify-check.json
 
 if command -v valgrind >/dev/null; then
     step "valgrind: fmi2 importer + export runtime"
-    exe="$(cargo test --workspace --release --no-run 2>&1 \
+    exe="$(cargo test --workspace --profile ci --no-run 2>&1 \
         | sed -n 's/.*Executable tests\/first_order_lag.rs (\(.*\))/\1/p')"
     if [ -z "$exe" ] || [ ! -x "$exe" ]; then
         echo "cannot find the fmi2 first_order_lag test binary" >&2
