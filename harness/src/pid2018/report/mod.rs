@@ -151,6 +151,13 @@ pub fn write(dir: &Path, c: &Campaign) -> anyhow::Result<()> {
     if let Some(learned) = showcase(c) {
         write_trial_plots(dir, c1, "C1", learned, label_of(c, learned))?;
     }
+    // C6's own figures beside the paper's (issue 13, step 5)
+    let c6 = c.by_label("C6");
+    if !c6.is_empty() {
+        let sub = dir.join("C6");
+        std::fs::create_dir_all(&sub)?;
+        write_trial_plots(&sub, c1, "C1", c6, "C6")?;
+    }
 
     let mut jseries = Vec::new();
     for (label, what, reference) in [
@@ -629,6 +636,12 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
         writeln!(s, "![J against iteration](j_iterations.svg)\n")?;
         writeln!(s, "![feedback over iterations](feedback.svg)\n")?;
         writeln!(s, "![inputs](inputs.svg)\n")?;
+        if !c.by_label("C6").is_empty() {
+            writeln!(s, "C6 (C1 + norm-optimal ILC), the same figures:\n")?;
+            writeln!(s, "![C6 tracking](C6/tracking.svg)\n")?;
+            writeln!(s, "![C6 feedback over iterations](C6/feedback.svg)\n")?;
+            writeln!(s, "![C6 inputs](C6/inputs.svg)\n")?;
+        }
     }
     per_iteration(c, &mut s)?;
     variants(c, &mut s)?;
@@ -666,6 +679,8 @@ mod tests {
             "j_iterations.svg",
             "feedback.svg",
             "inputs.svg",
+            "C6/tracking.svg",
+            "C6/inputs.svg",
             "C1.csv",
             "C4_iter20.csv",
             "C3_iter04.csv",
@@ -673,5 +688,17 @@ mod tests {
             assert!(dir.path().join(f).is_file(), "{f}");
         }
         assert!(!dir.path().join("C3_iter05.csv").exists());
+        // per iteration: the synthetic trials step at 100, 300, 600 and 900 s
+        assert!(report.contains("## Per iteration"));
+        for t in [100, 300, 600, 900] {
+            assert!(report.contains(&format!("Av_ff at {t} s")), "{t}");
+        }
+        assert!(!report.contains("Av_ff at 101 s"));
+        let t4 = &c.by_label("C4")[19];
+        let e = t4.signals.error_norms();
+        assert!(
+            report.contains(&format!("| 20 | {:.4} | {:.4} | 0, 0 |", e[0], e[1])),
+            "{e:?}"
+        );
     }
 }
