@@ -213,18 +213,140 @@ pub fn run_arm_partial(
         let name = if n.contains('.') { n.clone() } else { c(n) };
         m.set_text(&name, v)?;
     }
+    // the FMUs' warnings are shown once per arm (a trial repeats the last one's), see below
     let opts = Options {
         start: 0.0,
         stop,
         step: TS,
+        print_warnings: false,
         ..Default::default()
     };
     let mut out = Vec::with_capacity(arm.iterations);
+    let mut warned = ArmWarnings::default();
+    let result = run_trials(
+        &mut m,
+        &opts,
+        scenario,
+        arm,
+        &mut out,
+        &mut warned,
+        &mut progress,
+    );
+    for line in warned.lines(&arm.label) {
+        eprintln!("{line}");
+    }
+    let failure = result?;
+    if failure.is_some() {
+        return Ok((out, failure));
+    }
+    if let Some(p) = &arm.memory {
+        let bytes = std::fs::read(&memory)
+            .map_err(|e| MasterError::Config(format!("learned memory: {e}")))?;
+        crate::cosim::util::write_atomic(p, &bytes)
+            .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
+    }
+    Ok((out, None))
+}
+
+/// The distinct warnings of an arm's trials, told apart by unit, call and message with its
+/// numbers left out (a message that names the time recurs a second later in the next trial):
+/// the first one's message, trial and time, and the trials it came in.
+#[derive(Default)]
+struct ArmWarnings(Vec<ArmWarning>);
+
+struct ArmWarning {
+    unit: String,
+    call: &'static str,
+    shape: String,
+    message: String,
+    first: usize,
+    last: usize,
+    time: f64,
+    trials: usize,
+}
+
+/// A message with every run of digits and points as one `#`.
+pub(crate) fn shape(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut in_number = false;
+    for c in message.chars() {
+        let digit = c.is_ascii_digit() || (in_number && c == '.');
+        if digit && !in_number {
+            out.push('#');
+        } else if !digit {
+            out.push(c);
+        }
+        in_number = digit;
+    }
+    out
+}
+
+impl ArmWarnings {
+    fn note(&mut self, trial: usize, w: &crate::cosim::master::Warning) {
+        let sh = shape(&w.message);
+        match self
+            .0
+            .iter_mut()
+            .find(|a| a.unit == w.unit && a.call == w.call && a.shape == sh)
+        {
+            Some(seen) if seen.last != trial => {
+                seen.trials += 1;
+                seen.last = trial;
+            }
+            Some(_) => {}
+            None => self.0.push(ArmWarning {
+                unit: w.unit.clone(),
+                call: w.call,
+                shape: sh,
+                message: w.message.clone(),
+                first: trial,
+                last: trial,
+                time: w.time,
+                trials: 1,
+            }),
+        }
+    }
+
+    fn lines(&self, arm: &str) -> Vec<String> {
+        self.0
+            .iter()
+            .map(|a| {
+                let ArmWarning {
+                    unit,
+                    call,
+                    message,
+                    first,
+                    time,
+                    trials,
+                    ..
+                } = a;
+                format!(
+                    "warning: {arm}: `{unit}` ({call}) in {trials} trial(s) from trial {first}, \
+                     there at t = {time} s: {message}"
+                )
+            })
+            .collect()
+    }
+}
+
+/// The trials of [`run_arm_partial`]; `Some(why)` when one failed or ended early.
+fn run_trials(
+    m: &mut crate::cosim::master::Master,
+    opts: &Options,
+    scenario: &Scenario,
+    arm: &Arm,
+    out: &mut Vec<TrialResult>,
+    warned: &mut ArmWarnings,
+    progress: &mut impl FnMut(usize),
+) -> Result<Option<String>, MasterError> {
     for it in 0..arm.iterations.max(1) {
-        let r = match m.run(&opts) {
+        let r = match m.run(opts) {
             Ok(r) => r,
-            Err(e) => return Ok((out, Some(format!("{}: trial {}: {e}", arm.label, it + 1)))),
+            Err(e) => return Ok(Some(format!("{}: trial {}: {e}", arm.label, it + 1))),
         };
+        for w in &r.warnings {
+            warned.note(it + 1, w);
+        }
         if let Some((unit, t)) = r.terminated_early {
             let why = format!(
                 "{}: `{unit}` ended trial {} early at t = {t} s: {}",
@@ -232,7 +354,7 @@ pub fn run_arm_partial(
                 it + 1,
                 r.end_messages.join(" | ")
             );
-            return Ok((out, Some(why)));
+            return Ok(Some(why));
         }
         let signals = trial_signals(&r.table, scenario)?;
         let absolute = signals.absolute().map_err(idx_err)?;
@@ -277,13 +399,7 @@ pub fn run_arm_partial(
         });
         progress(it + 1);
     }
-    if let Some(p) = &arm.memory {
-        let bytes = std::fs::read(&memory)
-            .map_err(|e| MasterError::Config(format!("learned memory: {e}")))?;
-        crate::cosim::util::write_atomic(p, &bytes)
-            .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
-    }
-    Ok((out, None))
+    Ok(None)
 }
 
 /// Run arms, in parallel or one after another; results in the arms' order either way.
@@ -374,4 +490,47 @@ pub fn progress_bar(trials: u64) -> indicatif::ProgressBar {
             .expect("template"),
     );
     pb
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cosim::master::Warning;
+
+    fn w(message: &str) -> Warning {
+        Warning {
+            unit: "plant".into(),
+            time: 754.0,
+            call: "fmi2DoStep",
+            message: message.into(),
+            count: 1,
+        }
+    }
+
+    #[test]
+    fn an_arms_warnings_are_told_apart_without_their_numbers_and_counted_per_trial() {
+        assert_eq!(
+            shape("wet from t = 755.0 s, 2 zones"),
+            "wet from t = # s, # zones"
+        );
+        let mut a = ArmWarnings::default();
+        a.note(2, &w("liquid from t = 755.0 s"));
+        a.note(2, &w("liquid from t = 790.0 s"));
+        a.note(3, &w("liquid from t = 756.0 s"));
+        a.note(3, &w("zone vanished"));
+        let lines = a.lines("C6");
+        assert_eq!(lines.len(), 2, "{lines:?}");
+        assert!(
+            lines[0].contains(
+                "in 2 trial(s) from trial 2, there at t = 754 s: liquid from t = 755.0 s"
+            ),
+            "{}",
+            lines[0]
+        );
+        assert!(
+            lines[1].contains("in 1 trial(s) from trial 3"),
+            "{}",
+            lines[1]
+        );
+    }
 }
