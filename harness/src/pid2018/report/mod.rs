@@ -198,6 +198,21 @@ pub fn write(dir: &Path, c: &Campaign) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A table row: `first` (one or more cells), J, then the eight relative indices.
+fn indices_row(
+    s: &mut String,
+    first: &str,
+    rel: &indices::Relative,
+    w: &indices::Weights,
+) -> std::fmt::Result {
+    use std::fmt::Write;
+    write!(s, "| {first} | {:.4} |", indices::combined(rel, w))?;
+    for v in rel.0 {
+        write!(s, " {v:.4} |")?;
+    }
+    writeln!(s)
+}
+
 /// The learning arms the per-iteration tables show, with the reference of their J.
 const PER_ITERATION: [(&str, &str); 4] = [("C3", "C1"), ("C4", "C1"), ("C5", "C2"), ("C6", "C1")];
 
@@ -227,17 +242,7 @@ fn per_iteration(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
         }
         writeln!(s, "\n|---|---|{}", "---|".repeat(8))?;
         for t in trials {
-            let rel = t.relative(&r)?;
-            write!(
-                s,
-                "| {} | {:.4} |",
-                t.iteration,
-                indices::combined(&rel, &c.weights)
-            )?;
-            for v in rel.0 {
-                write!(s, " {v:.4} |")?;
-            }
-            writeln!(s)?;
+            indices_row(s, &t.iteration.to_string(), &t.relative(&r)?, &c.weights)?;
         }
         let steps = first.reference_steps();
         write!(s, "\n| iteration | ‖e1‖ | ‖e2‖ | s on a limit (Av, N) |")?;
@@ -527,17 +532,8 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
         let Some(t) = trials.last() else { continue };
         for reference in ["C1", "C2"] {
             let rel = t.relative(&c.reference(reference))?;
-            write!(
-                s,
-                "| {} (it {}) | {reference} | {:.4} |",
-                arm.label,
-                t.iteration,
-                indices::combined(&rel, &c.weights)
-            )?;
-            for v in rel.0 {
-                write!(s, " {v:.4} |")?;
-            }
-            writeln!(s)?;
+            let first = format!("{} (it {}) | {reference}", arm.label, t.iteration);
+            indices_row(&mut s, &first, &rel, &c.weights)?;
         }
     }
     writeln!(s, "\n## The shape of the paper's results\n")?;
