@@ -939,3 +939,31 @@ fn learn_refuses_controller_numbers_out_of_range() {
         assert!(!ok && err.contains(needle), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn robust_refuses_what_it_sets_itself_and_levels_outside_the_plants_range() {
+    for (args, needle) in [
+        (
+            vec!["robust", "--set", "plant.factor_valve_cv=1.1"],
+            "`plant.factor_valve_cv` is set by --levels",
+        ),
+        (
+            vec!["robust", "--set", "lffc=2"],
+            "`lffc` is set by the campaign",
+        ),
+        (
+            vec!["robust", "--levels", "0.1"],
+            "--levels 0.1: each level must lie in [0.2, 5]",
+        ),
+        (vec!["robust", "--levels", "nan"], "each level must lie in"),
+        (
+            vec!["robust", "-n", "1"],
+            "-n 1: convergence needs at least two iterations",
+        ),
+    ] {
+        let (ok, out, err) = harness(&args);
+        assert!(!ok && err.contains(needle), "{args:?}: {err}");
+        // refused before any trial: nothing printed but the error
+        assert!(out.is_empty(), "{args:?}: {out}");
+    }
+}
