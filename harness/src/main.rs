@@ -236,7 +236,7 @@ enum Cmd {
         #[arg(long)]
         serial: bool,
         /// Only the C1-C6 arms: no C4 variant table and no robustness study (about a tenth of
-        /// the time: 3 s against 30 s on a 2-core machine).
+        /// the time: 3 s against 25 s on a 2-core machine).
         #[arg(long)]
         quick: bool,
         /// Controller parameters NAME=VALUE for every arm (e.g. C1 gains); repeatable.
