@@ -309,7 +309,7 @@ early leaves the file as it was (warning). -->
     </ScalarVariable>
     <!-- 64 -->
     <ScalarVariable name="ilc_q_TSH" valueReference="56" description="norm-optimal ILC (lffc = 3): weight of the TSH tracking error" causality="parameter" variability="fixed">
-      <Real unit="1/K2" min="0" start="0.01"/>
+      <Real unit="1/K2" min="0" start="0.1"/>
     </ScalarVariable>
     <!-- 65 -->
     <ScalarVariable name="ilc_r_Av" valueReference="57" description="norm-optimal ILC (lffc = 3): weight of the trial-to-trial change of the Av feedforward (sets the learning speed; > 0)" causality="parameter" variability="fixed">
@@ -325,7 +325,7 @@ early leaves the file as it was (warning). -->
     </ScalarVariable>
     <!-- 68 -->
     <ScalarVariable name="ilc_s_N" valueReference="60" description="norm-optimal ILC (lffc = 3): weight of the sample-to-sample variation of the N feedforward (smoothness, input variation)" causality="parameter" variability="fixed">
-      <Real unit="1/Hz2" min="0" start="10.0"/>
+      <Real unit="1/Hz2" min="0" start="0.3"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -146,11 +146,12 @@ pub struct Parameters {
 pub const MODEL_RESOURCE: &str = "c1_closed_loop.json";
 
 /// Start values of the norm-optimal weights (the XML's): chosen on the nominal plant and the
-/// standard scenario (README, "C6").
+/// standard scenario by the rule of `harness/src/pid2018/campaign.rs` (`C6_ITERATIONS`;
+/// README, "C6").
 pub const DEFAULT_ILC_WEIGHTS: IlcWeights = IlcWeights {
-    q: [1.0, 0.01],
+    q: [1.0, 0.1],
     r: [1e-5, 1e-4],
-    s: [1.0, 10.0],
+    s: [1.0, 0.3],
 };
 
 impl Default for Parameters {

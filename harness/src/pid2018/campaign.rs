@@ -38,10 +38,15 @@ pub const C5_TAU: f64 = 0.0;
 
 /// Learning iterations of C6 (C1 + norm-optimal ILC, ours, not the paper's): issue 13 asks for
 /// J by iteration 10 and every iteration to 20. Its weights are the controller FMU's start values
-/// (`ilc_*`), chosen on the nominal plant and standard scenario before any robustness run: the
-/// lowest J at iteration 10 among the settings of the grid q_TSH 0.001, 0.01, 0.1 by
-/// s_Av 0.03, 0.1, 0.3, 1 (s_N = 10 s_Av) whose RIAVU stayed <= 1.2 at every iteration
-/// (2026-12-18; README, "C6").
+/// (`ilc_*`), chosen on the nominal plant and the standard scenario by one rule: the lowest J at
+/// iteration 10 among the settings whose RIAVU1 and RIAVU2 stay <= 1.2 at every iteration to
+/// 20. The grid, q_Tsec 1 and r as shipped: q_TSH 0.001, 0.01, 0.1 by s_Av 0.3, 1, 3 by s_N
+/// 0.03, 0.1, 0.3, 1 (`harness sweep --base 1 --lffc 3 -n 20 --grid ilc_q_TSH=0.001,0.01,0.1
+/// --grid ilc_s_Av=0.3,1,3 --grid ilc_s_N=0.03,0.1,0.3,1`), 2026-12-18: q_TSH 0.1, s_Av 1,
+/// s_N 0.3 (J 0.3467 at iteration 10, RIAVU at most 1.132). The first grid tied s_N to 10 s_Av
+/// and gave s_N 10 (J 0.578): it penalised N, the input C1 pairs with Tsec_evap_out, ten times
+/// more than Av, and so left that output almost unlearned (RIAE1 0.79) with RIAVU2 at 0.89.
+/// The robustness study had been run once with those weights (README, "C6").
 pub const C6_ITERATIONS: usize = 20;
 
 /// The learning options that are not the paper's (Q-filter, forgetting, per-channel gains),
