@@ -89,7 +89,7 @@ fn plant_factors_reach_the_plant_through_the_master_and_one_changes_nothing() {
         let nominal = c1_trial(lp, &[]);
         let one = Perturbation {
             label: "ones".into(),
-            factors: robust::FACTORS.iter().map(|(n, _)| (*n, 1.0)).collect(),
+            factors: robust::FACTORS.iter().map(|n| (*n, 1.0)).collect(),
         };
         assert_eq!(c1_trial(lp, &one.settings()).table, nominal.table);
         let valve = Perturbation {

@@ -525,7 +525,7 @@ pub fn run_benchmark(
         c.j("C6", "C1", None)?
     );
     if let Some(r) = &c.robust {
-        let pass = r.outcomes.iter().filter(|o| o.passes(r.iterations)).count();
+        let pass = r.passing();
         println!(
             "robustness: C6 passes on {pass} of {} plants (J <= {} against C1 on the same plant, \
              converging); table in report.md",
@@ -569,14 +569,8 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
             req.iterations
         );
     }
-    let (lo, hi) = (0.2, 5.0);
     if req.levels.is_empty() {
         bail!("--levels: give at least one factor level, e.g. 0.8,1.2");
-    }
-    for &k in &req.levels {
-        if !(lo..=hi).contains(&k) {
-            bail!("--levels {k}: each level must lie in [{lo}, {hi}] (the plant's factor range)");
-        }
     }
     let staged = req
         .out
@@ -587,6 +581,28 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
     let offsets = inputs.scenario()?;
     let weights = inputs.weights()?;
     let lp = Loop::open(&f)?;
+    // every level within each factor's declared range, as the plant FMU states it
+    let md = lp.plant.model_description();
+    for name in crate::pid2018::robust::FACTORS {
+        let Some(fmi2::model_description::VariableType::Real(a)) =
+            md.variable(name).map(|v| &v.kind)
+        else {
+            bail!(
+                "the plant FMU ({}) has no Real parameter `{name}`: `harness robust` needs a \
+                 plant with the uncertainty factors",
+                md.model_name
+            );
+        };
+        let (lo, hi) = (
+            a.min.unwrap_or(f64::NEG_INFINITY),
+            a.max.unwrap_or(f64::INFINITY),
+        );
+        if let Some(k) = req.levels.iter().find(|k| !(lo..=hi).contains(*k)) {
+            bail!(
+                "--levels {k}: each level must lie in [{lo}, {hi}] (the plant's range of `{name}`)"
+            );
+        }
+    }
     let mut c6 = campaign::arms(None, &common)
         .into_iter()
         .find(|a| a.label == "C6")
@@ -602,11 +618,7 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
         crate::pid2018::robust::run(&lp, &offsets, &plants, &c6, &weights, req.parallel, &tick)?;
     pb.finish_and_clear();
     print!("{}", study.table());
-    let pass = study
-        .outcomes
-        .iter()
-        .filter(|o| o.passes(study.iterations))
-        .count();
+    let pass = study.passing();
     println!(
         "C6 passes on {pass} of {} plants (converging: no rise of either ||e|| above {} x, the \
          last below {} of the first; J <= {} against C1 on the same plant); {:.1} s wall",

@@ -266,7 +266,7 @@ struct ArmWarning {
 }
 
 /// A message with every run of digits and points as one `#`.
-pub(crate) fn shape(message: &str) -> String {
+fn shape(message: &str) -> String {
     let mut out = String::with_capacity(message.len());
     let mut in_number = false;
     for c in message.chars() {

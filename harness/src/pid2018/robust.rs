@@ -21,13 +21,13 @@ use crate::pid2018::learning::{self, Arm, TrialResult};
 use crate::pid2018::report::plots::{PALETTE_SIZE, Panel, Series, panels, panels_one_y_scale};
 use crate::pid2018::{self, INPUT_LIMITS, Loop};
 
-/// The plant's uncertainty factors and what each scales.
-pub const FACTORS: [(&str, &str); 5] = [
-    ("factor_evap_heat_transfer", "evaporator heat transfer"),
-    ("factor_cond_heat_transfer", "condenser heat transfer"),
-    ("factor_valve_cv", "valve coefficient"),
-    ("factor_eta_v", "volumetric efficiency"),
-    ("factor_eta_is", "isentropic efficiency"),
+/// The plant FMU's uncertainty factors (its documentation page says what each scales).
+pub const FACTORS: [&str; 5] = [
+    "factor_evap_heat_transfer",
+    "factor_cond_heat_transfer",
+    "factor_valve_cv",
+    "factor_eta_v",
+    "factor_eta_is",
 ];
 
 /// The levels each factor takes, one at a time and all together.
@@ -63,7 +63,7 @@ pub fn perturbations(levels: &[f64]) -> Vec<Perturbation> {
         label: "nominal".into(),
         factors: Vec::new(),
     }];
-    for (name, _) in FACTORS {
+    for name in FACTORS {
         for &k in levels {
             out.push(Perturbation {
                 label: format!("{name}={k}"),
@@ -74,7 +74,7 @@ pub fn perturbations(levels: &[f64]) -> Vec<Perturbation> {
     for &k in levels {
         out.push(Perturbation {
             label: format!("all={k}"),
-            factors: FACTORS.iter().map(|(n, _)| (*n, k)).collect(),
+            factors: FACTORS.iter().map(|n| (*n, k)).collect(),
         });
     }
     out
@@ -224,8 +224,12 @@ pub fn run(
 }
 
 impl Study {
-    pub fn all_pass(&self) -> bool {
-        self.outcomes.iter().all(|o| o.passes(self.iterations))
+    /// How many plants pass [`Outcome::passes`].
+    pub fn passing(&self) -> usize {
+        self.outcomes
+            .iter()
+            .filter(|o| o.passes(self.iterations))
+            .count()
     }
 
     /// The table, as Markdown.
@@ -310,9 +314,7 @@ impl Study {
             "plants": plants,
         })
     }
-}
 
-impl Study {
     /// A file-name form of a plant's label.
     pub fn file_stem(label: &str) -> String {
         label

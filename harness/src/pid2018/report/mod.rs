@@ -8,6 +8,7 @@ use crate::pid2018::campaign::{C5_GAMMA, C5_TAU, Campaign, PAPER};
 use crate::pid2018::indices;
 use crate::pid2018::learning::TrialResult;
 use crate::pid2018::report::plots::{Panel, Series, panels};
+use crate::pid2018::sweep::{Combination, Record};
 
 pub mod plots;
 
@@ -293,72 +294,68 @@ fn variants(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
         "| option | value | J it 1 | J it 10 | J last | best J (iteration) | falls every iteration | RIAVU1, RIAVU2 last |"
     )?;
     writeln!(s, "|---|---|---|---|---|---|---|---|")?;
+    // C4 itself as the first row, through the sweep's own record of a combination
     let c1 = c.reference("C1");
-    let c4 = c.by_label("C4");
-    if let Some(last) = c4.last() {
-        let js = c4
+    if let Some(arm) = c.arms.iter().find(|a| a.label == "C4") {
+        let records = c
+            .by_label("C4")
             .iter()
-            .map(|t| t.j(&c1, &c.weights))
-            .collect::<Result<Vec<_>, _>>()?;
-        let (bi, bj) =
-            js.iter().enumerate().fold(
-                (0, f64::INFINITY),
-                |b, (i, j)| if *j < b.1 { (i, *j) } else { b },
-            );
-        let rel = last.relative(&c1)?;
-        writeln!(
-            s,
-            "| (C4) | defaults | {:.4} | {} | {:.4} | {bj:.4} ({}) | {} | {:.4}, {:.4} |",
-            js[0],
-            js.get(9).map_or("-".into(), |j| format!("{j:.4}")),
-            js[js.len() - 1],
-            c4[bi].iteration,
-            if crate::pid2018::learning::falls_every_iteration(&js) {
-                "yes"
-            } else {
-                "no"
-            },
-            rel.0[6],
-            rel.0[7]
-        )?;
+            .map(|t| {
+                let relative = t.relative(&c1)?;
+                Ok(Record {
+                    iteration: t.iteration,
+                    j: indices::combined(&relative, &c.weights),
+                    relative,
+                })
+            })
+            .collect::<Result<Vec<_>, indices::IndexError>>()?;
+        let c4 = Combination {
+            combo: Vec::new(),
+            arm: arm.clone(),
+            records,
+            failure: None,
+        };
+        variant_row(s, "(C4)", "defaults", &c4)?;
     }
     for sw in &c.variants {
         let axis = &sw.grid.axes[0];
         for comb in &sw.combinations {
-            let value = &axis.texts[comb.combo[0]];
-            let Some(last) = comb.records.last() else {
-                writeln!(
-                    s,
-                    "| {} | {value} | failed: {} | | | | | |",
-                    axis.name,
-                    comb.failure.clone().unwrap_or_default()
-                )?;
-                continue;
-            };
-            let at10 = comb
-                .records
-                .iter()
-                .find(|r| r.iteration == 10)
-                .map_or("-".into(), |r| format!("{:.4}", r.j));
-            let (best, at) = comb.best().unwrap_or((f64::NAN, 0));
-            let failed = comb
-                .failure
-                .as_ref()
-                .map_or(String::new(), |f| format!(" (stopped: {f})"));
-            writeln!(
-                s,
-                "| {} | {value} | {:.4} | {at10} | {:.4}{failed} | {best:.4} ({at}) | {} | {:.4}, {:.4} |",
-                axis.name,
-                comb.records[0].j,
-                last.j,
-                if comb.falls() { "yes" } else { "no" },
-                last.relative.0[6],
-                last.relative.0[7]
-            )?;
+            variant_row(s, &axis.name, &axis.texts[comb.combo[0]], comb)?;
         }
     }
     writeln!(s)?;
     Ok(())
+}
+
+/// One row of the variant table.
+fn variant_row(s: &mut String, option: &str, value: &str, comb: &Combination) -> std::fmt::Result {
+    use std::fmt::Write;
+    let Some(last) = comb.records.last() else {
+        return writeln!(
+            s,
+            "| {option} | {value} | failed: {} | | | | | |",
+            comb.failure.clone().unwrap_or_default()
+        );
+    };
+    let at10 = comb
+        .records
+        .iter()
+        .find(|r| r.iteration == 10)
+        .map_or("-".into(), |r| format!("{:.4}", r.j));
+    let (best, at) = comb.best().unwrap_or((f64::NAN, 0));
+    let failed = comb
+        .failure
+        .as_ref()
+        .map_or(String::new(), |f| format!(" (stopped: {f})"));
+    writeln!(
+        s,
+        "| {option} | {value} | {:.4} | {at10} | {:.4}{failed} | {best:.4} ({at}) | {} | {:.4}, {:.4} |",
+        comb.records[0].j,
+        last.j,
+        if comb.falls() { "yes" } else { "no" },
+        last.relative.0[6],
+        last.relative.0[7]
+    )
 }
 
 /// C6 on perturbed plants.
@@ -370,7 +367,7 @@ fn robustness(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
         s,
         "## Robustness: C6 on perturbed plants (`harness robust`)\n"
     )?;
-    let pass = r.outcomes.iter().filter(|o| o.passes(r.iterations)).count();
+    let pass = r.passing();
     writeln!(
         s,
         "C6's closed-loop model is the nominal plant's (the FMU's resource); each plant sets the \
@@ -378,8 +375,10 @@ fn robustness(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
          the reference, and C6 learns {} iterations. A plant passes when every iteration \
          completed, neither tracking error's 2-norm rose by more than {:.0} % from one \
          iteration to the next, both ended below {MAX_LAST_SHARE} of their first, and the \
-         last J is at most {J_TARGET}. **C6 passes on {pass} of {} plants.** The settings of \
-         C6 were fixed on the nominal plant before this study was run.\n",
+         last J is at most {J_TARGET}. **C6 passes on {pass} of {} plants.** C6's settings \
+         were chosen on the nominal plant and the standard scenario only, by the rule in \
+         `campaign.rs` (`C6_ITERATIONS`), which also says that this study was first run with \
+         earlier weights.\n",
         r.iterations,
         (MAX_RISE - 1.0) * 100.0,
         r.outcomes.len()
