@@ -106,8 +106,8 @@ early leaves the file as it was (warning). -->
       <Integer min="1" max="3" start="1"/>
     </ScalarVariable>
     <!-- 13 -->
-    <ScalarVariable name="lffc" valueReference="3" description="learning feedforward: 0 = none, 1 = B-spline network, 2 = zero-phase low-pass, 3 = norm-optimal ILC through the closed-loop model of model_file (C6 with controller = 1)" causality="parameter" variability="fixed">
-      <Integer min="0" max="3" start="0"/>
+    <ScalarVariable name="lffc" valueReference="3" description="learning feedforward: 0 = none, 1 = B-spline network, 2 = zero-phase low-pass, 3 = quadratic norm-optimal ILC, 4 = index-optimal ILC (minimises the benchmark's J against the first trial; C6 with controller = 1), both through the closed-loop model of model_file" causality="parameter" variability="fixed">
+      <Integer min="0" max="4" start="0"/>
     </ScalarVariable>
     <!-- 14 -->
     <ScalarVariable name="gamma" valueReference="11" description="learning gain (both channels)" causality="parameter" variability="fixed">
@@ -300,7 +300,7 @@ early leaves the file as it was (warning). -->
       <Real min="0" max="0.999" start="0.0"/>
     </ScalarVariable>
     <!-- 62 -->
-    <ScalarVariable name="model_file" valueReference="2" description="closed-loop model (JSON, format pid2018-closed-loop-model version 1) the norm-optimal update (lffc = 3) learns through; empty = the model in this FMU's resources (C1 around the nominal plant)" causality="parameter" variability="fixed">
+    <ScalarVariable name="model_file" valueReference="2" description="closed-loop model (JSON, format pid2018-closed-loop-model version 2) the norm-optimal updates (lffc = 3, 4) learn through; empty = the model in this FMU's resources (C1 around the nominal plant)" causality="parameter" variability="fixed">
       <String start=""/>
     </ScalarVariable>
     <!-- 63 -->
@@ -326,6 +326,10 @@ early leaves the file as it was (warning). -->
     <!-- 68 -->
     <ScalarVariable name="ilc_s_N" valueReference="60" description="norm-optimal ILC (lffc = 3): weight of the sample-to-sample variation of the N feedforward (smoothness, input variation)" causality="parameter" variability="fixed">
       <Real unit="1/Hz2" min="0" start="0.3"/>
+    </ScalarVariable>
+    <!-- 69 -->
+    <ScalarVariable name="ilc_prox" valueReference="61" description="index-optimal ILC (lffc = 4): weight of the trial-to-trial change of both feedforwards, in units of J per %2 (Av) and per Hz2 (N); sets the learning speed; > 0" causality="parameter" variability="fixed">
+      <Real min="0" start="1e-5"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

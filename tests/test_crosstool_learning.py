@@ -9,7 +9,7 @@ the closed loop several times with the same file.
   FMU2Slave, controller-first Gauss-Seidel as in crosscheck/fmpy_loop.py, because fmpy's own
   masters are Jacobi and `harness learn` is not) against three iterations of `harness learn`
   with the same settings (C1 with LPF learning, gamma 0.1, tau 0 (C4), and C1 with the
-  norm-optimal ILC of lffc = 3 (C6), the standard scenario): the
+  index-optimal ILC of lffc = 4 (C6), the standard scenario): the
   trajectories agree bit for bit, and J per iteration computed in Python from the fmpy runs with
   benchmark.md §3 (crosscheck/benchmark_indices.py, independent of the harness's Rust code)
   agrees with the harness's J within 1e-6 (measured: below 1e-15).
@@ -36,11 +36,11 @@ import fmpy_loop  # noqa: E402
 
 STOP, STEP = 1200.0, 1.0
 ITERATIONS = 3
-# The paper's C4 (LPF learning on C1) and our C6 (norm-optimal ILC on C1, its model and weights
+# The paper's C4 (LPF learning on C1) and our C6 (index-optimal ILC on C1, its model and weights
 # the FMU's own: the model from the FMU's resources folder), as `harness learn` takes them.
 ARMS = {
     "C4": {"base": 1, "lffc": 2, "gamma": 0.1, "tau": 0.0, "bsn_m": 9},
-    "C6": {"base": 1, "lffc": 3, "gamma": 0.1, "tau": 0.0, "bsn_m": 9},
+    "C6": {"base": 1, "lffc": 4, "gamma": 0.1, "tau": 0.0, "bsn_m": 9},
 }
 J_TOLERANCE = 1e-6
 

@@ -28,7 +28,7 @@
 
 use crate::bspline::BSplineNetwork;
 use crate::feedback::{ControllerKind, Feedback};
-use crate::ilc::{ClosedLoopModel, IlcWeights, NormOptimal, NormOptimalSetup};
+use crate::ilc::{ClosedLoopModel, IlcWeights, IndexOptimalSetup, NormOptimal, NormOptimalSetup};
 use crate::lffc::{LearningFilter, LearningLaw};
 use crate::lowpass::ZeroPhaseLowPass;
 use crate::memory::{self, LearningMemory, LearningSetup};
@@ -136,10 +136,12 @@ pub struct Parameters {
     pub gains: [[PidGains; 2]; 3],
     /// C2 decoupler `[input][loop]`.
     pub decoupler: [[f64; 2]; 2],
-    /// Closed-loop model of the norm-optimal law (`lffc = 3`); empty = the FMU's resource.
+    /// Closed-loop model of the norm-optimal laws (`lffc = 3`, `4`); empty = the FMU's resource.
     pub model_file: Arc<str>,
     /// Weights of the norm-optimal law (`lffc = 3`).
     pub ilc: IlcWeights,
+    /// Trial-to-trial weight of the index-optimal law (`lffc = 4`).
+    pub ilc_prox: f64,
 }
 
 /// The closed-loop model shipped in the FMU's `resources/` (C1 around the nominal plant).
@@ -153,6 +155,9 @@ pub const DEFAULT_ILC_WEIGHTS: IlcWeights = IlcWeights {
     r: [1e-5, 1e-4],
     s: [1.0, 0.3],
 };
+
+/// Start value of `ilc_prox` (the XML's), chosen like [`DEFAULT_ILC_WEIGHTS`].
+pub const DEFAULT_ILC_PROX: f64 = 1e-5;
 
 impl Default for Parameters {
     fn default() -> Self {
@@ -176,6 +181,7 @@ impl Default for Parameters {
             decoupler: t.c2_decoupler,
             model_file: Arc::from(""),
             ilc: DEFAULT_ILC_WEIGHTS,
+            ilc_prox: DEFAULT_ILC_PROX,
         }
     }
 }
@@ -201,24 +207,43 @@ impl Parameters {
                 LearningFilter::Bsn(BSplineNetwork::new(m, d)?)
             }
             2 => LearningFilter::Lpf(ZeroPhaseLowPass::new(self.tau, self.ts)?),
-            3 => {
-                self.ilc.check()?;
-                let model = model.ok_or("lffc = 3 needs a closed-loop model (model_file)")?;
+            3 | 4 => {
+                let model = model.ok_or_else(|| {
+                    format!(
+                        "lffc = {} needs a closed-loop model (model_file)",
+                        self.lffc
+                    )
+                })?;
                 if model.controller != self.controller {
                     return Err(format!(
                         "the closed-loop model was identified around controller {}, this run \
-                         uses controller {} (C6 is C1 + the norm-optimal law)",
+                         uses controller {} (C6 is C1 + the index-optimal law)",
                         model.controller, self.controller
                     ));
                 }
-                LearningFilter::NormOptimal(NormOptimalSetup {
-                    weights: self.ilc,
-                    model: model.fingerprint(),
-                })
+                if self.lffc == 3 {
+                    self.ilc.check()?;
+                    LearningFilter::NormOptimal(NormOptimalSetup {
+                        weights: self.ilc,
+                        model: model.fingerprint(),
+                    })
+                } else {
+                    if !(self.ilc_prox.is_finite() && self.ilc_prox > 0.0) {
+                        return Err(format!(
+                            "ilc_prox must be finite and > 0, got {}",
+                            self.ilc_prox
+                        ));
+                    }
+                    LearningFilter::IndexOptimal(IndexOptimalSetup {
+                        prox: self.ilc_prox,
+                        model: model.fingerprint(),
+                    })
+                }
             }
             other => {
                 return Err(format!(
-                    "lffc must be 0 (none), 1 (BSN), 2 (LPF) or 3 (norm-optimal ILC), got {other}"
+                    "lffc must be 0 (none), 1 (BSN), 2 (LPF), 3 (norm-optimal ILC) or 4 (index-optimal \
+                     ILC), got {other}"
                 ));
             }
         };
@@ -358,7 +383,7 @@ struct Run {
     /// Present when learning feedforward is on (`lffc > 0`); read-only during the trial.
     memory: Option<Arc<LearningMemory>>,
     memory_path: Option<Arc<Path>>,
-    /// The closed-loop model of the norm-optimal law (`lffc = 3` only).
+    /// The closed-loop model of the norm-optimal laws (`lffc = 3`, `4` only).
     model: Option<Arc<ClosedLoopModel>>,
     /// Applied feedback `u_C` and tracking error per sample taken (learning runs only).
     record: Record,
@@ -405,8 +430,9 @@ impl PidLffcController {
                 Some(dir) => dir.join(MODEL_RESOURCE),
                 None => {
                     return Err(format!(
-                        "lffc = 3: model_file is empty and the importer gave no resources \
-                         folder to find {MODEL_RESOURCE} in; set model_file"
+                        "lffc = {}: model_file is empty and the importer gave no resources \
+                         folder to find {MODEL_RESOURCE} in; set model_file",
+                        self.params.lffc
                     ));
                 }
             }
@@ -444,7 +470,7 @@ impl PidLffcController {
         }
         let kind = p.kind()?;
         let feedback = Feedback::new(kind, p.active_gains()?, p.decoupler, p.ts, limits)?;
-        let model = if p.lffc == 3 {
+        let model = if matches!(p.lffc, 3 | 4) {
             Some(Arc::new(self.load_model()?))
         } else {
             None
@@ -653,6 +679,7 @@ impl Model for PidLffcController {
             vr::ILC_R_N => p.ilc.r[N],
             vr::ILC_S_AV => p.ilc.s[AV],
             vr::ILC_S_N => p.ilc.s[N],
+            vr::ILC_PROX => p.ilc_prox,
             vr::TS => p.ts,
             vr::TRIAL_LENGTH => p.trial_length,
             vr::AV_NOMINAL => p.nominal[AV],
@@ -709,6 +736,7 @@ impl Model for PidLffcController {
                     vr::ILC_R_N => p.ilc.r[N] = value,
                     vr::ILC_S_AV => p.ilc.s[AV] = value,
                     vr::ILC_S_N => p.ilc.s[N] = value,
+                    vr::ILC_PROX => p.ilc_prox = value,
                     vr::TS => p.ts = value,
                     vr::TRIAL_LENGTH => p.trial_length = value,
                     vr::AV_NOMINAL => p.nominal[AV] = value,
@@ -905,7 +933,7 @@ impl Model for PidLffcController {
                 Level::Info,
                 "logEvents",
                 &format!(
-                    "norm-optimal update computed in {:.1} ms",
+                    "ILC update computed in {:.1} ms",
                     started.elapsed().as_secs_f64() * 1e3
                 ),
             );

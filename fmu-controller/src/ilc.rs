@@ -1,4 +1,5 @@
-//! Norm-optimal iterative learning control (C6 = C1 + this law, `lffc = 3`).
+//! Norm-optimal iterative learning control: the quadratic law (`lffc = 3`) and the
+//! index-optimal law (`lffc = 4`; C6 = C1 + this law).
 //!
 //! The closed loop (the feedback controller around the plant) is taken as a linear map from the
 //! feedforward `u_F` (`[Av %, N Hz]`, one value per sample) to the outputs `y` over the whole trial:
@@ -27,6 +28,26 @@
 //! the trial's starting point, which the model (deviations from a steady start) does not see.
 //! Measured before this rule: `u_F[0]` of Av went -0.6, 1.2, -3.7, 9.5, -29 % over trials 2-6.
 //!
+//! **Index-optimal law (`lffc = 4`, C6).** The quadratic law's `||·||²` only stands in for the
+//! benchmark's index: `J` is the mean of eight ratios of L1 sums (IAE, ITAE over fixed windows,
+//! IAVU of the plant inputs) against C1, and the quadratic's fixed point trades error for
+//! variation at another rate (it stalled at J 0.33 on the standard trial, every setting of a
+//! 63-point grid above 0.339 at iteration 10). This law minimises `J` itself, against the first
+//! trial (C1's own when the memory starts empty; [`trial_indices`] of it are kept with the
+//! memory), through the model of both the outputs (`G`) and the plant inputs (`H`: the
+//! feedforward plus the feedback's reaction, `ClosedLoopModel::input_step`). Each trial takes one
+//! majorize-minimize step: with `|z| <= z²/(2|z₀|) + |z₀|/2` at this trial's errors and input
+//! moves,
+//!
+//! `Δu = argmin Σ a_k (e_k - (G Δu)_k)²/|e_k| + Σ b_k (d_k + (D H Δu)_k)²/|d_k| + prox ||Δu||²`
+//!
+//! (`a_k` the sample's weight in `J`, `b` that of an input move, `d = D v` this trial's moves,
+//! `|·|` floored at [`INDEX_FLOOR_ERROR`] and [`INDEX_FLOOR_INPUT`]), solved by the same CG. On the
+//! model the majorizer touches `J` at `Δu = 0`, so `J + prox/2 ||Δu||²` never rises from trial to
+//! trial (monotone convergence of `J` for any `prox > 0`; a CG stopped early still lowers the
+//! majorizer). A test checks it on the shipped model from C1's recorded standard trial.
+//! `prox` (`ilc_prox`) sets the learning speed.
+//!
 //! Input limits: the new `u_F` is clamped per sample so that `nominal + u_F` lies within the
 //! limits, and the update is taken from the feedforward actually in force, so while an input
 //! saturates the learned signal stays at the limit instead of winding up beyond it.
@@ -42,7 +63,7 @@ use crate::operating_point::InputLimits;
 /// `format` field of a closed-loop model file.
 pub const MODEL_FORMAT: &str = "pid2018-closed-loop-model";
 /// Version of the model file layout this build reads and writes.
-pub const MODEL_VERSION: u32 = 1;
+pub const MODEL_VERSION: u32 = 2;
 
 /// Step responses of the closed loop, the contents of a model file (JSON).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,6 +81,10 @@ pub struct ClosedLoopModel {
     /// `step[i][j][k]`: output `i` (`Tsec_evap_out` K, `TSH` K) at `t = k Ts` after a unit step
     /// of feedforward input `j` (`Av` 1 %, `N` 1 Hz) applied from `t = 0`, minus the unstepped run.
     pub step: [[Vec<f64>; 2]; 2],
+    /// `input_step[i][j][k]`: plant input `i` (`Av` %, `N` Hz: the step itself plus the feedback
+    /// controller's reaction to it) over `[k Ts, (k + 1) Ts)` after the same unit step of input `j`
+    /// (version 2; the index-optimal law, `lffc = 4`, charges the input variation through it).
+    pub input_step: [[Vec<f64>; 2]; 2],
 }
 
 impl ClosedLoopModel {
@@ -85,16 +110,18 @@ impl ClosedLoopModel {
         if len < 2 {
             return Err("step responses need at least 2 samples".into());
         }
-        for (i, row) in m.step.iter().enumerate() {
-            for (j, s) in row.iter().enumerate() {
-                if s.len() != len {
-                    return Err(format!(
-                        "step[{i}][{j}] has {} samples, step[0][0] {len}",
-                        s.len()
-                    ));
-                }
-                if s.iter().any(|v| !v.is_finite()) {
-                    return Err(format!("step[{i}][{j}] holds a non-finite value"));
+        for (name, set) in [("step", &m.step), ("input_step", &m.input_step)] {
+            for (i, row) in set.iter().enumerate() {
+                for (j, s) in row.iter().enumerate() {
+                    if s.len() != len {
+                        return Err(format!(
+                            "{name}[{i}][{j}] has {} samples, step[0][0] {len}",
+                            s.len()
+                        ));
+                    }
+                    if s.iter().any(|v| !v.is_finite()) {
+                        return Err(format!("{name}[{i}][{j}] holds a non-finite value"));
+                    }
                 }
             }
         }
@@ -109,7 +136,7 @@ impl ClosedLoopModel {
     pub fn fingerprint(&self) -> u32 {
         let mut h = crc32fast::Hasher::new();
         h.update(&self.ts.to_le_bytes());
-        for row in &self.step {
+        for row in self.step.iter().chain(&self.input_step) {
             for s in row {
                 for v in s {
                     h.update(&v.to_le_bytes());
@@ -122,19 +149,83 @@ impl ClosedLoopModel {
     /// Impulse (pulse) responses `h[i][j][k] = step[k] - step[k - 1]`, `step[-1] = 0`, extended
     /// with the last value's change of 0 (settled) up to `n` samples.
     fn pulses(&self, n: usize) -> [[Vec<f64>; 2]; 2] {
-        std::array::from_fn(|i| {
-            std::array::from_fn(|j| {
-                let s = &self.step[i][j];
-                (0..n)
-                    .map(|k| match k {
-                        0 => s[0],
-                        k if k < s.len() => s[k] - s[k - 1],
-                        _ => 0.0,
-                    })
-                    .collect()
-            })
-        })
+        pulses_of(&self.step, n)
     }
+}
+
+fn pulses_of(step: &[[Vec<f64>; 2]; 2], n: usize) -> [[Vec<f64>; 2]; 2] {
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            let s = &step[i][j];
+            (0..n)
+                .map(|k| match k {
+                    0 => s[0],
+                    k if k < s.len() => s[k] - s[k - 1],
+                    _ => 0.0,
+                })
+                .collect()
+        })
+    })
+}
+
+/// Sample-to-sample differences, from 0 before the first sample.
+fn differences(v: &[f64]) -> Vec<f64> {
+    (0..v.len())
+        .map(|k| v[k] - if k > 0 { v[k - 1] } else { 0.0 })
+        .collect()
+}
+
+/// ITAE windows `(output 1|2, tc, tw)` (s) of the benchmark's standard scenario, in the paper's
+/// order (benchmark.md §3); the harness's indices use these.
+pub const ITAE_WINDOWS: [(usize, f64, f64); 4] = [
+    (1, 100.0, 200.0),
+    (2, 300.0, 150.0),
+    (2, 600.0, 150.0),
+    (2, 900.0, 300.0),
+];
+
+/// The eight absolute indices in the order of [`trial_indices`].
+pub const INDEX_NAMES: [&str; 8] = [
+    "IAE1",
+    "IAE2",
+    "ITAE1(100, 200)",
+    "ITAE2(300, 150)",
+    "ITAE2(600, 150)",
+    "ITAE2(900, 300)",
+    "IAVU1",
+    "IAVU2",
+];
+
+/// Floors of `|e|` (K) and `|Δu|` (%, Hz) in the majorizer's weights `1/|z|` (`lffc = 4`): below
+/// them a term is charged quadratically, which keeps the normal equations bounded. Both lie far
+/// below what the indices resolve (C1's IAE1 is about 47 K s over 1200 samples).
+pub const INDEX_FLOOR_ERROR: f64 = 1e-3;
+pub const INDEX_FLOOR_INPUT: f64 = 1e-3;
+/// CG limits of the index-optimal update: its weights span three decades, so it needs about
+/// 2000 iterations on the standard trial.
+const INDEX_CG_MAX_ITER: usize = 5000;
+const INDEX_CG_RTOL: f64 = 1e-6;
+
+/// The benchmark's eight absolute indices (benchmark.md §3, [`INDEX_NAMES`]) of one trial as the
+/// controller sees it: errors `e = r - y` at the samples `t = k Ts` and the plant inputs'
+/// deviation `v` from the nominal inputs (from 0 before the trial: the first sample's move counts).
+pub fn trial_indices(e: &[Vec<f64>; 2], v: &[Vec<f64>; 2], ts: f64) -> [f64; 8] {
+    let mut out = [0.0; 8];
+    for i in 0..2 {
+        out[i] = e[i].iter().map(|x| x.abs()).sum::<f64>() * ts;
+        out[6 + i] = differences(&v[i]).iter().map(|x| x.abs()).sum();
+    }
+    for (w, (o, tc, tw)) in ITAE_WINDOWS.iter().enumerate() {
+        out[2 + w] = e[o - 1]
+            .iter()
+            .enumerate()
+            .map(|(k, x)| (k as f64 * ts, x))
+            .filter(|(t, _)| *t >= *tc && *t < tc + tw)
+            .map(|(t, x)| (t - tc) * x.abs())
+            .sum::<f64>()
+            * ts;
+    }
+    out
 }
 
 /// Weights of the norm-optimal update, per channel.
@@ -175,12 +266,35 @@ pub struct NormOptimalSetup {
     pub model: u32,
 }
 
+/// The index-optimal law's setup as stored with a memory (`lffc = 4`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IndexOptimalSetup {
+    /// Weight of the trial-to-trial change of the feedforward (`ilc_prox`), in units of `J`
+    /// per %² and per Hz².
+    pub prox: f64,
+    /// [`ClosedLoopModel::fingerprint`].
+    pub model: u32,
+}
+
+/// A linear map on a two-channel trial signal.
+type Operator<'a> = dyn Fn(&[Vec<f64>; 2]) -> [Vec<f64>; 2] + 'a;
+
+/// FFTs of zero-padded pulse responses, `[output][input]`.
+type Spectra = [[Vec<Complex<f64>>; 2]; 2];
+
 /// The update over trials of `n` samples, with `G` and `Gᵀ` in the frequency domain.
 pub struct NormOptimal {
     n: usize,
+    ts: f64,
     weights: IlcWeights,
     /// FFT of the zero-padded pulse responses, `[output][input]`.
-    h: [[Vec<Complex<f64>>; 2]; 2],
+    h: Spectra,
+    /// The same of the plant inputs' pulse responses, `[plant input][feedforward input]`.
+    h_in: Spectra,
+    /// Of the squared output pulses and of the squared differenced input pulses: the diagonals
+    /// of `GᵀWG` and `(DH)ᵀW(DH)` for a per-sample `W` are correlations with these.
+    h_sq: Spectra,
+    h_in_sq: Spectra,
     fft: Arc<dyn Fft<f64>>,
     ifft: Arc<dyn Fft<f64>>,
     /// Diagonal of `A` per input and sample (the preconditioner).
@@ -223,18 +337,26 @@ impl NormOptimal {
         let fft = planner.plan_fft_forward(len);
         let ifft = planner.plan_fft_inverse(len);
         let pulses = model.pulses(n);
-        let h = std::array::from_fn(|i| {
-            std::array::from_fn(|j| {
-                let mut buf: Vec<Complex<f64>> = pulses[i][j]
-                    .iter()
-                    .map(|&v| Complex::new(v, 0.0))
-                    .chain(std::iter::repeat(Complex::new(0.0, 0.0)))
-                    .take(len)
-                    .collect();
-                fft.process(&mut buf);
-                buf
+        let spectra = |p: &[[Vec<f64>; 2]; 2], f: &dyn Fn(&[f64]) -> Vec<f64>| {
+            std::array::from_fn(|i| {
+                std::array::from_fn(|j| {
+                    let mut buf: Vec<Complex<f64>> = f(&p[i][j])
+                        .into_iter()
+                        .map(|v| Complex::new(v, 0.0))
+                        .chain(std::iter::repeat(Complex::new(0.0, 0.0)))
+                        .take(len)
+                        .collect();
+                    fft.process(&mut buf);
+                    buf
+                })
             })
-        });
+        };
+        let square = |p: &[f64]| p.iter().map(|v| v * v).collect::<Vec<f64>>();
+        let in_pulses = pulses_of(&model.input_step, n);
+        let h = spectra(&pulses, &|p| p.to_vec());
+        let h_in = spectra(&in_pulses, &|p| p.to_vec());
+        let h_sq = spectra(&pulses, &square);
+        let h_in_sq = spectra(&in_pulses, &|p| square(&differences(p)));
         // diag(GᵀQG)_j[k] = Σ_i q_i Σ_(m < n - k) h_ij[m]² (suffix sums); diag(DᵀD) = 2 (1 at
         // the end).
         let diag = std::array::from_fn(|j| {
@@ -255,8 +377,12 @@ impl NormOptimal {
         });
         Ok(Self {
             n,
+            ts,
             weights,
             h,
+            h_in,
+            h_sq,
+            h_in_sq,
             fft,
             ifft,
             diag,
@@ -265,48 +391,79 @@ impl NormOptimal {
 
     /// `G v`: the outputs' response to the feedforward `v`.
     pub fn apply_g(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
-        self.product(v, false)
+        self.product(&self.h, v, false)
     }
 
     /// `Gᵀ w`: `(Gᵀ w)_j[k] = Σ_i Σ_m h_ij[m] w_i[k + m]`, by convolving the reversed signal.
     pub fn apply_gt(&self, w: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
-        self.product(w, true)
+        self.product(&self.h, w, true)
     }
 
-    /// `G v`, or `Gᵀ v` when `transposed` (blocks swapped, signal reversed in and out).
-    fn product(&self, v: &[Vec<f64>; 2], transposed: bool) -> [Vec<f64>; 2] {
-        let vh = [
-            self.spectrum(&v[0], transposed),
-            self.spectrum(&v[1], transposed),
-        ];
-        let h = |out: usize, inp: usize| {
-            if transposed {
-                &self.h[inp][out]
-            } else {
-                &self.h[out][inp]
+    /// `H v`: the plant inputs' response (feedforward and feedback's reaction) to `v`.
+    pub fn apply_h(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
+        self.product(&self.h_in, v, false)
+    }
+
+    /// `M v` for the lifted Toeplitz `M` of `spectra`, or `Mᵀ v` when `transposed` (blocks
+    /// swapped, signal reversed in and out).
+    fn product(&self, spectra: &Spectra, v: &[Vec<f64>; 2], transposed: bool) -> [Vec<f64>; 2] {
+        self.combine(&[(spectra, &self.spectra(v, transposed))], transposed)
+    }
+
+    /// `Σ M_t v_t` over the terms `(spectra of M_t, spectra of v_t)`, transposed or not, with one
+    /// inverse FFT: both outputs are real, so they travel as the real and imaginary part.
+    fn combine(
+        &self,
+        terms: &[(&Spectra, &[Vec<Complex<f64>>; 2])],
+        transposed: bool,
+    ) -> [Vec<f64>; 2] {
+        let len = 2 * self.n;
+        let mut acc = vec![Complex::new(0.0, 0.0); len];
+        for (m, v) in terms {
+            let h = |out: usize, inp: usize| {
+                if transposed {
+                    &m[inp][out]
+                } else {
+                    &m[out][inp]
+                }
+            };
+            let (h00, h01, h10, h11) = (h(0, 0), h(0, 1), h(1, 0), h(1, 1));
+            for f in 0..len {
+                let y0 = h00[f] * v[0][f] + h01[f] * v[1][f];
+                let y1 = h10[f] * v[0][f] + h11[f] * v[1][f];
+                acc[f] += y0 + Complex::new(-y1.im, y1.re);
             }
-        };
-        std::array::from_fn(|o| {
-            let (h0, h1) = (h(o, 0), h(o, 1));
-            let mut acc: Vec<Complex<f64>> = (0..2 * self.n)
-                .map(|f| h0[f] * vh[0][f] + h1[f] * vh[1][f])
-                .collect();
-            self.ifft.process(&mut acc);
-            let scale = 1.0 / acc.len() as f64;
-            (0..self.n)
-                .map(|k| acc[if transposed { self.n - 1 - k } else { k }].re * scale)
-                .collect()
-        })
+        }
+        self.ifft.process(&mut acc);
+        let scale = 1.0 / len as f64;
+        let at = |k: usize| if transposed { self.n - 1 - k } else { k };
+        [
+            (0..self.n).map(|k| acc[at(k)].re * scale).collect(),
+            (0..self.n).map(|k| acc[at(k)].im * scale).collect(),
+        ]
     }
 
-    fn spectrum(&self, v: &[f64], reversed: bool) -> Vec<Complex<f64>> {
-        let mut buf = vec![Complex::new(0.0, 0.0); 2 * self.n];
-        for (k, &x) in v.iter().enumerate() {
+    /// The spectra of both channels of `v` (zero-padded, reversed if asked) from one FFT of
+    /// `v_0 + i v_1`, split by conjugate symmetry.
+    fn spectra(&self, v: &[Vec<f64>; 2], reversed: bool) -> [Vec<Complex<f64>>; 2] {
+        let len = 2 * self.n;
+        let mut buf = vec![Complex::new(0.0, 0.0); len];
+        for (k, (a, b)) in v[0].iter().zip(&v[1]).enumerate() {
             let at = if reversed { self.n - 1 - k } else { k };
-            buf[at] = Complex::new(x, 0.0);
+            buf[at] = Complex::new(*a, *b);
         }
         self.fft.process(&mut buf);
-        buf
+        let mut a = vec![Complex::new(0.0, 0.0); len];
+        let mut b = vec![Complex::new(0.0, 0.0); len];
+        for f in 0..len {
+            let z = buf[f];
+            let zc = buf[(len - f) % len].conj();
+            a[f] = (z + zc) * 0.5;
+            // (z - zc) / 2i
+            let d = (z - zc) * 0.5;
+            b[f] = Complex::new(d.im, -d.re);
+        }
+        [a, b]
     }
 
     /// `S Dᵀ D v` per channel.
@@ -350,6 +507,20 @@ impl NormOptimal {
 
     /// Solves `A x = b` (preconditioned CG); the iterations used.
     fn solve(&self, b: &[Vec<f64>; 2]) -> Result<([Vec<f64>; 2], usize), String> {
+        self.pcg(&|v| self.apply_a(v), &self.diag, b, CG_MAX_ITER, CG_RTOL)
+    }
+
+    /// Preconditioned CG on `apply x = b` (symmetric positive definite), Jacobi preconditioner
+    /// `diag`, the first sample held at 0. From `x = 0` every iterate lowers the quadratic
+    /// `x'Ax/2 - b'x`, so a solve stopped at `max_iter` is still a descent step.
+    fn pcg(
+        &self,
+        apply: &Operator,
+        diag: &[Vec<f64>; 2],
+        b: &[Vec<f64>; 2],
+        max_iter: usize,
+        rtol: f64,
+    ) -> Result<([Vec<f64>; 2], usize), String> {
         let n = self.n;
         let dot = |a: &[Vec<f64>; 2], b: &[Vec<f64>; 2]| -> f64 {
             (0..2)
@@ -360,13 +531,7 @@ impl NormOptimal {
         let precond = |r: &[Vec<f64>; 2]| -> [Vec<f64>; 2] {
             std::array::from_fn(|j| {
                 (0..n)
-                    .map(|k| {
-                        if k == 0 {
-                            0.0
-                        } else {
-                            r[j][k] / self.diag[j][k]
-                        }
-                    })
+                    .map(|k| if k == 0 { 0.0 } else { r[j][k] / diag[j][k] })
                     .collect()
             })
         };
@@ -381,8 +546,8 @@ impl NormOptimal {
         let mut z = precond(&r);
         let mut p = z.clone();
         let mut rz = dot(&r, &z);
-        for it in 1..=CG_MAX_ITER {
-            let mut ap = self.apply_a(&p);
+        for it in 1..=max_iter {
+            let mut ap = apply(&p);
             ap[0][0] = 0.0;
             ap[1][0] = 0.0;
             let pap = dot(&p, &ap);
@@ -398,7 +563,7 @@ impl NormOptimal {
                     r[j][k] -= alpha * ap[j][k];
                 }
             }
-            if dot(&r, &r).sqrt() <= CG_RTOL * b_norm {
+            if dot(&r, &r).sqrt() <= rtol * b_norm {
                 return Ok((x, it));
             }
             z = precond(&r);
@@ -411,7 +576,7 @@ impl NormOptimal {
                 }
             }
         }
-        Ok((x, CG_MAX_ITER))
+        Ok((x, max_iter))
     }
 
     /// The next trial's feedforward from this trial's feedforward in force `u` and tracking
@@ -457,6 +622,140 @@ impl NormOptimal {
                         0.0
                     } else {
                         (u[j][k] + du[j][k]).clamp(lo, hi)
+                    }
+                })
+                .collect()
+        }))
+    }
+
+    /// The index-optimal law's next feedforward (`lffc = 4`, module doc): one majorize-minimize
+    /// step of the benchmark's `J` against `reference` (the first trial's [`trial_indices`]) on
+    /// the model around this trial, with `ff` the feedforward in force, `v` the plant inputs'
+    /// deviation from `nominal` (feedback + feedforward as applied) and `e = r - y`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn next_feedforward_index(
+        &self,
+        ff: &[Vec<f64>; 2],
+        v: &[Vec<f64>; 2],
+        e: &[Vec<f64>; 2],
+        reference: &[f64; 8],
+        prox: f64,
+        nominal: [f64; 2],
+        limits: &InputLimits,
+    ) -> Result<[Vec<f64>; 2], String> {
+        let n = self.n;
+        for (name, sig) in [
+            ("feedforward", ff),
+            ("plant input", v),
+            ("tracking error", e),
+        ] {
+            for ch in sig {
+                if ch.len() != n {
+                    return Err(format!(
+                        "ILC update: {name} has {} samples, the trial {n}",
+                        ch.len()
+                    ));
+                }
+                if ch.iter().any(|x| !x.is_finite()) {
+                    return Err(format!("ILC update: {name} holds a non-finite value"));
+                }
+            }
+        }
+        if !(prox.is_finite() && prox > 0.0) {
+            return Err(format!("ilc_prox must be finite and > 0, got {prox}"));
+        }
+        if let Some(k) = reference.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
+            return Err(format!(
+                "ILC update: the reference trial's {} is {}: J against it is undefined",
+                INDEX_NAMES[k], reference[k]
+            ));
+        }
+        let ts = self.ts;
+        // J = Σ R / 8: per-sample weight of |e_i[k]| and of |Δv_j[k]|.
+        let a: [Vec<f64>; 2] = std::array::from_fn(|i| {
+            (0..n)
+                .map(|k| {
+                    let t = k as f64 * ts;
+                    let itae: f64 = ITAE_WINDOWS
+                        .iter()
+                        .zip(&reference[2..6])
+                        .filter(|((out, tc, tw), _)| *out == i + 1 && t >= *tc && t < tc + tw)
+                        .map(|((_, tc, _), r)| (t - tc) * ts / r)
+                        .sum();
+                    (ts / reference[i] + itae) / 8.0
+                })
+                .collect()
+        });
+        let b = [1.0 / (8.0 * reference[6]), 1.0 / (8.0 * reference[7])];
+        let d = [differences(&v[0]), differences(&v[1])];
+        // |z| <= z²/(2|z0|) + |z0|/2: the weights of the quadratic that majorizes J at this trial.
+        let we: [Vec<f64>; 2] = std::array::from_fn(|i| {
+            (0..n)
+                .map(|k| a[i][k] / e[i][k].abs().max(INDEX_FLOOR_ERROR))
+                .collect()
+        });
+        let wu: [Vec<f64>; 2] = std::array::from_fn(|j| {
+            (0..n)
+                .map(|k| b[j] / d[j][k].abs().max(INDEX_FLOOR_INPUT))
+                .collect()
+        });
+        let weigh = |w: &[Vec<f64>; 2], x: [Vec<f64>; 2]| -> [Vec<f64>; 2] {
+            std::array::from_fn(|i| x[i].iter().zip(&w[i]).map(|(x, w)| x * w).collect())
+        };
+        let dt = |x: [Vec<f64>; 2]| -> [Vec<f64>; 2] {
+            std::array::from_fn(|i| {
+                (0..n)
+                    .map(|k| x[i][k] - if k + 1 < n { x[i][k + 1] } else { 0.0 })
+                    .collect()
+            })
+        };
+
+        let add = |mut x: [Vec<f64>; 2], y: [Vec<f64>; 2], sign: f64| -> [Vec<f64>; 2] {
+            for i in 0..2 {
+                x[i].iter_mut().zip(&y[i]).for_each(|(x, y)| *x += sign * y);
+            }
+            x
+        };
+        // Gᵀ W_e G x + (DH)ᵀ W_u (DH) x + prox x, sharing x's spectra and one inverse FFT
+        let apply = |x: &[Vec<f64>; 2]| -> [Vec<f64>; 2] {
+            let xs = self.spectra(x, false);
+            let gx = self.combine(&[(&self.h, &xs)], false);
+            let hx = self.combine(&[(&self.h_in, &xs)], false);
+            let w1 = self.spectra(&weigh(&we, gx), true);
+            let dhx = [differences(&hx[0]), differences(&hx[1])];
+            let w2 = self.spectra(&dt(weigh(&wu, dhx)), true);
+            let mut out = self.combine(&[(&self.h, &w1), (&self.h_in, &w2)], true);
+            for i in 0..2 {
+                out[i]
+                    .iter_mut()
+                    .zip(&x[i])
+                    .for_each(|(o, x)| *o += prox * x);
+            }
+            out
+        };
+        let rhs = add(
+            self.apply_gt(&weigh(&we, e.clone())),
+            self.product(&self.h_in, &dt(weigh(&wu, d.clone())), true),
+            -1.0,
+        );
+        let diag = add(
+            add(
+                self.product(&self.h_sq, &we, true),
+                self.product(&self.h_in_sq, &wu, true),
+                1.0,
+            ),
+            [vec![prox; n], vec![prox; n]],
+            1.0,
+        );
+        let (dx, _) = self.pcg(&apply, &diag, &rhs, INDEX_CG_MAX_ITER, INDEX_CG_RTOL)?;
+        Ok(std::array::from_fn(|j| {
+            let (lo, hi) = (limits.min[j] - nominal[j], limits.max[j] - nominal[j]);
+            (0..n)
+                .map(|k| {
+                    if k == 0 {
+                        0.0
+                    } else {
+                        (ff[j][k] + dx[j][k]).clamp(lo, hi)
                     }
                 })
                 .collect()
@@ -518,6 +817,10 @@ mod tests {
                         })
                         .collect()
                 })
+            }),
+            // the feedforward alone moves the plant inputs (no feedback reaction)
+            input_step: std::array::from_fn(|i| {
+                std::array::from_fn(|j| vec![if i == j { 1.0 } else { 0.0 }; len])
             }),
         }
     }
@@ -710,5 +1013,90 @@ mod tests {
         let mut w = weights();
         w.r[0] = 0.0;
         assert!(NormOptimal::new(&m, w, 10, 1.0).is_err());
+    }
+
+    #[test]
+    fn trial_indices_by_hand() {
+        // e1 = 1 K from t = 150 s on, e2 = -2 K over [300, 310) s, Av steps by 3 % at t = 5 s
+        let n = 1000;
+        let e = [
+            (0..n).map(|k| if k >= 150 { 1.0 } else { 0.0 }).collect(),
+            (0..n)
+                .map(|k| if (300..310).contains(&k) { -2.0 } else { 0.0 })
+                .collect(),
+        ];
+        let v = [
+            (0..n).map(|k| if k >= 5 { 3.0 } else { 0.0 }).collect(),
+            vec![0.5; n],
+        ];
+        let x = trial_indices(&e, &v, 1.0);
+        assert_eq!(x[0], 850.0);
+        assert_eq!(x[1], 20.0);
+        // ITAE1(100, 200): Σ_(t = 150..299) (t - 100) = Σ_(50..199) = 150 · 249 / 2 = 18 675
+        assert_eq!(x[2], 18_675.0);
+        // ITAE2(300, 150): Σ_(t = 300..309) 2 (t - 300) = 90; the other windows see nothing
+        assert_eq!(x[3], 90.0);
+        assert_eq!((x[4], x[5]), (0.0, 0.0));
+        // IAVU counts the first sample's move from 0 (N's 0.5 at t = 0)
+        assert_eq!((x[6], x[7]), (3.0, 0.5));
+    }
+
+    /// `tests/data/controller/c1_standard_trial.csv`: C1's errors and input deviations.
+    fn c1_standard_trial() -> ([Vec<f64>; 2], [Vec<f64>; 2]) {
+        let text = include_str!("../../tests/data/controller/c1_standard_trial.csv");
+        let mut cols: [Vec<f64>; 4] = Default::default();
+        for line in text.lines().skip(1) {
+            let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+            for (c, x) in cols.iter_mut().zip(&v[1..]) {
+                c.push(*x);
+            }
+        }
+        let [e1, e2, v1, v2] = cols;
+        ([e1, e2], [v1, v2])
+    }
+
+    #[test]
+    fn index_law_lowers_j_at_every_trial_on_the_identified_model() {
+        // The convergence condition of the module doc, checked on the shipped model: with the
+        // model as the plant (e and v move by -G Δ and H Δ), J against the first trial (C1's
+        // recorded standard trial) plus prox/2 ||Δ||² never rises from trial to trial.
+        let model =
+            ClosedLoopModel::from_json(include_str!("../resources/c1_closed_loop.json")).unwrap();
+        let (mut e, mut v) = c1_standard_trial();
+        let n = e[0].len();
+        let ilc = NormOptimal::new(&model, weights(), n, 1.0).unwrap();
+        let reference = trial_indices(&e, &v, 1.0);
+        let prox = crate::fmu::DEFAULT_ILC_PROX;
+        let j = |e: &[Vec<f64>; 2], v: &[Vec<f64>; 2]| -> f64 {
+            let x = trial_indices(e, v, 1.0);
+            x.iter().zip(&reference).map(|(a, r)| a / r).sum::<f64>() / 8.0
+        };
+        let (nominal, limits) = ([48.79, 36.45], InputLimits::default());
+        let mut ff = [vec![0.0; n], vec![0.0; n]];
+        let mut js = vec![j(&e, &v)];
+        for _ in 0..8 {
+            let next = ilc
+                .next_feedforward_index(&ff, &v, &e, &reference, prox, nominal, &limits)
+                .unwrap();
+            let d: [Vec<f64>; 2] =
+                std::array::from_fn(|i| (0..n).map(|k| next[i][k] - ff[i][k]).collect());
+            let (gd, hd) = (ilc.apply_g(&d), ilc.apply_h(&d));
+            for i in 0..2 {
+                for k in 0..n {
+                    e[i][k] -= gd[i][k];
+                    v[i][k] += hd[i][k];
+                }
+            }
+            let step = prox / 2.0 * dot(&d, &d);
+            let now = j(&e, &v);
+            println!("J {now:.4} (prox term {step:.2e})");
+            assert!(
+                now + step <= js[js.len() - 1] * (1.0 + 1e-6),
+                "{now} after {js:?}"
+            );
+            js.push(now);
+            ff = next;
+        }
+        assert!(js[0] == 1.0 && js[8] < 0.5, "{js:?}");
     }
 }

@@ -20,12 +20,12 @@
 //! forgetting does not.
 
 use crate::bspline::BSplineNetwork;
-use crate::ilc::NormOptimalSetup;
+use crate::ilc::{IndexOptimalSetup, NormOptimalSetup};
 use crate::lowpass::ZeroPhaseLowPass;
 use crate::operating_point::InputLimits;
 use serde::{Deserialize, Serialize};
 
-/// The learning filter `H` (the FMU's `lffc` parameter: 0, 1, 2).
+/// The learning filter `H` (the FMU's `lffc` parameter: 0 to 4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum LearningFilter {
     /// No learning feedforward.
@@ -37,6 +37,10 @@ pub enum LearningFilter {
     /// Norm-optimal ILC through a closed-loop model (`lffc = 3`, see [`crate::ilc`]): learns from
     /// the tracking error, not from `u_C`; `gamma` and the Q-filter do not apply.
     NormOptimal(NormOptimalSetup),
+    /// Index-optimal ILC (`lffc = 4`, C6, see [`crate::ilc`]): minimises the benchmark's `J`
+    /// against the first trial through the closed-loop model; learns from the tracking error and
+    /// the plant inputs; `gamma` and the Q-filter do not apply.
+    IndexOptimal(IndexOptimalSetup),
 }
 
 impl LearningFilter {
@@ -46,6 +50,7 @@ impl LearningFilter {
             Self::Bsn(_) => 1,
             Self::Lpf(_) => 2,
             Self::NormOptimal(_) => 3,
+            Self::IndexOptimal(_) => 4,
         }
     }
 
@@ -55,7 +60,7 @@ impl LearningFilter {
             Self::Bsn(b) => b.filter(u),
             Self::Lpf(l) => l.filter(u),
             // Learns through `ilc::NormOptimal` from the errors; never filters u_C.
-            Self::NormOptimal(_) => vec![0.0; u.len()],
+            Self::NormOptimal(_) | Self::IndexOptimal(_) => vec![0.0; u.len()],
         }
     }
 }
@@ -116,6 +121,9 @@ impl LearningLaw {
                     "norm-optimal ILC (q {:?}, r {:?}, s {:?}, model {:08x})",
                     w.q, w.r, w.s, n.model
                 );
+            }
+            LearningFilter::IndexOptimal(n) => {
+                return format!("index-optimal ILC (prox {}, model {:08x})", n.prox, n.model);
             }
         };
         let mut q = if self.q_filter.tau() > 0.0 {

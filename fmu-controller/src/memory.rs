@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PLFFCMEM";
 /// Version of the file layout and payload written by this build.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER_LEN: usize = 8 + 4 + 8;
 
 /// What a memory was learned with; a file learned under another setup is refused.
@@ -91,8 +91,12 @@ pub struct LearningMemory {
     /// Applied feedback `u_C` of the last completed trial (zeros before the first).
     pub last_feedback: [Vec<f64>; 2],
     /// Tracking error `r - y` `[Tsec, TSH]` (K) of the last completed trial (zeros before the
-    /// first): what the norm-optimal law (`lffc = 3`) learns from.
+    /// first): what the norm-optimal laws (`lffc = 3`, `4`) learn from.
     pub last_error: [Vec<f64>; 2],
+    /// The first trial's eight absolute indices ([`crate::ilc::trial_indices`]), the reference
+    /// of the index-optimal law's `J` (`lffc = 4`; `None` before the first trial and for the
+    /// other laws).
+    pub reference: Option<[f64; 8]>,
 }
 
 impl LearningMemory {
@@ -105,6 +109,7 @@ impl LearningMemory {
             feedforward: [vec![0.0; n], vec![0.0; n]],
             last_feedback: [vec![0.0; n], vec![0.0; n]],
             last_error: [vec![0.0; n], vec![0.0; n]],
+            reference: None,
         }
     }
 
@@ -139,12 +144,40 @@ impl LearningMemory {
                 error[1].len()
             ));
         }
+        let mut reference = self.reference;
         let feedforward = match (&self.setup.law.filter, ilc) {
             (LearningFilter::NormOptimal(_), Some(ilc)) => {
                 ilc.next_feedforward(&self.feedforward, &error, self.setup.nominal, limits)?
             }
-            (LearningFilter::NormOptimal(_), None) => {
-                return Err("the norm-optimal law (lffc = 3) needs its closed-loop model".into());
+            (LearningFilter::IndexOptimal(s), Some(ilc)) => {
+                // the plant inputs as applied: feedback + feedforward, within the limits
+                let v: [Vec<f64>; 2] = std::array::from_fn(|j| {
+                    let nom = self.setup.nominal[j];
+                    (0..n)
+                        .map(|k| {
+                            (nom + feedback[j][k] + self.feedforward[j][k])
+                                .clamp(limits.min[j], limits.max[j])
+                                - nom
+                        })
+                        .collect()
+                });
+                let r = *reference
+                    .get_or_insert_with(|| crate::ilc::trial_indices(&error, &v, self.setup.ts));
+                ilc.next_feedforward_index(
+                    &self.feedforward,
+                    &v,
+                    &error,
+                    &r,
+                    s.prox,
+                    self.setup.nominal,
+                    limits,
+                )?
+            }
+            (LearningFilter::NormOptimal(_) | LearningFilter::IndexOptimal(_), None) => {
+                return Err(format!(
+                    "the norm-optimal law (lffc = {}) needs its closed-loop model",
+                    self.setup.law.filter.code()
+                ));
             }
             _ => self.setup.law.next_feedforward(
                 &self.feedforward,
@@ -159,6 +192,7 @@ impl LearningMemory {
             feedforward,
             last_feedback: feedback,
             last_error: error,
+            reference,
         })
     }
 

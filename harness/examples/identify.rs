@@ -540,8 +540,11 @@ fn closed_loop(
 }
 
 /// C1 around the nominal plant at constant references for one trial, plant input `input` moved by
-/// `du` from t = 0 on top of C1's command: `[Tsec_evap_out, TSH]` (degC, K) at each sample.
-fn loop_response(plant_fmu: &Fmu, ctl_fmu: &Fmu, input: usize, du: f64) -> Result<Vec<[f64; 2]>> {
+/// `du` from t = 0 on top of C1's command: `[Tsec_evap_out, TSH]` (degC, K) at each sample, and
+/// the plant inputs `[Av, N]` applied from it.
+type LoopSample = ([f64; 2], [f64; 2]);
+type LoopResponse = Vec<LoopSample>;
+fn loop_response(plant_fmu: &Fmu, ctl_fmu: &Fmu, input: usize, du: f64) -> Result<LoopResponse> {
     let ts = pid2018::TS;
     let steps = (pid2018::DURATION / ts).round() as usize;
     let (pmd, cmd) = (plant_fmu.model_description(), ctl_fmu.model_description());
@@ -564,12 +567,13 @@ fn loop_response(plant_fmu: &Fmu, ctl_fmu: &Fmu, input: usize, du: f64) -> Resul
     let mut u = [0.0; 2];
     for k in 0..steps {
         let t = k as f64 * ts;
-        out.push(y);
+        out.push((y, [0.0; 2]));
         c.set_real(&ym_vr_c, &y)?;
         c.set_real(&r_vr_c, &r)?;
         step(&mut c, "controller", t, ts)?;
         c.get_real(&u_vr_c, &mut u)?;
         u[input] += du;
+        out.last_mut().expect("pushed").1 = u;
         p.set_real(&u_vr_p, &u)?;
         step(&mut p, "plant", t, ts)?;
         p.get_real(&y_vr, &mut y)?;
@@ -582,15 +586,21 @@ fn loop_response(plant_fmu: &Fmu, ctl_fmu: &Fmu, input: usize, du: f64) -> Resul
 /// The closed-loop model of C1 around the plant (module doc).
 fn loop_model(plant_fmu: &Fmu, ctl_fmu: &Fmu, plant_path: &Path) -> Result<ClosedLoopModel> {
     let mut step_resp: [[Vec<f64>; 2]; 2] = Default::default();
+    let mut input_step: [[Vec<f64>; 2]; 2] = Default::default();
     for j in [AV, N] {
         let plus = loop_response(plant_fmu, ctl_fmu, j, STEP[j])?;
         let minus = loop_response(plant_fmu, ctl_fmu, j, -STEP[j])?;
-        for i in [TSEC, TSH] {
-            step_resp[i][j] = plus
-                .iter()
+        let diff = |f: &dyn Fn(&LoopSample) -> f64| -> Vec<f64> {
+            plus.iter()
                 .zip(&minus)
-                .map(|(a, b)| (a[i] - b[i]) / (2.0 * STEP[j]))
-                .collect();
+                .map(|(a, b)| (f(a) - f(b)) / (2.0 * STEP[j]))
+                .collect()
+        };
+        for i in [TSEC, TSH] {
+            step_resp[i][j] = diff(&|s| s.0[i]);
+        }
+        for i in [AV, N] {
+            input_step[i][j] = diff(&|s| s.1[i]);
         }
     }
     Ok(ClosedLoopModel {
@@ -599,8 +609,9 @@ fn loop_model(plant_fmu: &Fmu, ctl_fmu: &Fmu, plant_path: &Path) -> Result<Close
         description: format!(
             "C1 (controller FMU start values) around {} at its nominal point, references and \
              disturbances held; plant inputs Av and N each moved by +-{} % / +-{} Hz from t = 0 \
-             on top of C1's command; central difference per unit input; by `cargo run --release \
-             -p harness --example identify -- --loop-model FILE`",
+             on top of C1's command; outputs and plant inputs (step and C1's reaction); central \
+             difference per unit input; by `cargo run --release -p harness --example identify -- \
+             --loop-model FILE`",
             plant_path.display(),
             STEP[AV],
             STEP[N]
@@ -608,27 +619,34 @@ fn loop_model(plant_fmu: &Fmu, ctl_fmu: &Fmu, plant_path: &Path) -> Result<Close
         controller: 1,
         ts: pid2018::TS,
         step: step_resp,
+        input_step,
     })
 }
 
 /// Largest difference of two models' step responses, relative to each channel's peak.
 fn loop_model_differences(now: &ClosedLoopModel, committed: &ClosedLoopModel) -> Vec<String> {
     let mut bad = Vec::new();
-    for i in [TSEC, TSH] {
-        for j in [AV, N] {
-            let (a, b) = (&now.step[i][j], &committed.step[i][j]);
-            let peak = b.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            let diff = a
-                .iter()
-                .zip(b)
-                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
-            if a.len() != b.len() || diff > CHECK_TOL * peak {
-                bad.push(format!(
-                    "closed-loop model {}<-{}: differs from {LOOP_MODEL} by {:.1} % of its peak",
-                    OUTPUTS[i],
-                    INPUTS[j],
-                    100.0 * diff / peak
-                ));
+    let sets = [
+        (&now.step, &committed.step, OUTPUTS),
+        (&now.input_step, &committed.input_step, INPUTS),
+    ];
+    for (a_set, b_set, names) in sets {
+        for i in 0..2 {
+            for j in [AV, N] {
+                let (a, b) = (&a_set[i][j], &b_set[i][j]);
+                let peak = b.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                let diff = a
+                    .iter()
+                    .zip(b)
+                    .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+                if a.len() != b.len() || diff > CHECK_TOL * peak {
+                    bad.push(format!(
+                        "closed-loop model {}<-{}: differs from {LOOP_MODEL} by {:.1} % of its peak",
+                        names[i],
+                        INPUTS[j],
+                        100.0 * diff / peak
+                    ));
+                }
             }
         }
     }

@@ -289,8 +289,9 @@ enum Cmd {
         /// Trial length, s (the standard scenario's 1200 s by default).
         #[arg(long)]
         length: Option<f64>,
-        /// 0 = no learning, 1 = BSN, 2 = LPF, 3 = norm-optimal ILC (C6).
-        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=3))]
+        /// 0 = no learning, 1 = BSN, 2 = LPF, 3 = quadratic norm-optimal ILC, 4 = index-optimal
+        /// ILC (C6).
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=4))]
         lffc: i32,
         /// Largest allowed growth of the resident size after the first 100 trials, MB.
         #[arg(long, default_value_t = 5.0)]
@@ -318,9 +319,10 @@ struct ArmArgs {
     /// Base controller: 1 = C1, 2 = C2, 3 = PI*.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=3))]
     base: i32,
-    /// 0 = none, 1 = BSN, 2 = LPF, 3 = norm-optimal ILC (C6 with --base 1; its weights by
-    /// --set ilc_q_Tsec=.. etc., its model by --set model_file=PATH, the FMU's own by default).
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=3))]
+    /// 0 = none, 1 = BSN, 2 = LPF, 3 = quadratic norm-optimal ILC (weights --set ilc_q_Tsec=..
+    /// etc.), 4 = index-optimal ILC (C6 with --base 1; --set ilc_prox=..); the ILC's model by
+    /// --set model_file=PATH, the FMU's own by default.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=4))]
     lffc: i32,
     /// Trials (iterations) of the arm, at least 1.
     #[arg(long, short = 'n', default_value_t = 10)]

@@ -36,17 +36,21 @@ pub const C5_ITERATIONS: usize = 20;
 pub const C5_GAMMA: f64 = 0.02;
 pub const C5_TAU: f64 = 0.0;
 
-/// Learning iterations of C6 (C1 + norm-optimal ILC, ours, not the paper's): issue 13 asks for
-/// J by iteration 10 and every iteration to 20. Its weights are the controller FMU's start values
-/// (`ilc_*`), chosen on the nominal plant and the standard scenario by one rule: the lowest J at
-/// iteration 10 among the settings whose RIAVU1 and RIAVU2 stay <= 1.2 at every iteration to
-/// 20. The grid, q_Tsec 1 and r as shipped: q_TSH 0.001, 0.01, 0.1 by s_Av 0.3, 1, 3 by s_N
-/// 0.03, 0.1, 0.3, 1 (`harness sweep --base 1 --lffc 3 -n 20 --grid ilc_q_TSH=0.001,0.01,0.1
-/// --grid ilc_s_Av=0.3,1,3 --grid ilc_s_N=0.03,0.1,0.3,1`), 2026-12-18: q_TSH 0.1, s_Av 1,
-/// s_N 0.3 (J 0.3467 at iteration 10, RIAVU at most 1.132). The first grid tied s_N to 10 s_Av
-/// and gave s_N 10 (J 0.578): it penalised N, the input C1 pairs with Tsec_evap_out, ten times
-/// more than Av, and so left that output almost unlearned (RIAE1 0.79) with RIAVU2 at 0.89.
-/// The robustness study had been run once with those weights (README, "C6").
+/// Learning iterations of C6 (C1 + index-optimal ILC, `lffc = 4`, ours, not the paper's): issue
+/// 13 asks for J by iteration 10 and every iteration to 20. Its one weight, `ilc_prox` (the
+/// controller FMU's start value), is chosen on the nominal plant and the standard scenario by one
+/// rule: the lowest J at iteration 10 among the settings that meet every condition of issue 13's
+/// step 3 at every iteration to 20 (RIAVU1, RIAVU2 <= 1.2; each error's 2-norm falling; at most
+/// 20 s on a limit). Grid 1e-6, 3e-6, 1e-5, 3e-5, 1e-4 (`harness sweep --base 1 --lffc 4 -n 20
+/// --grid ilc_prox=1e-6,3e-6,1e-5,3e-5,1e-4`, the 2-norms from `harness learn --out`),
+/// 2026-12-18: J at iteration 10 0.2623, 0.2652, 0.2722, 0.2982, 0.3330; 1e-6 and 3e-6 fail
+/// (||e1|| rises at some iteration), so 1e-5. The floors of |e| and |du| (1e-3) are a free
+/// choice, not swept. This rule adds the 2-norm and limit conditions to the one the quadratic
+/// law (`lffc = 3`, C6 until 2026-12-18) was chosen by (lowest J at iteration 10 with RIAVU <=
+/// 1.2: q_TSH 0.1, s_Av 1, s_N 0.3 from a 36-point grid, J 0.3467 at iteration 10), because
+/// under that rule alone 1e-6 would be picked and miss a target the nominal run judges. The
+/// robustness study had been run with the quadratic law, twice (its first weights, then its
+/// chosen ones), before this law existed (README, "C6").
 pub const C6_ITERATIONS: usize = 20;
 
 /// The learning options that are not the paper's (Q-filter, forgetting, per-channel gains),
@@ -83,7 +87,7 @@ pub fn arms(pistar: Option<&TuneResult>, common: &[(String, String)]) -> Vec<Arm
         learner("C3", 1, 1, 0.1, 0.0, 10),
         learner("C4", 1, 2, 0.1, 0.0, 20),
         c5,
-        learner("C6", 1, 3, 0.0, 0.0, C6_ITERATIONS),
+        learner("C6", 1, 4, 0.0, 0.0, C6_ITERATIONS),
     ];
     for a in &mut all {
         let own = std::mem::take(&mut a.extra);

@@ -217,7 +217,7 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         bail!("-n 0: learning needs at least one iteration");
     }
     if req.memory.is_some() && lffc == 0 {
-        bail!("--memory: only an arm that learns (--lffc 1, 2 or 3) has a memory");
+        bail!("--memory: only an arm that learns (--lffc 1 to 4) has a memory");
     }
     if controller == 3 {
         // the same PI* as the campaign's C5; --set values still win
@@ -525,10 +525,10 @@ pub fn run_benchmark(
         c.j("C6", "C1", None)?
     );
     if let Some(r) = &c.robust {
-        let pass = r.passing();
+        let (pass, each) = r.passing();
         println!(
             "robustness: C6 passes on {pass} of {} plants (J <= {} against C1 on the same plant, \
-             converging); table in report.md",
+             ||e|| converging), on {each} with each error's 2-norm alone; table in report.md",
             r.outcomes.len(),
             crate::pid2018::robust::J_TARGET
         );
@@ -618,10 +618,11 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
         crate::pid2018::robust::run(&lp, &offsets, &plants, &c6, &weights, req.parallel, &tick)?;
     pb.finish_and_clear();
     print!("{}", study.table());
-    let pass = study.passing();
+    let (pass, each) = study.passing();
     println!(
-        "C6 passes on {pass} of {} plants (converging: no rise of either ||e|| above {} x, the \
-         last below {} of the first; J <= {} against C1 on the same plant); {:.1} s wall",
+        "C6 passes on {pass} of {} plants (converging: no rise of ||e||, both outputs' errors \
+         stacked, above {} x, the last below {} of the first; J <= {} against C1 on the same \
+         plant), on {each} with each output's error alone; {:.1} s wall",
         study.outcomes.len(),
         crate::pid2018::robust::MAX_RISE,
         crate::pid2018::robust::MAX_LAST_SHARE,

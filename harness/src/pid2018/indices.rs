@@ -34,7 +34,9 @@ pub const ABSOLUTE_NAMES: [&str; 8] = [
     "IAVU2",
 ];
 
-/// ITAE windows `(output 1|2, tc, ts)` of the standard scenario, in the paper's order.
+/// ITAE windows `(output 1|2, tc, ts)` of the standard scenario, in the paper's order. The
+/// controller FMU's index-optimal law (C6) minimises the same indices with its own copy (this
+/// crate talks to it through FMI only); a test keeps the two equal.
 pub const STANDARD_WINDOWS: [(usize, f64, f64); 4] = [
     (1, 100.0, 200.0),
     (2, 300.0, 150.0),

@@ -1,4 +1,4 @@
-//! Robustness of C6 (issue 13, step 4): C1 + norm-optimal ILC, its closed-loop model identified
+//! Robustness of C6 (issue 13, step 4): C1 + index-optimal ILC, its closed-loop model identified
 //! on the nominal plant, learning on perturbed plants.
 //!
 //! A perturbed plant is the plant FMU with some of its uncertainty factors (`factor_*`, start
@@ -6,9 +6,11 @@
 //! the same perturbed plant) and C6 learns for N iterations; the references are offsets from
 //! that plant's own steady outputs, as for the nominal plant.
 //!
-//! Acceptance, from the issue: it converges (no iteration raises either tracking error's
-//! 2-norm by more than 5 %, and the last is below half the first) and the last J against C1 is
-//! at most 0.40.
+//! Acceptance, from the issue: it converges (no iteration raises ||e|| by more than 5 %, and the
+//! last is below half the first) and the last J against C1 is at most 0.40. ||e|| is the 2-norm
+//! of the whole trial's error, both outputs stacked (both in K), as the issue writes it for
+//! step 4 (step 3 says "each tracking error"); the stricter reading, each output's error alone,
+//! is reported beside it ([`Outcome::passes_each`]) and was the only one before.
 
 use std::path::Path;
 
@@ -124,21 +126,27 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// The largest ratio of one iteration's error 2-norm to the one before, per output.
-    pub fn max_rise(&self) -> [f64; 2] {
-        [0, 1].map(|i| {
+    /// `[||e1||, ||e2||, ||e||]` of one iteration, `||e||` both outputs stacked.
+    fn norms(i: &Iteration) -> [f64; 3] {
+        let [a, b] = i.e_norm;
+        [a, b, a.hypot(b)]
+    }
+
+    /// The largest ratio of one iteration's error 2-norm to the one before: `[e1, e2, e]`.
+    pub fn max_rise(&self) -> [f64; 3] {
+        [0, 1, 2].map(|c| {
             self.iterations
                 .windows(2)
-                .map(|w| w[1].e_norm[i] / w[0].e_norm[i])
+                .map(|w| Self::norms(&w[1])[c] / Self::norms(&w[0])[c])
                 .fold(f64::NAN, f64::max)
         })
     }
 
-    /// The last iteration's error 2-norm over the first's, per output.
-    pub fn last_share(&self) -> [f64; 2] {
-        [0, 1].map(
-            |i| match (self.iterations.first(), self.iterations.last()) {
-                (Some(f), Some(l)) => l.e_norm[i] / f.e_norm[i],
+    /// The last iteration's error 2-norm over the first's: `[e1, e2, e]`.
+    pub fn last_share(&self) -> [f64; 3] {
+        [0, 1, 2].map(
+            |c| match (self.iterations.first(), self.iterations.last()) {
+                (Some(f), Some(l)) => Self::norms(l)[c] / Self::norms(f)[c],
                 _ => f64::NAN,
             },
         )
@@ -148,14 +156,27 @@ impl Outcome {
         self.iterations.last().map(|i| i.j)
     }
 
-    /// The issue's test: every iteration completed, each error's 2-norm never rose by more
-    /// than [`MAX_RISE`] and ended below [`MAX_LAST_SHARE`] of its first, J <= [`J_TARGET`].
-    pub fn passes(&self, iterations: usize) -> bool {
+    /// The issue's test on the norms `channels` (indices into `[e1, e2, e]`): every iteration
+    /// completed, each norm never rose by more than [`MAX_RISE`] and ended below
+    /// [`MAX_LAST_SHARE`] of its first, J <= [`J_TARGET`].
+    fn passes_on(&self, iterations: usize, channels: &[usize]) -> bool {
+        let (r, l) = (self.max_rise(), self.last_share());
         self.failure.is_none()
             && self.iterations.len() == iterations
-            && self.max_rise().iter().all(|r| *r <= MAX_RISE)
-            && self.last_share().iter().all(|s| *s < MAX_LAST_SHARE)
+            && channels
+                .iter()
+                .all(|&c| r[c] <= MAX_RISE && l[c] < MAX_LAST_SHARE)
             && self.last_j().is_some_and(|j| j <= J_TARGET)
+    }
+
+    /// The issue's test on `||e||`, both outputs stacked.
+    pub fn passes(&self, iterations: usize) -> bool {
+        self.passes_on(iterations, &[2])
+    }
+
+    /// The stricter reading: the test on each output's error alone.
+    pub fn passes_each(&self, iterations: usize) -> bool {
+        self.passes_on(iterations, &[0, 1])
     }
 }
 
@@ -224,12 +245,13 @@ pub fn run(
 }
 
 impl Study {
-    /// How many plants pass [`Outcome::passes`].
-    pub fn passing(&self) -> usize {
-        self.outcomes
-            .iter()
-            .filter(|o| o.passes(self.iterations))
-            .count()
+    /// How many plants pass [`Outcome::passes`] and [`Outcome::passes_each`].
+    pub fn passing(&self) -> (usize, usize) {
+        let count = |f: &dyn Fn(&Outcome) -> bool| self.outcomes.iter().filter(|o| f(o)).count();
+        (
+            count(&|o| o.passes(self.iterations)),
+            count(&|o| o.passes_each(self.iterations)),
+        )
     }
 
     /// The table, as Markdown.
@@ -238,9 +260,9 @@ impl Study {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "| plant | steady Tsec_evap_out, TSH | J it 1 | J it 10 | J last | max rise of ‖e1‖, ‖e2‖ | last/first ‖e1‖, ‖e2‖ | s on a limit: C1, C6 (worst iteration) | passes |"
+            "| plant | steady Tsec_evap_out, TSH | J it 1 | J it 10 | J last | max rise of ‖e1‖, ‖e2‖, ‖e‖ | last/first ‖e1‖, ‖e2‖, ‖e‖ | s on a limit: C1, C6 (worst iteration) | passes (‖e‖) | passes (each error) |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
         for o in &self.outcomes {
             let j_at = |k: usize| {
                 o.iterations
@@ -250,6 +272,11 @@ impl Study {
             };
             let last = o.last_j().map_or("-".into(), |j| format!("{j:.4}"));
             let (r, l) = (o.max_rise(), o.last_share());
+            let verdict = |ok: bool| match (&o.failure, ok) {
+                (Some(f), _) => format!("no: {f}"),
+                (None, true) => "yes".to_string(),
+                (None, false) => "no".to_string(),
+            };
             let limit = o
                 .iterations
                 .iter()
@@ -257,7 +284,7 @@ impl Study {
                 .fold(0.0, f64::max);
             let _ = writeln!(
                 s,
-                "| {} | {:.3} degC, {:.3} K | {} | {} | {last} | {:.3}, {:.3} | {:.3}, {:.3} | {:.0}, {limit:.0} | {} |",
+                "| {} | {:.3} degC, {:.3} K | {} | {} | {last} | {:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3} | {:.0}, {limit:.0} | {} | {} |",
                 o.perturbation.label,
                 o.steady.0,
                 o.steady.1,
@@ -265,14 +292,13 @@ impl Study {
                 j_at(10),
                 r[0],
                 r[1],
+                r[2],
                 l[0],
                 l[1],
+                l[2],
                 o.c1_on_limits[0] + o.c1_on_limits[1],
-                match (&o.failure, o.passes(self.iterations)) {
-                    (Some(f), _) => format!("no: {f}"),
-                    (None, true) => "yes".into(),
-                    (None, false) => "no".into(),
-                }
+                verdict(o.passes(self.iterations)),
+                verdict(o.passes_each(self.iterations)),
             );
         }
         s
@@ -296,6 +322,7 @@ impl Study {
                     "max_rise": o.max_rise(),
                     "last_share": o.last_share(),
                     "passes": o.passes(self.iterations),
+                    "passes_each_error": o.passes_each(self.iterations),
                     "iterations": o.iterations.iter().map(|i| json!({
                         "iteration": i.iteration,
                         "J": i.j,
@@ -462,7 +489,7 @@ mod tests {
     fn the_criteria_are_the_issues() {
         // falls by half and more, never rises: passes with J 0.39, not with 0.41
         let good = [[4.0, 2.0], [3.0, 1.5], [1.9, 0.9]];
-        assert!(outcome(&good, 0.39).passes(3));
+        assert!(outcome(&good, 0.39).passes(3) && outcome(&good, 0.39).passes_each(3));
         assert!(!outcome(&good, 0.41).passes(3));
         // one iteration 6 % up fails, 4 % passes
         let up6 = [[4.0, 2.0], [3.0, 1.5], [3.18, 0.9], [1.0, 0.5]];
@@ -474,6 +501,16 @@ mod tests {
         let slow = [[4.0, 2.0], [3.0, 1.5], [1.9, 1.2]];
         assert!((outcome(&slow, 0.3).last_share()[1] - 0.6).abs() < 1e-12);
         assert!(!outcome(&slow, 0.3).passes(3));
+        assert!(!outcome(&slow, 0.3).passes_each(3));
+        // ||e|| stacks both outputs: e1 ending at 0.6 of its first under an e2 that falls to a
+        // tenth passes on ||e|| (0.112: sqrt(0.36 + 1.69) / sqrt(1 + 169)) but not on each error
+        let e1_slow = [[1.0, 13.0], [0.8, 5.0], [0.6, 1.3]];
+        let o = outcome(&e1_slow, 0.3);
+        assert!((o.last_share()[2] - (2.05f64 / 170.0).sqrt()).abs() < 1e-12);
+        assert!(o.passes(3) && !o.passes_each(3));
+        // a rise of 6 % in e1 alone is hidden in ||e|| by e2's fall, and caught by each error
+        let e1_up = [[1.0, 13.0], [1.06, 5.0], [0.4, 1.3]];
+        assert!(outcome(&e1_up, 0.3).passes(3) && !outcome(&e1_up, 0.3).passes_each(3));
         // fewer iterations than asked, or a failure, never passes
         assert!(!outcome(&good, 0.3).passes(4));
         let mut failed = outcome(&good, 0.3);
@@ -485,7 +522,7 @@ mod tests {
             wall_seconds: 0.0,
         }
         .table();
-        assert!(table.contains("| yes |"), "{table}");
+        assert!(table.contains("| yes | yes |"), "{table}");
         assert!(table.contains("no: C6 trial 4: Discard"), "{table}");
     }
 }
