@@ -65,11 +65,13 @@ pub struct CondBalance {
     pub x_out: f64,
 }
 
+/// `z3` is `outlet_zone(&sat, s.h_out)`, which the caller needs first for the valve.
 pub fn evaluate(
     hx: &Exchanger,
     s: &CondState,
     bc: &CondInlet,
     sat: Saturation,
+    z3: &OutletZone,
 ) -> Result<CondBalance, FluidError> {
     let a = hx.area();
     let (l1, l2) = (s.l1, s.l2);
@@ -112,7 +114,6 @@ pub fn evaluate(
 
     // Zone 3: subcooled liquid at (h_f + h_out)/2, or, once the outlet reaches the bubble
     // point, its flashing continuation (see `outlet_zone`).
-    let z3 = outlet_zone(&sat, s.h_out)?;
     let m3 = [
         -a * z3.rho,
         -a * z3.rho,

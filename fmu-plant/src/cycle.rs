@@ -288,11 +288,11 @@ pub fn evaluate(
         )
     };
     let comp = compressor::evaluate(&p.comp, u.n_sat(), &suction, &sat_c, u.t_surr)?;
-    let rho_valve_in = condenser::outlet_zone(&sat_c, cs.h_out)?.rho_out;
+    let outlet = condenser::outlet_zone(&sat_c, cs.h_out)?;
     let m_valve = valve::mass_flow(
         p.valve.cv * p.valve.cv_factor,
         u.av_sat(),
-        rho_valve_in,
+        outlet.rho_out,
         cs.p,
         es.p,
     )?;
@@ -327,6 +327,7 @@ pub fn evaluate(
             cp_sec: cp_c,
         },
         sat_c,
+        &outlet,
     )?;
     Ok(Evaluation {
         evap,
