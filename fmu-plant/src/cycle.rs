@@ -3,9 +3,9 @@
 //!
 //! The refrigerant rows (3 evaporator, 4 condenser, 1 discharge line) involve only the 8
 //! refrigerant states; the wall rows involve the wall temperatures and, through the
-//! boundary-motion term, the zone-length rates. So the refrigerant block is solved first with
-//! an 8x8 dense LU (nalgebra), then the walls follow explicitly with the known dL/dt: the same
-//! result as one 13x13 solve, with the wall-motion terms kept out of the matrix.
+//! boundary-motion term, the zone-length rates. So the refrigerant block is solved first (an
+//! 8x8 system, solved by its block structure), then the walls follow explicitly with the known
+//! dL/dt: the same result as one 13x13 solve, with the wall-motion terms kept out of the matrix.
 
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -367,14 +367,85 @@ fn refrigerant_block(e: &Evaluation) -> (SMatrix<f64, 8, 8>, SVector<f64, 8>) {
     (z, f)
 }
 
+/// Solves Z d = f for the refrigerant block (block order, as `refrigerant_block`) by its
+/// structure: the discharge-line row is d7 = f7, the condenser rows involve columns 3-7 only
+/// and the evaporator rows columns 0-2 and 6, so the condenser's 4x4 system follows d7 and the
+/// evaporator's 3x3 follows d6. Each is solved with the arithmetic of nalgebra's LU with
+/// partial pivoting on the whole 8x8 (its pivots fall in the same rows, and every operation it
+/// adds multiplies a structural zero), so the result is the same to the bit (a test compares
+/// them) for a tenth of the work. None if singular.
+fn solve_refrigerant_block(e: &Evaluation) -> Option<[f64; 8]> {
+    // Its pivot is the unit diagonal (x / 1 = x).
+    let d7 = e.f_dl;
+    let cz = &e.cond.z;
+    let c = solve_block::<4, 6>(
+        std::array::from_fn(|r| {
+            let z = &cz[r];
+            [z[0], z[1], z[2], z[3], z[4], e.cond.f[r]]
+        }),
+        d7,
+    )?;
+    let ez = &e.evap.z;
+    let v = solve_block::<3, 5>(
+        std::array::from_fn(|r| {
+            let z = &ez[r];
+            [z[0], z[1], z[2], z[3], e.evap.f[r]]
+        }),
+        c[3],
+    )?;
+    Some([v[0], v[1], v[2], c[0], c[1], c[2], c[3], d7])
+}
+
+/// Gaussian elimination with partial pivoting (the first largest pivot, multipliers by the
+/// reciprocal pivot, as nalgebra's LU) of the rows [A | b | f], A square (R columns), b the
+/// column of one unknown `known` solved before; returns x with A x = f - b known.
+fn solve_block<const R: usize, const K: usize>(
+    mut a: [[f64; K]; R],
+    known: f64,
+) -> Option<[f64; R]> {
+    for i in 0..R {
+        let mut piv = i;
+        let mut max = a[i][i].abs();
+        for (r, row) in a.iter().enumerate().skip(i + 1) {
+            if row[i].abs() > max {
+                max = row[i].abs();
+                piv = r;
+            }
+        }
+        let diag = a[piv][i];
+        if diag == 0.0 {
+            return None;
+        }
+        a.swap(i, piv);
+        let inv = 1.0 / diag;
+        let (top, below) = a.split_at_mut(i + 1);
+        let pivot_row = &top[i];
+        for row in below {
+            let l = row[i] * inv;
+            for c in i + 1..K {
+                row[c] -= pivot_row[c] * l;
+            }
+        }
+    }
+    // Back substitution column by column, the known unknown's column first (nalgebra's order).
+    let mut x: [f64; R] = std::array::from_fn(|r| a[r][K - 1] - known * a[r][R]);
+    for i in (0..R).rev() {
+        let c = x[i] / a[i][i];
+        x[i] = c;
+        for r in 0..i {
+            x[r] -= c * a[r][i];
+        }
+    }
+    Some(x)
+}
+
 /// dx/dt at an evaluated state.
 pub fn derivatives_of(
     p: &Params,
     x: &StateVector,
     e: &Evaluation,
 ) -> Result<StateVector, CycleError> {
-    let (z, f) = refrigerant_block(e);
-    let d = z.lu().solve(&f).ok_or(CycleError::Singular)?;
+    let d = solve_refrigerant_block(e).ok_or(CycleError::Singular)?;
     let mut dx = StateVector::zeros();
     for (k, &i) in ix::REF.iter().enumerate() {
         dx[i] = d[k];
@@ -517,6 +588,74 @@ mod tests {
                 "column {c}: fd {fd:e}, analytic {:e}",
                 g[c]
             );
+        }
+    }
+
+    /// A pseudo-random sequence in [-1, 1) (xorshift64*), for the tests below.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            let u = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
+            (u >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
+    #[test]
+    fn structured_block_solve_equals_nalgebras_lu_bit_for_bit() {
+        let mut plant = Plant::new(Params::nominal(), Inputs::nominal());
+        plant.initialize().unwrap();
+        let (p, u) = (plant.params, plant.inputs);
+        let e0 = evaluate(&p, &u, &plant.state(), Mode::default()).unwrap();
+        let bits =
+            |d: Option<Vec<f64>>| d.map(|d| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+        let check = |e: &Evaluation| {
+            let (z, f) = refrigerant_block(e);
+            let full = z.lu().solve(&f).map(|d| d.as_slice().to_vec());
+            let ours = solve_refrigerant_block(e).map(|d| d.to_vec());
+            assert_eq!(bits(ours), bits(full), "{z}");
+        };
+        check(&e0);
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        for trial in 0..5000 {
+            let mut e = e0.clone();
+            // Rows of very different scales, exact zeros, equal magnitudes (pivot ties).
+            for row in e.evap.z.iter_mut() {
+                let s = 10f64.powf(6.0 * rng.next());
+                row.iter_mut().for_each(|v| *v = s * rng.next());
+            }
+            for row in e.cond.z.iter_mut() {
+                let s = 10f64.powf(6.0 * rng.next());
+                row.iter_mut().for_each(|v| *v = s * rng.next());
+            }
+            e.evap.f = std::array::from_fn(|_| 1e3 * rng.next());
+            e.cond.f = std::array::from_fn(|_| 1e3 * rng.next());
+            e.f_dl = 1e3 * rng.next();
+            match trial % 5 {
+                0 => {
+                    // The flooded evaporator's rows: L1 held.
+                    e.evap.z[0][0] = 0.0;
+                    e.evap.z[1][0] = 0.0;
+                    e.evap.z[2] = [1.0, 0.0, 0.0, 0.0];
+                    e.evap.f[2] = 0.0;
+                }
+                1 => {
+                    let v = e.cond.z[0][1];
+                    e.cond.z[2][1] = -v;
+                    e.cond.z[3][1] = v;
+                    e.evap.z[1][0] = e.evap.z[0][0];
+                }
+                2 => {
+                    e.cond.z[1][2] = 0.0;
+                    e.evap.z[2][1] = 0.0;
+                    e.cond.z[3][4] = 0.0;
+                }
+                3 if trial % 50 == 3 => e.cond.z.iter_mut().for_each(|r| r[2] = 0.0),
+                _ => {}
+            }
+            check(&e);
         }
     }
 }
