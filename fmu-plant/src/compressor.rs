@@ -4,7 +4,7 @@
 //! η_is(π) = η_max - c ln²(π/π_opt);
 //! shell loss Q_loss = UA_shell (T_ad - T_surr) taken from the discharge enthalpy.
 
-use crate::fluid::{self, FluidError, Saturation};
+use crate::fluid::{FluidError, Saturation};
 use crate::params::Compressor;
 
 #[derive(Debug, Clone, Copy)]
@@ -127,7 +127,7 @@ pub fn evaluate(
     let m = n * c.displacement * eta_v * rho_suc;
     // Near-saturated suction at a high pressure ratio can end the isentropic line in the dome.
     let h_is = if s_suc >= sat_c.s_g {
-        fluid::h_from_p_s_vapour(pc, s_suc)?
+        sat_c.h_from_s_vapour(s_suc)?
     } else {
         sat_c.h_f + (s_suc - sat_c.s_f) / (sat_c.s_g - sat_c.s_f) * (sat_c.h_g - sat_c.h_f)
     };
@@ -135,7 +135,7 @@ pub fn evaluate(
     if h_ad.is_nan() || h_ad <= sat_c.h_g {
         return Err(CompressorError::WetDischarge(h_ad));
     }
-    let t_ad = fluid::vapour_t(pc, h_ad)?;
+    let t_ad = sat_c.vapour_t(h_ad)?;
     let q_loss = c.ua_shell * (t_ad - t_surr);
     Ok(CompressorFlow {
         m,
@@ -152,6 +152,7 @@ pub fn evaluate(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fluid;
     use crate::params::Params;
 
     #[test]

@@ -11,7 +11,7 @@
 //! (from ṁ12 = ṁ_in - dM1/dt and ṁ23 = ṁ_out + dM3/dt). Columns [L1, L2, P, h_out, h_in]: the
 //! superheated zone's mean enthalpy (h_in + h_g)/2 uses the inlet enthalpy, a state of the cycle.
 
-use crate::fluid::{self, FluidError, Saturation};
+use crate::fluid::{FluidError, Saturation};
 use crate::params::Exchanger;
 use crate::zone::{
     Carrier, TwoPhaseStorage, mean_void_fraction, secondary_cross_flow, single_phase_heat,
@@ -80,7 +80,7 @@ pub fn evaluate(
 
     // Zone 1: superheated vapour at (h_in + h_g)/2.
     let h1 = 0.5 * (bc.h_in + sat.h_g);
-    let v1 = fluid::vapour(p, h1)?;
+    let v1 = sat.vapour(h1)?;
     let drho1_dp = v1.drho_dp_h + v1.drho_dh_p * 0.5 * sat.dh_g_dp;
     let drho1_dhin = v1.drho_dh_p * 0.5;
     let m1 = [a * v1.rho, 0.0, a * l1 * drho1_dp, 0.0, a * l1 * drho1_dhin];
@@ -132,7 +132,7 @@ pub fn evaluate(
     let t_zone = [v1.t, two_phase_temperature(&sat), z3.t];
     // Single-phase zones as ε-NTU exchanges of their through-flow: the vapour enters at the
     // discharge-line temperature, the liquid at the bubble temperature.
-    let t_in = fluid::vapour_t(p, bc.h_in)?;
+    let t_in = sat.vapour_t(bc.h_in)?;
     let q_ref = [
         single_phase_heat(
             hx.ua_per_length(hx.alpha_sh) * l1,
@@ -257,7 +257,7 @@ pub fn outlet_zone(sat: &Saturation, h_out: f64) -> Result<OutletZone, FluidErro
 
 fn liquid_form(sat: &Saturation, h_out: f64) -> Result<OutletZone, FluidError> {
     let h3 = 0.5 * (sat.h_f + h_out);
-    let v3 = fluid::liquid(sat.p, h3)?;
+    let v3 = sat.liquid(h3)?;
     let drho_dp = v3.drho_dp_h + v3.drho_dh_p * 0.5 * sat.dh_f_dp;
     let drho_dh = v3.drho_dh_p * 0.5;
     Ok(OutletZone {
@@ -269,7 +269,7 @@ fn liquid_form(sat: &Saturation, h_out: f64) -> Result<OutletZone, FluidError> {
         drho_h_dh: h3 * drho_dh + v3.rho * 0.5,
         t: v3.t,
         cp: v3.cp,
-        rho_out: fluid::liquid_rho(sat.p, h_out)?,
+        rho_out: sat.liquid_rho(h_out)?,
         x_out: 0.0,
     })
 }
@@ -293,7 +293,7 @@ fn flash_form(sat: &Saturation, h_out: f64) -> Result<OutletZone, FluidError> {
     let (g, dg_dc, dg_dx) = mean_void_fraction_from_zero(c, x);
     let dg_dp = dg_dc * dc_dp + dg_dx * dx_dp;
     let tp = TwoPhaseStorage::new(sat, g);
-    let sat_liquid = fluid::liquid(sat.p, sat.h_f)?;
+    let sat_liquid = sat.liquid(sat.h_f)?;
     Ok(OutletZone {
         rho: tp.rho,
         drho_dp: tp.drho_dp + tp.drho_dgamma * dg_dp,
@@ -353,6 +353,7 @@ pub fn wall_derivatives(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fluid;
 
     #[test]
     fn void_fraction_series_meets_the_closed_form_and_its_small_quality_limit() {

@@ -276,7 +276,7 @@ pub fn evaluate(
         });
     }
     let (suction, t_suc) = if es.h_out > sat_e.h_g {
-        let v = fluid::vapour(es.p, es.h_out)?;
+        let v = sat_e.vapour(es.h_out)?;
         (compressor::Suction::vapour(es.p, es.h_out, v.rho, v.s), v.t)
     } else {
         // Wet suction from a flooded evaporator (see `compressor::Suction::wet`); the

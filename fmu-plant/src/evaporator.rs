@@ -22,7 +22,7 @@
 //! L1 = L is a pseudo-state held still, and the second wall temperature a pseudo-state tracking
 //! the first, so that the superheated zone can reappear from a consistent state.
 
-use crate::fluid::{self, FluidError, Saturation};
+use crate::fluid::{FluidError, Saturation};
 use crate::params::Exchanger;
 use crate::zone::{
     Carrier, TwoPhaseStorage, mean_void_fraction, secondary_counter_flow, single_phase_heat,
@@ -139,7 +139,7 @@ pub fn evaluate(
 
     // Zone 2, superheated vapour at the mean enthalpy (h_g + h_out)/2.
     let h2 = 0.5 * (sat.h_g + s.h_out);
-    let v2 = fluid::vapour(p, h2)?;
+    let v2 = sat.vapour(h2)?;
     let drho2_dp = v2.drho_dp_h + v2.drho_dh_p * 0.5 * sat.dh_g_dp;
     let drho2_dh = v2.drho_dh_p * 0.5;
     let m2 = [-a * v2.rho, a * l2 * drho2_dp, a * l2 * drho2_dh, 0.0];

@@ -30,6 +30,22 @@ pub struct Saturation {
     pub dh_g_dp: f64,
     pub s_f: f64,
     pub s_g: f64,
+    /// Where p sits on the tables, for the single-phase lookups at p (`Saturation::vapour`
+    /// etc.), which then skip ln p and the saturation spline.
+    grid: SatGrid,
+}
+
+/// ln p and the spans of the normalised enthalpy with their ln p-derivatives, as the
+/// single-phase lookups compute them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SatGrid {
+    x: f64,
+    span_v: f64,
+    dh_g_dx: f64,
+    dspan_v_dx: f64,
+    span_l: f64,
+    dh_f_dx: f64,
+    dspan_l_dx: f64,
 }
 
 /// A single-phase state at (p, h), with the partial derivatives of the interpolant.
@@ -201,7 +217,71 @@ pub fn saturation(p: f64) -> Result<Saturation, FluidError> {
         dh_g_dp: d[H_G] * ip,
         s_f: v[S_F],
         s_g: v[S_G],
+        grid: SatGrid {
+            x,
+            span_v: v[SPAN_V],
+            dh_g_dx: d[H_G],
+            dspan_v_dx: d[SPAN_V],
+            span_l: v[SPAN_L],
+            dh_f_dx: d[H_F],
+            dspan_l_dx: d[SPAN_L],
+        },
     })
+}
+
+/// Single-phase lookups at the saturation pressure p, equal bit for bit to the free functions
+/// at (p, h) (a test checks), without their ln p and saturation spline.
+impl Saturation {
+    fn coord(&self, vapour: bool, h: f64) -> Coord {
+        let g = &self.grid;
+        if vapour {
+            coord_of(true, h, self.h_g, g.span_v, g.dh_g_dx, g.dspan_v_dx)
+        } else {
+            coord_of(false, h, self.h_f, g.span_l, g.dh_f_dx, g.dspan_l_dx)
+        }
+    }
+
+    fn cols<const M: usize>(
+        &self,
+        function: &'static str,
+        vapour: bool,
+        h: f64,
+        cols: [usize; M],
+    ) -> Result<([Grad; M], Coord), FluidError> {
+        finite(function, "enthalpy", h, self.p)?;
+        let c = self.coord(vapour, h);
+        table_cols(function, vapour, self.p, h, self.grid.x, c, cols)
+    }
+
+    /// `vapour(self.p, h)`.
+    pub fn vapour(&self, h: f64) -> Result<SinglePhase, FluidError> {
+        let (g, c) = self.cols("vapour", true, h, [T, LN_RHO, S])?;
+        Ok(single_phase_of(self.p, g, c))
+    }
+
+    /// `liquid(self.p, h)`.
+    pub fn liquid(&self, h: f64) -> Result<SinglePhase, FluidError> {
+        let (g, c) = self.cols("liquid", false, h, [T, LN_RHO, S])?;
+        Ok(single_phase_of(self.p, g, c))
+    }
+
+    /// `vapour_t(self.p, h)`.
+    pub fn vapour_t(&self, h: f64) -> Result<f64, FluidError> {
+        Ok(self.cols("vapour", true, h, [T])?.0[0].v)
+    }
+
+    /// `liquid_rho(self.p, h)`.
+    pub fn liquid_rho(&self, h: f64) -> Result<f64, FluidError> {
+        Ok(self.cols("liquid", false, h, [LN_RHO])?.0[0].v.exp())
+    }
+
+    /// `h_from_p_s_vapour(self.p, s)`.
+    pub fn h_from_s_vapour(&self, s: f64) -> Result<f64, FluidError> {
+        let function = "h_from_p_s_vapour";
+        finite(function, "entropy", s, self.p)?;
+        let y = solve_y_at(function, true, self.p, self.grid.x, S, s, "entropy")?;
+        Ok(self.h_g + y * self.grid.span_v)
+    }
 }
 
 /// Normalised coordinate of h at x and its derivatives (dy/dx at constant h, dy/dh).
@@ -215,18 +295,28 @@ fn coord(vapour: bool, x: f64, h: f64) -> Coord {
     let sat = &tables().sat;
     if vapour {
         let ([hg, span], [dhg, dspan]) = sat.eval_some(x, [H_G, SPAN_V]);
-        let y = (h - hg) / span;
+        coord_of(true, h, hg, span, dhg, dspan)
+    } else {
+        let ([hf, span], [dhf, dspan]) = sat.eval_some(x, [H_F, SPAN_L]);
+        coord_of(false, h, hf, span, dhf, dspan)
+    }
+}
+
+/// `coord` from the saturated enthalpy on the side (h_g or h_f), the span and their
+/// ln p-derivatives.
+fn coord_of(vapour: bool, h: f64, h_sat: f64, span: f64, dh_sat: f64, dspan: f64) -> Coord {
+    if vapour {
+        let y = (h - h_sat) / span;
         Coord {
             y,
-            dy_dx: (-dhg - y * dspan) / span,
+            dy_dx: (-dh_sat - y * dspan) / span,
             dy_dh: 1.0 / span,
         }
     } else {
-        let ([hf, span], [dhf, dspan]) = sat.eval_some(x, [H_F, SPAN_L]);
-        let y = (hf - h) / span;
+        let y = (h_sat - h) / span;
         Coord {
             y,
-            dy_dx: (dhf - y * dspan) / span,
+            dy_dx: (dh_sat - y * dspan) / span,
             dy_dh: -1.0 / span,
         }
     }
@@ -263,6 +353,19 @@ fn single_phase_cols<const M: usize>(
     let x = ln_p(function, p)?;
     finite(function, "enthalpy", h, p)?;
     let c = coord(vapour, x, h);
+    table_cols(function, vapour, p, h, x, c, cols)
+}
+
+/// The table lookup of `single_phase_cols` once x = ln p and the coordinate are known.
+fn table_cols<const M: usize>(
+    function: &'static str,
+    vapour: bool,
+    p: f64,
+    h: f64,
+    x: f64,
+    c: Coord,
+    cols: [usize; M],
+) -> Result<([Grad; M], Coord), FluidError> {
     if !(c.y >= -Y_MARGIN && c.y <= 1.0) {
         return Err(range_error(function, vapour, p, h, x));
     }
@@ -282,6 +385,11 @@ fn single_phase(
     h: f64,
 ) -> Result<SinglePhase, FluidError> {
     let (g, c) = single_phase_cols(function, vapour, p, h, [T, LN_RHO, S])?;
+    Ok(single_phase_of(p, g, c))
+}
+
+/// The state at p from the table columns [T, ln ρ, s] and the coordinate map.
+fn single_phase_of(p: f64, g: [Grad; 3], c: Coord) -> SinglePhase {
     let ip = 1.0 / p;
     // Chain rule: (∂f/∂x)_h = f_x + f_y dy/dx, (∂f/∂h)_p = f_y dy/dh.
     let dp = |g: Grad| (g.dx + g.dy * c.dy_dx) * ip;
@@ -289,7 +397,7 @@ fn single_phase(
     let [gt, grho, gs] = g;
     let rho = grho.v.exp();
     let dt_dh_p = dh(gt);
-    Ok(SinglePhase {
+    SinglePhase {
         t: gt.v,
         rho,
         drho_dp_h: rho * dp(grho),
@@ -298,7 +406,7 @@ fn single_phase(
         dt_dh_p,
         s: gs.v,
         cp: 1.0 / dt_dh_p,
-    })
+    }
 }
 
 /// Temperature of superheated vapour at (p, h): `vapour(p, h).t` for a third of the work.
@@ -335,6 +443,25 @@ fn solve_y(
 ) -> Result<f64, FluidError> {
     let x = ln_p(function, p)?;
     finite(function, what, target, p)?;
+    let y = solve_y_at(function, vapour, p, x, k, target, what)?;
+    let (v, _) = tables().sat.eval(x);
+    Ok(if vapour {
+        v[H_G] + y * v[SPAN_V]
+    } else {
+        v[H_F] - y * v[SPAN_L]
+    })
+}
+
+/// The normalised coordinate y of `solve_y` at x = ln p (p for messages).
+fn solve_y_at(
+    function: &'static str,
+    vapour: bool,
+    p: f64,
+    x: f64,
+    k: usize,
+    target: f64,
+    what: &str,
+) -> Result<f64, FluidError> {
     let tab = if vapour { &tables().vap } else { &tables().liq };
     let cut = tab.cut(x);
     // In y, T and s increase for vapour and decrease for liquid: work with sign * (f - target).
@@ -382,12 +509,7 @@ fn solve_y(
         }
         y = next;
     }
-    let (v, _) = tables().sat.eval(x);
-    Ok(if vapour {
-        v[H_G] + y * v[SPAN_V]
-    } else {
-        v[H_F] - y * v[SPAN_L]
-    })
+    Ok(y)
 }
 
 /// Enthalpy of superheated vapour at (p, s): the isentropic compressor discharge.
@@ -430,6 +552,53 @@ mod tests {
         }
         assert!(vapour_t(1.0e5, f64::NAN).is_err());
         assert!(liquid_rho(1.0e5, 1.0e9).is_err());
+    }
+
+    #[test]
+    fn lookups_at_a_saturation_equal_the_free_functions_bit_for_bit() {
+        let bits = |r: Result<SinglePhase, FluidError>| {
+            r.map(|v| {
+                [
+                    v.t,
+                    v.rho,
+                    v.drho_dp_h,
+                    v.drho_dh_p,
+                    v.dt_dp_h,
+                    v.dt_dh_p,
+                    v.s,
+                    v.cp,
+                ]
+                .map(f64::to_bits)
+            })
+        };
+        let one = |r: Result<f64, FluidError>| r.map(f64::to_bits);
+        for &p in &[
+            0.31e5, 0.5e5, 1.0e5, 1.2345e5, 3.0e5, 17.3e5, 25.0e5, 32.0e5,
+        ] {
+            let sat = saturation(p).unwrap();
+            let (sv, sl) = spans(p).unwrap();
+            // Across both tables, their margins and beyond, and non-finite input.
+            for k in -3..=103 {
+                let hv = sat.h_g + sv * k as f64 / 100.0 + 0.37;
+                let hl = sat.h_f - sl * k as f64 / 100.0 - 0.37;
+                assert_eq!(bits(sat.vapour(hv)), bits(vapour(p, hv)), "{p} {hv}");
+                assert_eq!(bits(sat.liquid(hl)), bits(liquid(p, hl)), "{p} {hl}");
+                assert_eq!(one(sat.vapour_t(hv)), one(vapour_t(p, hv)));
+                assert_eq!(one(sat.liquid_rho(hl)), one(liquid_rho(p, hl)));
+                let s = sat.s_g + 2.0e3 * (k as f64 / 100.0) - 10.0;
+                assert_eq!(one(sat.h_from_s_vapour(s)), one(h_from_p_s_vapour(p, s)));
+            }
+            assert_eq!(bits(sat.vapour(f64::NAN)), bits(vapour(p, f64::NAN)));
+            assert_eq!(
+                bits(sat.liquid(f64::INFINITY)),
+                bits(liquid(p, f64::INFINITY))
+            );
+            assert_eq!(
+                one(sat.h_from_s_vapour(f64::NAN)),
+                one(h_from_p_s_vapour(p, f64::NAN))
+            );
+            assert_eq!(sat.liquid(sat.h_f), liquid(p, sat.h_f));
+        }
     }
 
     #[test]
