@@ -70,7 +70,7 @@ pub fn evaluate(
     hx: &Exchanger,
     s: &CondState,
     bc: &CondInlet,
-    sat: Saturation,
+    sat: &Saturation,
     z3: &OutletZone,
 ) -> Result<CondBalance, FluidError> {
     let a = hx.area();
@@ -93,10 +93,10 @@ pub fn evaluate(
     ];
 
     // Zone 2: two-phase over the whole quality range, so γ̄ depends on P only.
-    let (c, dc_dp) = zivi_c(&sat);
+    let (c, dc_dp) = zivi_c(sat);
     let (g, dg_dc, _, _) = mean_void_fraction(c, 0.0, 1.0);
     let dg_dp = dg_dc * dc_dp;
-    let tp = TwoPhaseStorage::new(&sat, g);
+    let tp = TwoPhaseStorage::new(sat, g);
     let m2 = [
         0.0,
         a * tp.rho,
@@ -129,7 +129,7 @@ pub fn evaluate(
         a * l3 * z3.drho_h_dh,
         0.0,
     ];
-    let t_zone = [v1.t, two_phase_temperature(&sat), z3.t];
+    let t_zone = [v1.t, two_phase_temperature(sat), z3.t];
     // Single-phase zones as ε-NTU exchanges of their through-flow: the vapour enters at the
     // discharge-line temperature, the liquid at the bubble temperature.
     let t_in = sat.vapour_t(bc.h_in)?;
@@ -182,7 +182,7 @@ pub fn evaluate(
         zone_mass: [a * l1 * v1.rho, a * l2 * tp.rho, a * l3 * z3.rho],
         zone_enthalpy: [a * l1 * v1.rho * h1, a * l2 * tp.rho_h, a * l3 * rh3],
         lengths: [l1, l2, l3],
-        sat,
+        sat: *sat,
         t_zone,
         rho_out: z3.rho_out,
         x_out: z3.x_out,

@@ -310,9 +310,9 @@ pub fn evaluate(
         cp_sec: cp_e,
     };
     let evap = if mode.evap_flooded {
-        evaporator::evaluate_flooded(&p.evap, &es, &inlet, sat_e)?
+        evaporator::evaluate_flooded(&p.evap, &es, &inlet, &sat_e)?
     } else {
-        evaporator::evaluate(&p.evap, &es, &inlet, sat_e)?
+        evaporator::evaluate(&p.evap, &es, &inlet, &sat_e)?
     };
     let h_dl = x[ix::H_DL];
     let cond = condenser::evaluate(
@@ -326,7 +326,7 @@ pub fn evaluate(
             m_sec: u.mc_sec,
             cp_sec: cp_c,
         },
-        sat_c,
+        &sat_c,
         &outlet,
     )?;
     Ok(Evaluation {

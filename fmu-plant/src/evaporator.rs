@@ -102,7 +102,7 @@ pub fn evaluate(
     hx: &Exchanger,
     s: &EvapState,
     bc: &EvapInlet,
-    sat: Saturation,
+    sat: &Saturation,
 ) -> Result<EvapBalance, EvapError> {
     let a = hx.area();
     let l1 = s.l1;
@@ -117,11 +117,11 @@ pub fn evaluate(
     }
     let dx_dp = -(sat.dh_f_dp + x_in * (sat.dh_g_dp - sat.dh_f_dp)) / hfg;
     let dx_dh = 1.0 / hfg;
-    let (c, dc_dp) = zivi_c(&sat);
+    let (c, dc_dp) = zivi_c(sat);
     let (g, dg_dc, dg_dx, _) = mean_void_fraction(c, x_in, 1.0);
     let dg_dp = dg_dc * dc_dp + dg_dx * dx_dp;
     let dg_dh = dg_dx * dx_dh;
-    let tp = TwoPhaseStorage::new(&sat, g);
+    let tp = TwoPhaseStorage::new(sat, g);
     let drho1_dp = tp.drho_dp + tp.drho_dgamma * dg_dp;
     let drh1_dp = tp.drho_h_dp + tp.drho_h_dgamma * dg_dp;
     let m1 = [
@@ -150,7 +150,7 @@ pub fn evaluate(
         0.0,
     ];
 
-    let t1 = two_phase_temperature(&sat);
+    let t1 = two_phase_temperature(sat);
     let t2 = v2.t;
     // The vapour enters its zone at the dew temperature.
     let q_ref = [
@@ -193,7 +193,7 @@ pub fn evaluate(
         zone_mass: [a * l1 * tp.rho, a * l2 * v2.rho],
         zone_enthalpy: [a * l1 * tp.rho_h, a * l2 * v2.rho * h2],
         lengths: [l1, l2],
-        sat,
+        sat: *sat,
         x_in,
         t_zone: [t1, t2],
     })
@@ -220,7 +220,7 @@ pub fn evaluate_flooded(
     hx: &Exchanger,
     s: &EvapState,
     bc: &EvapInlet,
-    sat: Saturation,
+    sat: &Saturation,
 ) -> Result<EvapBalance, EvapError> {
     let a = hx.area();
     let l = hx.length;
@@ -236,10 +236,10 @@ pub fn evaluate_flooded(
     }
     let dxi_dp = -(sat.dh_f_dp + x_in * (sat.dh_g_dp - sat.dh_f_dp)) / hfg;
     let dxo_dp = -(sat.dh_f_dp + x_out * (sat.dh_g_dp - sat.dh_f_dp)) / hfg;
-    let (c, dc_dp) = zivi_c(&sat);
+    let (c, dc_dp) = zivi_c(sat);
     let (g, dg_dc, dg_dx1, dg_dx2) = mean_void_fraction(c, x_in, x_out);
     let dg_dp = dg_dc * dc_dp + dg_dx1 * dxi_dp + dg_dx2 * dxo_dp;
-    let tp = TwoPhaseStorage::new(&sat, g);
+    let tp = TwoPhaseStorage::new(sat, g);
     let m = [
         0.0,
         a * l * (tp.drho_dp + tp.drho_dgamma * dg_dp),
@@ -252,7 +252,7 @@ pub fn evaluate_flooded(
         a * l * tp.drho_h_dgamma * dg_dx2 / hfg,
         a * l * tp.drho_h_dgamma * dg_dx1 / hfg,
     ];
-    let t1 = two_phase_temperature(&sat);
+    let t1 = two_phase_temperature(sat);
     let q1 = hx.ua_per_length(hx.alpha_tp) * l * (s.tw[0] - t1);
     let z = [u, m, [1.0, 0.0, 0.0, 0.0]];
     let f = [
@@ -274,7 +274,7 @@ pub fn evaluate_flooded(
         zone_mass: [a * l * tp.rho, 0.0],
         zone_enthalpy: [a * l * tp.rho_h, 0.0],
         lengths: [l, 0.0],
-        sat,
+        sat: *sat,
         x_in,
         t_zone: [t1, sat.t_f + x_out.min(1.0) * (sat.t - sat.t_f)],
     })
