@@ -1,8 +1,8 @@
 //! Speed figures of the controller's domain code:
 //! `cargo run --release -p fmu-controller --example bench_controller`.
 //! Prints the cost of one controller sample (C1, C2), one learning update of a 1200-sample trial
-//! (BSN, LPF, and C6's norm-optimal ILC on the committed closed-loop model) and one memory file
-//! store + load.
+//! (BSN, LPF, the quadratic and C6's index-optimal ILC on the committed closed-loop model) and
+//! one memory file store + load.
 
 use fmu_controller::bspline::BSplineNetwork;
 use fmu_controller::feedback::{ControllerKind, Feedback};
@@ -90,8 +90,9 @@ fn main() {
             );
         });
     }
-    // C6's norm-optimal update on the committed closed-loop model, planning included (as the
-    // FMU does it at fmi2Terminate), on an error shaped like the loop's own responses.
+    // The quadratic norm-optimal update (lffc 3) on the committed closed-loop model, planning
+    // included (as the FMU does it at fmi2Terminate), on an error shaped like the loop's own
+    // responses.
     let path = format!(
         "{}/resources/{}",
         env!("CARGO_MANIFEST_DIR"),
@@ -100,14 +101,18 @@ fn main() {
     let model = ClosedLoopModel::from_json(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let e = [model.step[0][0].clone(), model.step[1][1].clone()];
     let u0 = [vec![0.0; n], vec![0.0; n]];
-    per_call("norm-optimal ILC update 1200 samples (C6)", 1, || {
-        let ilc =
-            NormOptimal::new(&model, fmu_controller::fmu::DEFAULT_ILC_WEIGHTS, n, 1.0).unwrap();
-        black_box(
-            ilc.next_feedforward(&u0, &e, NOMINAL_INPUTS, &limits)
-                .unwrap(),
-        );
-    });
+    per_call(
+        "quadratic norm-optimal ILC update 1200 samples (lffc 3)",
+        1,
+        || {
+            let ilc =
+                NormOptimal::new(&model, fmu_controller::fmu::DEFAULT_ILC_WEIGHTS, n, 1.0).unwrap();
+            black_box(
+                ilc.next_feedforward(&u0, &e, NOMINAL_INPUTS, &limits)
+                    .unwrap(),
+            );
+        },
+    );
     // C6's index-optimal update on the same model, from C1's recorded standard trial: what
     // the FMU computes at the end of trial 1 (its CG iterations depend on the trial's errors).
     let (e1, v1) = c1_standard_trial();

@@ -42,7 +42,9 @@
 //! `Δu = argmin Σ a_k (e_k - (G Δu)_k)²/|e_k| + Σ b_k (d_k + (D H Δu)_k)²/|d_k| + prox ||Δu||²`
 //!
 //! (`a_k` the sample's weight in `J`, `b` that of an input move, `d = D v` this trial's moves,
-//! `|·|` floored at [`INDEX_FLOOR_ERROR`] and [`INDEX_FLOOR_INPUT`]), solved by the same CG. On the
+//! `|·|` floored at [`INDEX_FLOOR_ERROR`] and [`INDEX_FLOOR_INPUT`]), solved by CG with a
+//! circulant preconditioner (the same normal equations with each channel's weights averaged
+//! over the trial, diagonal in frequency). On the
 //! model the majorizer touches `J` at `Δu = 0`, so `J + prox/2 ||Δu||²` never rises from trial to
 //! trial (monotone convergence of `J` for any `prox > 0`; a CG stopped early still lowers the
 //! majorizer). A test checks it on the shipped model from C1's recorded standard trial.
@@ -201,8 +203,9 @@ pub const INDEX_NAMES: [&str; 8] = [
 /// below what the indices resolve (C1's IAE1 is about 47 K s over 1200 samples).
 pub const INDEX_FLOOR_ERROR: f64 = 1e-3;
 pub const INDEX_FLOOR_INPUT: f64 = 1e-3;
-/// CG limits of the index-optimal update: its weights span three decades, so it needs about
-/// 2000 iterations on the standard trial.
+/// CG limits of the index-optimal update. Its weights span three decades: with a Jacobi
+/// preconditioner it took about 1 900 iterations on the standard trial, with the circulant one
+/// ([`NormOptimal::circulant_inverse`]) a tenth of that.
 const INDEX_CG_MAX_ITER: usize = 5000;
 const INDEX_CG_RTOL: f64 = 1e-6;
 
@@ -291,10 +294,8 @@ pub struct NormOptimal {
     h: Spectra,
     /// The same of the plant inputs' pulse responses, `[plant input][feedforward input]`.
     h_in: Spectra,
-    /// Of the squared output pulses and of the squared differenced input pulses: the diagonals
-    /// of `GᵀWG` and `(DH)ᵀW(DH)` for a per-sample `W` are correlations with these.
-    h_sq: Spectra,
-    h_in_sq: Spectra,
+    /// The same of the differenced plant-input pulses (`D H`).
+    h_in_d: Spectra,
     fft: Arc<dyn Fft<f64>>,
     ifft: Arc<dyn Fft<f64>>,
     /// Diagonal of `A` per input and sample (the preconditioner).
@@ -351,12 +352,10 @@ impl NormOptimal {
                 })
             })
         };
-        let square = |p: &[f64]| p.iter().map(|v| v * v).collect::<Vec<f64>>();
         let in_pulses = pulses_of(&model.input_step, n);
         let h = spectra(&pulses, &|p| p.to_vec());
         let h_in = spectra(&in_pulses, &|p| p.to_vec());
-        let h_sq = spectra(&pulses, &square);
-        let h_in_sq = spectra(&in_pulses, &|p| square(&differences(p)));
+        let h_in_d = spectra(&in_pulses, &differences);
         // diag(GᵀQG)_j[k] = Σ_i q_i Σ_(m < n - k) h_ij[m]² (suffix sums); diag(DᵀD) = 2 (1 at
         // the end).
         let diag = std::array::from_fn(|j| {
@@ -381,8 +380,7 @@ impl NormOptimal {
             weights,
             h,
             h_in,
-            h_sq,
-            h_in_sq,
+            h_in_d,
             fft,
             ifft,
             diag,
@@ -507,7 +505,64 @@ impl NormOptimal {
 
     /// Solves `A x = b` (preconditioned CG); the iterations used.
     fn solve(&self, b: &[Vec<f64>; 2]) -> Result<([Vec<f64>; 2], usize), String> {
-        self.pcg(&|v| self.apply_a(v), &self.diag, b, CG_MAX_ITER, CG_RTOL)
+        let jacobi = |r: &[Vec<f64>; 2]| -> [Vec<f64>; 2] {
+            std::array::from_fn(|j| r[j].iter().zip(&self.diag[j]).map(|(r, d)| r / d).collect())
+        };
+        self.pcg(&|v| self.apply_a(v), &jacobi, b, CG_MAX_ITER, CG_RTOL)
+    }
+
+    /// The circulant preconditioner of the index-optimal update: `Gᵀ W̄_e G + (DH)ᵀ W̄_u (DH) +
+    /// prox I` with each channel's weights replaced by their mean over the trial, diagonal in
+    /// frequency (a 2x2 block per frequency of the zero-padded transform), applied as
+    /// `Eᵀ C⁻¹ E` (`E` the zero padding), symmetric positive definite. Its inverse blocks.
+    fn circulant_inverse(
+        &self,
+        we: [f64; 2],
+        wu: [f64; 2],
+        prox: f64,
+    ) -> Vec<[[Complex<f64>; 2]; 2]> {
+        (0..2 * self.n)
+            .map(|f| {
+                // P = Σ_i w_i conj(g_i)ᵀ g_i over the rows g_i = [m[i][0][f], m[i][1][f]]
+                let mut p = [[Complex::new(0.0, 0.0); 2]; 2];
+                for (m, w) in [(&self.h, we), (&self.h_in_d, wu)] {
+                    for i in 0..2 {
+                        for a in 0..2 {
+                            for b in 0..2 {
+                                p[a][b] += m[i][a][f].conj() * m[i][b][f] * w[i];
+                            }
+                        }
+                    }
+                }
+                p[0][0] += prox;
+                p[1][1] += prox;
+                let det = p[0][0] * p[1][1] - p[0][1] * p[1][0];
+                [
+                    [p[1][1] / det, -p[0][1] / det],
+                    [-p[1][0] / det, p[0][0] / det],
+                ]
+            })
+            .collect()
+    }
+
+    /// `Eᵀ C⁻¹ E r` for the blocks of [`Self::circulant_inverse`].
+    fn apply_circulant(&self, inv: &[[[Complex<f64>; 2]; 2]], r: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
+        let rs = self.spectra(r, false);
+        let mut acc: Vec<Complex<f64>> = inv
+            .iter()
+            .enumerate()
+            .map(|(f, m)| {
+                let z0 = m[0][0] * rs[0][f] + m[0][1] * rs[1][f];
+                let z1 = m[1][0] * rs[0][f] + m[1][1] * rs[1][f];
+                z0 + Complex::new(-z1.im, z1.re)
+            })
+            .collect();
+        self.ifft.process(&mut acc);
+        let scale = 1.0 / acc.len() as f64;
+        [
+            (0..self.n).map(|k| acc[k].re * scale).collect(),
+            (0..self.n).map(|k| acc[k].im * scale).collect(),
+        ]
     }
 
     /// Preconditioned CG on `apply x = b` (symmetric positive definite), Jacobi preconditioner
@@ -516,7 +571,7 @@ impl NormOptimal {
     fn pcg(
         &self,
         apply: &Operator,
-        diag: &[Vec<f64>; 2],
+        preconditioner: &Operator,
         b: &[Vec<f64>; 2],
         max_iter: usize,
         rtol: f64,
@@ -529,11 +584,10 @@ impl NormOptimal {
         };
         // The first sample is held (module doc): CG on the others.
         let precond = |r: &[Vec<f64>; 2]| -> [Vec<f64>; 2] {
-            std::array::from_fn(|j| {
-                (0..n)
-                    .map(|k| if k == 0 { 0.0 } else { r[j][k] / diag[j][k] })
-                    .collect()
-            })
+            let mut z = preconditioner(r);
+            z[0][0] = 0.0;
+            z[1][0] = 0.0;
+            z
         };
         let mut x: [Vec<f64>; 2] = [vec![0.0; n], vec![0.0; n]];
         let mut r = b.clone();
@@ -738,16 +792,10 @@ impl NormOptimal {
             self.product(&self.h_in, &dt(weigh(&wu, d.clone())), true),
             -1.0,
         );
-        let diag = add(
-            add(
-                self.product(&self.h_sq, &we, true),
-                self.product(&self.h_in_sq, &wu, true),
-                1.0,
-            ),
-            [vec![prox; n], vec![prox; n]],
-            1.0,
-        );
-        let (dx, _) = self.pcg(&apply, &diag, &rhs, INDEX_CG_MAX_ITER, INDEX_CG_RTOL)?;
+        let mean = |w: &[Vec<f64>; 2]| w.clone().map(|c| c.iter().sum::<f64>() / n as f64);
+        let inv = self.circulant_inverse(mean(&we), mean(&wu), prox);
+        let circulant = |r: &[Vec<f64>; 2]| self.apply_circulant(&inv, r);
+        let (dx, _) = self.pcg(&apply, &circulant, &rhs, INDEX_CG_MAX_ITER, INDEX_CG_RTOL)?;
         Ok(std::array::from_fn(|j| {
             let (lo, hi) = (limits.min[j] - nominal[j], limits.max[j] - nominal[j]);
             (0..n)
