@@ -1147,4 +1147,60 @@ mod tests {
         }
         assert!(js[0] == 1.0 && js[8] < 0.5, "{js:?}");
     }
+
+    #[test]
+    fn index_law_holds_the_limits_and_does_not_wind_up() {
+        let m = test_model();
+        let n = 100;
+        let ilc = NormOptimal::new(&m, weights(), n, 1.0).unwrap();
+        let (nominal, limits) = ([50.0, 40.0], InputLimits::default());
+        let reference = [10.0; 8];
+        // the test model's plant inputs are the feedforward itself (no feedback reaction)
+        let (mut u, e): ([Vec<f64>; 2], _) = (
+            [vec![0.0; n], vec![0.0; n]],
+            [vec![0.0; n], vec![1000.0; n]],
+        );
+        for _ in 0..5 {
+            u = ilc
+                .next_feedforward_index(&u, &u.clone(), &e, &reference, 1e-3, nominal, &limits)
+                .unwrap();
+            for j in 0..2 {
+                for v in &u[j] {
+                    assert!(nominal[j] + v >= limits.min[j] - 1e-12);
+                    assert!(nominal[j] + v <= limits.max[j] + 1e-12);
+                }
+            }
+        }
+        let at_limit = |u: &[Vec<f64>; 2]| {
+            u[1].iter()
+                .filter(|v| (nominal[1] + **v - limits.max[1]).abs() < 1e-9)
+                .count()
+        };
+        assert!(at_limit(&u) > 0, "the demand saturates N");
+        // the demand gone, the error is the one the learned input makes: it comes back inside
+        let mut back = u.clone();
+        for _ in 0..3 {
+            let gu = ilc.apply_g(&back);
+            let e: [Vec<f64>; 2] = std::array::from_fn(|i| gu[i].iter().map(|v| -v).collect());
+            back = ilc
+                .next_feedforward_index(
+                    &back,
+                    &back.clone(),
+                    &e,
+                    &reference,
+                    1e-3,
+                    nominal,
+                    &limits,
+                )
+                .unwrap();
+        }
+        assert_eq!(at_limit(&back), 0, "still at the limit: wound up");
+        // a reference index of 0 makes J undefined: refused, not a NaN
+        let mut zero = reference;
+        zero[6] = 0.0;
+        let err = ilc
+            .next_feedforward_index(&u, &u.clone(), &e, &zero, 1e-3, nominal, &limits)
+            .unwrap_err();
+        assert!(err.contains("IAVU1"), "{err}");
+    }
 }

@@ -201,7 +201,7 @@ enum Cmd {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
     },
-    /// C6 (C1 + norm-optimal ILC, its model from the nominal plant) learning on perturbed
+    /// C6 (C1 + index-optimal ILC, its model from the nominal plant) learning on perturbed
     /// plants: each uncertainty factor of the plant alone at each level, then all together.
     Robust {
         #[command(flatten)]

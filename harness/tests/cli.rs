@@ -931,7 +931,7 @@ fn an_interrupted_simulate_leaves_the_previous_file_and_nothing_beside_it() {
 fn learn_refuses_controller_numbers_out_of_range() {
     for (args, needle) in [
         (["learn", "--base", "4"], "4 is not in 1..=3"),
-        (["learn", "--lffc", "4"], "4 is not in 0..=3"),
+        (["learn", "--lffc", "5"], "5 is not in 0..=4"),
         (["learn", "--reference", "3"], "3 is not in 1..=2"),
         (["score", "--reference", "0"], "0 is not in 1..=2"),
     ] {

@@ -491,12 +491,12 @@ mod tests {
         let good = [[4.0, 2.0], [3.0, 1.5], [1.9, 0.9]];
         assert!(outcome(&good, 0.39).passes(3) && outcome(&good, 0.39).passes_each(3));
         assert!(!outcome(&good, 0.41).passes(3));
-        // one iteration 6 % up fails, 4 % passes
-        let up6 = [[4.0, 2.0], [3.0, 1.5], [3.18, 0.9], [1.0, 0.5]];
-        let up4 = [[4.0, 2.0], [3.0, 1.5], [3.12, 0.9], [1.0, 0.5]];
-        assert!((outcome(&up6, 0.3).max_rise()[0] - 1.06).abs() < 1e-12);
-        assert!(!outcome(&up6, 0.3).passes(4));
-        assert!(outcome(&up4, 0.3).passes(4));
+        // one iteration 6 % up (both errors, so ||e|| too) fails, 4 % passes
+        let up6 = [[4.0, 2.0], [3.0, 1.5], [3.18, 1.59], [1.0, 0.5]];
+        let up4 = [[4.0, 2.0], [3.0, 1.5], [3.12, 1.56], [1.0, 0.5]];
+        assert!((outcome(&up6, 0.3).max_rise()[2] - 1.06).abs() < 1e-12);
+        assert!(!outcome(&up6, 0.3).passes(4) && !outcome(&up6, 0.3).passes_each(4));
+        assert!(outcome(&up4, 0.3).passes(4) && outcome(&up4, 0.3).passes_each(4));
         // the second error ends at 0.6 of its first: not converged enough
         let slow = [[4.0, 2.0], [3.0, 1.5], [1.9, 1.2]];
         assert!((outcome(&slow, 0.3).last_share()[1] - 0.6).abs() < 1e-12);

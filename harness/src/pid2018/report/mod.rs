@@ -511,7 +511,7 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
         .map_or("-".into(), |t| t.iteration.to_string());
     writeln!(
         s,
-        "| C6 = C1 + norm-optimal ILC (ours; target J <= 0.30 by iteration 10), iteration 10 | C1 \
+        "| C6 = C1 + index-optimal ILC (ours; target J <= 0.30 by iteration 10), iteration 10 | C1 \
          | - | {} | 10 |",
         fmt_j(c.j("C6", "C1", Some(10)))
     )?;
@@ -633,7 +633,7 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
         writeln!(s, "![feedback over iterations](feedback.svg)\n")?;
         writeln!(s, "![inputs](inputs.svg)\n")?;
         if !c.by_label("C6").is_empty() {
-            writeln!(s, "C6 (C1 + norm-optimal ILC), the same figures:\n")?;
+            writeln!(s, "C6 (C1 + index-optimal ILC), the same figures:\n")?;
             writeln!(s, "![C6 tracking](C6/tracking.svg)\n")?;
             writeln!(s, "![C6 feedback over iterations](C6/feedback.svg)\n")?;
             writeln!(s, "![C6 inputs](C6/inputs.svg)\n")?;
