@@ -33,24 +33,6 @@ fn per_call(label: &str, unit_count: u64, mut f: impl FnMut()) {
     }
 }
 
-/// `tests/data/controller/c1_standard_trial.csv`: C1's errors and input deviations per sample.
-fn c1_standard_trial() -> ([Vec<f64>; 2], [Vec<f64>; 2]) {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tests/data/controller/c1_standard_trial.csv"
-    );
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut cols: [Vec<f64>; 4] = Default::default();
-    for line in text.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-        for (c, x) in cols.iter_mut().zip(&v[1..]) {
-            c.push(*x);
-        }
-    }
-    let [e1, e2, v1, v2] = cols;
-    ([e1, e2], [v1, v2])
-}
-
 fn main() {
     let t = default_tuning(&IDENTIFIED_MODELS).unwrap();
     let limits = InputLimits::default();
@@ -115,7 +97,12 @@ fn main() {
     );
     // C6's index-optimal update on the same model, from C1's recorded standard trial: what
     // the FMU computes at the end of trial 1 (its CG iterations depend on the trial's errors).
-    let (e1, v1) = c1_standard_trial();
+    let trial = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/data/controller/c1_standard_trial.csv"
+    );
+    let (e1, v1) =
+        fmu_controller::ilc::parse_trial_csv(&std::fs::read_to_string(trial).unwrap()).unwrap();
     let reference = fmu_controller::ilc::trial_indices(&e1, &v1, 1.0);
     per_call("index-optimal ILC update 1200 samples (C6)", 1, || {
         let ilc =

@@ -914,9 +914,14 @@ impl Model for PidLffcController {
         let [fb_av, fb_n, e_tsec, e_tsh] = run.record.to_vecs();
         let started = std::time::Instant::now();
         let ilc = match &run.model {
+            // lffc 4 uses the model's products only: the quadratic law's weights do not apply
             Some(model) => Some(NormOptimal::new(
                 model,
-                self.params.ilc,
+                if self.params.lffc == 3 {
+                    self.params.ilc
+                } else {
+                    DEFAULT_ILC_WEIGHTS
+                },
                 n as usize,
                 mem.setup.ts,
             )?),

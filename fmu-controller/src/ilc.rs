@@ -209,6 +209,36 @@ pub const INDEX_FLOOR_INPUT: f64 = 1e-3;
 const INDEX_CG_MAX_ITER: usize = 5000;
 const INDEX_CG_RTOL: f64 = 1e-6;
 
+/// Two channels over a trial, one value per sample.
+pub type Trial = [Vec<f64>; 2];
+
+/// A trial as the controller samples it, from CSV text with the header `k,e_Tsec_evap_out,e_TSH,
+/// v_Av,v_N` (as `tests/data/controller/c1_standard_trial.csv`): the tracking errors (K) and the
+/// plant inputs' deviation from the nominal ones (%, Hz), one row per sample.
+pub fn parse_trial_csv(text: &str) -> Result<(Trial, Trial), String> {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap_or_default().trim();
+    if header != "k,e_Tsec_evap_out,e_TSH,v_Av,v_N" {
+        return Err(format!("not a trial CSV: header {header:?}"));
+    }
+    let mut cols: [Vec<f64>; 4] = Default::default();
+    for (row, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("row {}: {e}", row + 1))?;
+        if v.len() != 5 || v.iter().any(|x| !x.is_finite()) {
+            return Err(format!("row {}: expected 5 finite numbers", row + 1));
+        }
+        for (c, x) in cols.iter_mut().zip(&v[1..]) {
+            c.push(*x);
+        }
+    }
+    let [e1, e2, v1, v2] = cols;
+    Ok(([e1, e2], [v1, v2]))
+}
+
 /// The benchmark's eight absolute indices (benchmark.md §3, [`INDEX_NAMES`]) of one trial as the
 /// controller sees it: errors `e = r - y` at the samples `t = k Ts` and the plant inputs'
 /// deviation `v` from the nominal inputs (from 0 before the trial: the first sample's move counts).
@@ -989,41 +1019,6 @@ mod tests {
     }
 
     #[test]
-    fn limits_hold_and_a_saturated_demand_does_not_wind_up() {
-        let m = test_model();
-        let n = 100;
-        let ilc = NormOptimal::new(&m, weights(), n, 1.0).unwrap();
-        // An error no input within limits can remove: 1000 K on TSH for the whole trial.
-        let e = [vec![0.0; n], vec![1000.0; n]];
-        let nominal = [50.0, 40.0];
-        let limits = InputLimits::default();
-        let mut u: [Vec<f64>; 2] = [vec![0.0; n], vec![0.0; n]];
-        for _ in 0..5 {
-            u = ilc.next_feedforward(&u, &e, nominal, &limits).unwrap();
-            for j in 0..2 {
-                for v in &u[j] {
-                    assert!(nominal[j] + v >= limits.min[j] - 1e-12);
-                    assert!(nominal[j] + v <= limits.max[j] + 1e-12);
-                }
-            }
-        }
-        // Once the demand goes, the learned input comes back inside within a few trials.
-        let at_limit = |u: &[Vec<f64>; 2]| {
-            u[1].iter()
-                .filter(|v| (nominal[1] + **v - limits.max[1]).abs() < 1e-9)
-                .count()
-        };
-        assert!(at_limit(&u) > 0, "the demand saturates N");
-        let mut back = u.clone();
-        for _ in 0..3 {
-            let gu = ilc.apply_g(&back);
-            let e: [Vec<f64>; 2] = std::array::from_fn(|i| gu[i].iter().map(|v| -v).collect());
-            back = ilc.next_feedforward(&back, &e, nominal, &limits).unwrap();
-        }
-        assert_eq!(at_limit(&back), 0, "still at the limit: wound up");
-    }
-
-    #[test]
     fn model_files_round_trip_and_bad_ones_are_refused() {
         let m = test_model();
         let back = ClosedLoopModel::from_json(&m.to_json()).unwrap();
@@ -1089,18 +1084,11 @@ mod tests {
         assert_eq!((x[6], x[7]), (3.0, 0.5));
     }
 
-    /// `tests/data/controller/c1_standard_trial.csv`: C1's errors and input deviations.
-    fn c1_standard_trial() -> ([Vec<f64>; 2], [Vec<f64>; 2]) {
-        let text = include_str!("../../tests/data/controller/c1_standard_trial.csv");
-        let mut cols: [Vec<f64>; 4] = Default::default();
-        for line in text.lines().skip(1) {
-            let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-            for (c, x) in cols.iter_mut().zip(&v[1..]) {
-                c.push(*x);
-            }
-        }
-        let [e1, e2, v1, v2] = cols;
-        ([e1, e2], [v1, v2])
+    fn c1_standard_trial() -> (Trial, Trial) {
+        parse_trial_csv(include_str!(
+            "../../tests/data/controller/c1_standard_trial.csv"
+        ))
+        .unwrap()
     }
 
     #[test]
@@ -1149,57 +1137,60 @@ mod tests {
     }
 
     #[test]
-    fn index_law_holds_the_limits_and_does_not_wind_up() {
+    fn both_laws_hold_the_limits_and_do_not_wind_up() {
         let m = test_model();
         let n = 100;
         let ilc = NormOptimal::new(&m, weights(), n, 1.0).unwrap();
         let (nominal, limits) = ([50.0, 40.0], InputLimits::default());
         let reference = [10.0; 8];
         // the test model's plant inputs are the feedforward itself (no feedback reaction)
-        let (mut u, e): ([Vec<f64>; 2], _) = (
-            [vec![0.0; n], vec![0.0; n]],
-            [vec![0.0; n], vec![1000.0; n]],
-        );
-        for _ in 0..5 {
-            u = ilc
-                .next_feedforward_index(&u, &u.clone(), &e, &reference, 1e-3, nominal, &limits)
-                .unwrap();
-            for j in 0..2 {
-                for v in &u[j] {
-                    assert!(nominal[j] + v >= limits.min[j] - 1e-12);
-                    assert!(nominal[j] + v <= limits.max[j] + 1e-12);
+        type Law<'a> = &'a dyn Fn(&Trial, &Trial) -> Trial;
+        let laws: [Law; 2] = [
+            &|u, e| ilc.next_feedforward(u, e, nominal, &limits).unwrap(),
+            &|u, e| {
+                ilc.next_feedforward_index(u, u, e, &reference, 1e-3, nominal, &limits)
+                    .unwrap()
+            },
+        ];
+        for (law, next) in laws.iter().enumerate() {
+            // An error no input within limits can remove: 1000 K on TSH for the whole trial.
+            let e = [vec![0.0; n], vec![1000.0; n]];
+            let mut u: [Vec<f64>; 2] = [vec![0.0; n], vec![0.0; n]];
+            for _ in 0..5 {
+                u = next(&u, &e);
+                for j in 0..2 {
+                    for v in &u[j] {
+                        assert!(nominal[j] + v >= limits.min[j] - 1e-12, "law {law}");
+                        assert!(nominal[j] + v <= limits.max[j] + 1e-12, "law {law}");
+                    }
                 }
             }
+            let at_limit = |u: &[Vec<f64>; 2]| {
+                u[1].iter()
+                    .filter(|v| (nominal[1] + **v - limits.max[1]).abs() < 1e-9)
+                    .count()
+            };
+            assert!(at_limit(&u) > 0, "law {law}: the demand saturates N");
+            // Once the demand goes (the error is the one the learned input makes), the learned
+            // input comes back inside within a few trials.
+            let mut back = u.clone();
+            for _ in 0..3 {
+                let gu = ilc.apply_g(&back);
+                let e: [Vec<f64>; 2] = std::array::from_fn(|i| gu[i].iter().map(|v| -v).collect());
+                back = next(&back, &e);
+            }
+            assert_eq!(
+                at_limit(&back),
+                0,
+                "law {law}: still at the limit, wound up"
+            );
         }
-        let at_limit = |u: &[Vec<f64>; 2]| {
-            u[1].iter()
-                .filter(|v| (nominal[1] + **v - limits.max[1]).abs() < 1e-9)
-                .count()
-        };
-        assert!(at_limit(&u) > 0, "the demand saturates N");
-        // the demand gone, the error is the one the learned input makes: it comes back inside
-        let mut back = u.clone();
-        for _ in 0..3 {
-            let gu = ilc.apply_g(&back);
-            let e: [Vec<f64>; 2] = std::array::from_fn(|i| gu[i].iter().map(|v| -v).collect());
-            back = ilc
-                .next_feedforward_index(
-                    &back,
-                    &back.clone(),
-                    &e,
-                    &reference,
-                    1e-3,
-                    nominal,
-                    &limits,
-                )
-                .unwrap();
-        }
-        assert_eq!(at_limit(&back), 0, "still at the limit: wound up");
         // a reference index of 0 makes J undefined: refused, not a NaN
         let mut zero = reference;
         zero[6] = 0.0;
+        let u = [vec![0.0; n], vec![0.0; n]];
         let err = ilc
-            .next_feedforward_index(&u, &u.clone(), &e, &zero, 1e-3, nominal, &limits)
+            .next_feedforward_index(&u, &u, &u, &zero, 1e-3, nominal, &limits)
             .unwrap_err();
         assert!(err.contains("IAVU1"), "{err}");
     }
