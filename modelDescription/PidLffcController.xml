@@ -106,7 +106,7 @@ early leaves the file as it was (warning). -->
       <Integer min="1" max="3" start="1"/>
     </ScalarVariable>
     <!-- 13 -->
-    <ScalarVariable name="lffc" valueReference="3" description="learning feedforward: 0 = none, 1 = B-spline network, 2 = zero-phase low-pass, 3 = quadratic norm-optimal ILC, 4 = index-optimal ILC (minimises the benchmark's J against the first trial; C6 with controller = 1), both through the closed-loop model of model_file" causality="parameter" variability="fixed">
+    <ScalarVariable name="lffc" valueReference="3" description="learning feedforward: 0 = none, 1 = B-spline network, 2 = zero-phase low-pass, 3 = quadratic norm-optimal ILC, 4 = index-optimal ILC (minimises the benchmark's J against the first trial on the standard scenario's timing, trial_length >= 1200 s; C6 with controller = 1), both through the closed-loop model of model_file" causality="parameter" variability="fixed">
       <Integer min="0" max="4" start="0"/>
     </ScalarVariable>
     <!-- 14 -->
@@ -328,8 +328,8 @@ early leaves the file as it was (warning). -->
       <Real unit="1/Hz2" min="0" start="0.3"/>
     </ScalarVariable>
     <!-- 69 -->
-    <ScalarVariable name="ilc_prox" valueReference="61" description="index-optimal ILC (lffc = 4): weight of the trial-to-trial change of both feedforwards, in units of J per %2 (Av) and per Hz2 (N); sets the learning speed; > 0" causality="parameter" variability="fixed">
-      <Real min="0" start="1e-5"/>
+    <ScalarVariable name="ilc_prox" valueReference="61" description="index-optimal ILC (lffc = 4): weight of the trial-to-trial change of both feedforwards, in units of J per %2 (Av) and per Hz2 (N); sets the learning speed; > 0; part of the learning setup, so a memory learned with another value is refused" causality="parameter" variability="fixed">
+      <Real min="1e-12" start="1e-5"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

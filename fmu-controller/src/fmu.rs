@@ -221,6 +221,26 @@ impl Parameters {
                         model.controller, self.controller
                     ));
                 }
+                // checked here, at initialization, not first at the end of a whole trial
+                if (model.ts - self.ts).abs() > 1e-9 * self.ts {
+                    return Err(format!(
+                        "the closed-loop model was identified at Ts = {} s, the controller \
+                         samples at Ts = {} s",
+                        model.ts, self.ts
+                    ));
+                }
+                let itae_end = crate::ilc::ITAE_WINDOWS
+                    .iter()
+                    .map(|(_, tc, tw)| tc + tw)
+                    .fold(0.0, f64::max);
+                if self.lffc == 4 && self.trial_length < itae_end {
+                    return Err(format!(
+                        "lffc = 4 minimises the benchmark's J on the standard scenario's timing, \
+                         whose last ITAE window ends at {itae_end} s: trial_length must be at \
+                         least that, got {} s",
+                        self.trial_length
+                    ));
+                }
                 if self.lffc == 3 {
                     self.ilc.check()?;
                     LearningFilter::NormOptimal(NormOptimalSetup {
@@ -1027,6 +1047,31 @@ mod tests {
             ]);
         }
         out
+    }
+
+    #[test]
+    fn the_ilc_laws_refuse_a_mismatched_setup_at_initialization() {
+        let model = concat!(env!("CARGO_MANIFEST_DIR"), "/resources/c1_closed_loop.json");
+        let with = |lffc: i32, ts: f64, trial: f64| {
+            move |m: &mut PidLffcController| {
+                m.set_integer(vr::LFFC, lffc).unwrap();
+                m.set_real(vr::TS, ts).unwrap();
+                m.set_real(vr::TRIAL_LENGTH, trial).unwrap();
+                m.set_string(vr::MODEL_FILE, model).unwrap();
+            }
+        };
+        // the benchmark's J needs the standard scenario's 1200 s (its last ITAE window)
+        let err = ready(200.0, with(4, 1.0, 200.0)).unwrap_err();
+        assert!(
+            err.contains("ends at 1200 s: trial_length must be at least"),
+            "{err}"
+        );
+        // the model's sample time is the controller's, for both laws
+        for lffc in [3, 4] {
+            let err = ready(2400.0, with(lffc, 2.0, 2400.0)).unwrap_err();
+            assert!(err.contains("identified at Ts = 1 s"), "lffc {lffc}: {err}");
+        }
+        assert!(ready(1200.0, with(4, 1.0, 1200.0)).is_ok());
     }
 
     #[test]

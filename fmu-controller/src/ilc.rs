@@ -32,23 +32,24 @@
 //! benchmark's index: `J` is the mean of eight ratios of L1 sums (IAE, ITAE over fixed windows,
 //! IAVU of the plant inputs) against C1, and the quadratic's fixed point trades error for
 //! variation at another rate (it stalled at J 0.33 on the standard trial, every setting of a
-//! 63-point grid above 0.339 at iteration 10). This law minimises `J` itself, against the first
+//! 63-point grid below 0.339 at iteration 10). This law minimises `J` itself, against the first
 //! trial (C1's own when the memory starts empty; [`trial_indices`] of it are kept with the
 //! memory), through the model of both the outputs (`G`) and the plant inputs (`H`: the
 //! feedforward plus the feedback's reaction, `ClosedLoopModel::input_step`). Each trial takes one
-//! majorize-minimize step: with `|z| <= z²/(2|z₀|) + |z₀|/2` at this trial's errors and input
-//! moves,
+//! majorize-minimize step: with `|z| <= z²/(2c) + c/2`, `c = max(|z₀|, ε)` at this trial's
+//! errors and input moves `z₀`,
 //!
-//! `Δu = argmin Σ a_k (e_k - (G Δu)_k)²/|e_k| + Σ b_k (d_k + (D H Δu)_k)²/|d_k| + prox ||Δu||²`
+//! `Δu = argmin Σ a_k (e_k - (G Δu)_k)²/(2 c_k) + Σ b_k (d_k + (D H Δu)_k)²/(2 c_k) + prox/2 ||Δu||²`
 //!
 //! (`a_k` the sample's weight in `J`, `b` that of an input move, `d = D v` this trial's moves,
-//! `|·|` floored at [`INDEX_FLOOR_ERROR`] and [`INDEX_FLOOR_INPUT`]), solved by CG with a
-//! circulant preconditioner (the same normal equations with each channel's weights averaged
-//! over the trial, diagonal in frequency). On the
-//! model the majorizer touches `J` at `Δu = 0`, so `J + prox/2 ||Δu||²` never rises from trial to
-//! trial (monotone convergence of `J` for any `prox > 0`; a CG stopped early still lowers the
-//! majorizer). A test checks it on the shipped model from C1's recorded standard trial.
-//! `prox` (`ilc_prox`) sets the learning speed.
+//! `ε` = [`INDEX_FLOOR_ERROR`], [`INDEX_FLOOR_INPUT`]), solved by CG with a circulant
+//! preconditioner (the same normal equations with each channel's weights averaged over the
+//! trial, diagonal in frequency). The floor makes the bound touch, at `Δu = 0`, not `J` but its
+//! Huber-smoothed form `J_ε` (each `|z|` below `ε` counted as `z²/(2ε) + ε/2`; `J <= J_ε <= J +
+//! ε/2 Σ weights`: 0.013 on the standard trial, 4e-3 reached over 20 trials on the model). So on the model, with no limit active,
+//! `J_ε + prox/2 ||Δu||²` never rises from trial to trial, for any `prox > 0` and also for a CG
+//! stopped early (every CG iterate from 0 lowers the quadratic). A test checks it on the shipped
+//! model from C1's recorded standard trial. `prox` (`ilc_prox`) sets the learning speed.
 //!
 //! Input limits: the new `u_F` is clamped per sample so that `nominal + u_F` lies within the
 //! limits, and the update is taken from the feedforward actually in force, so while an input
@@ -81,7 +82,8 @@ pub struct ClosedLoopModel {
     /// Sample time (s).
     pub ts: f64,
     /// `step[i][j][k]`: output `i` (`Tsec_evap_out` K, `TSH` K) at `t = k Ts` after a unit step
-    /// of feedforward input `j` (`Av` 1 %, `N` 1 Hz) applied from `t = 0`, minus the unstepped run.
+    /// of feedforward input `j` (`Av` 1 %, `N` 1 Hz) applied from `t = 0` (central difference of
+    /// a step up and a step down, per unit).
     pub step: [[Vec<f64>; 2]; 2],
     /// `input_step[i][j][k]`: plant input `i` (`Av` %, `N` Hz: the step itself plus the feedback
     /// controller's reaction to it) over `[k Ts, (k + 1) Ts)` after the same unit step of input `j`
@@ -92,6 +94,20 @@ pub struct ClosedLoopModel {
 impl ClosedLoopModel {
     /// Parses and checks a model file's text.
     pub fn from_json(text: &str) -> Result<Self, String> {
+        // format and version first: an older file lacks fields, and should be told so
+        #[derive(Deserialize)]
+        struct Header {
+            format: String,
+            version: u32,
+        }
+        let h: Header = serde_json::from_str(text).map_err(|e| format!("not a model file: {e}"))?;
+        if h.format == MODEL_FORMAT && h.version != MODEL_VERSION {
+            return Err(format!(
+                "model file version {} (this build reads version {MODEL_VERSION}; \
+                 regenerate it with `identify --loop-model`)",
+                h.version
+            ));
+        }
         let m: Self = serde_json::from_str(text).map_err(|e| format!("not a model file: {e}"))?;
         if m.format != MODEL_FORMAT {
             return Err(format!(
@@ -971,6 +987,29 @@ mod tests {
         let gv2 = ilc.apply_g(&v2);
         assert!((0..=100).all(|k| (gv2[0][k] - gv[0][k]).abs() < 1e-12));
         assert!((gv2[0][101] - gv[0][101]).abs() > 0.01);
+        // H (the plant inputs' model) by the same products: a model whose input responses are
+        // other step responses, against the direct lifted product, and its transpose
+        let mut mh = m.clone();
+        mh.input_step = m.step.clone();
+        mh.input_step[1][0].iter_mut().for_each(|x| *x *= -3.0);
+        let ilc_h = NormOptimal::new(&mh, weights(), n, 1.0).unwrap();
+        let as_outputs = ClosedLoopModel {
+            step: mh.input_step.clone(),
+            ..mh.clone()
+        };
+        let hv = ilc_h.apply_h(&v);
+        let want = direct_g(&as_outputs, &v);
+        for i in 0..2 {
+            for k in 0..n {
+                assert!((hv[i][k] - want[i][k]).abs() < 1e-12, "H {i} {k}");
+            }
+        }
+        let lhs = dot(&hv, &w);
+        let rhs = dot(&v, &ilc_h.product(&ilc_h.h_in, &w, true));
+        assert!(
+            (lhs - rhs).abs() < 1e-10 * lhs.abs().max(1.0),
+            "{lhs} {rhs}"
+        );
     }
 
     #[test]
@@ -1034,6 +1073,16 @@ mod tests {
                 .unwrap_err()
                 .contains("version 9")
         );
+        // a version-1 file (no input responses) is told its version, not a missing field
+        let v1 = m
+            .to_json()
+            .replace("\"version\": 2", "\"version\": 1")
+            .replace("\"input_step\"", "\"ignored\"");
+        let err = ClosedLoopModel::from_json(&v1).unwrap_err();
+        assert!(
+            err.contains("version 1") && err.contains("--loop-model"),
+            "{err}"
+        );
         let mut bad = m.clone();
         bad.step[0][1].pop();
         assert!(
@@ -1091,49 +1140,110 @@ mod tests {
         .unwrap()
     }
 
+    /// `trial_indices` with each `|z|` below the floor `eps` counted as `z²/(2 eps) + eps/2`.
+    fn huber_indices(e: &Trial, v: &Trial, ts: f64) -> [f64; 8] {
+        let h = |z: f64, eps: f64| {
+            if z.abs() >= eps {
+                z.abs()
+            } else {
+                z * z / (2.0 * eps) + eps / 2.0
+            }
+        };
+        let he: Trial = e
+            .clone()
+            .map(|c| c.iter().map(|z| h(*z, INDEX_FLOOR_ERROR)).collect());
+        // the moves' Huber values, as a signal whose moves from 0 are them (all >= 0)
+        let hv: Trial = v.clone().map(|c| {
+            let mut acc = 0.0;
+            differences(&c)
+                .iter()
+                .map(|d| {
+                    acc += h(*d, INDEX_FLOOR_INPUT);
+                    acc
+                })
+                .collect()
+        });
+        trial_indices(&he, &hv, ts)
+    }
+
     #[test]
     fn index_law_lowers_j_at_every_trial_on_the_identified_model() {
         // The convergence condition of the module doc, checked on the shipped model: with the
-        // model as the plant (e and v move by -G Δ and H Δ), J against the first trial (C1's
-        // recorded standard trial) plus prox/2 ||Δ||² never rises from trial to trial.
-        let model =
-            ClosedLoopModel::from_json(include_str!("../resources/c1_closed_loop.json")).unwrap();
-        let (mut e, mut v) = c1_standard_trial();
-        let n = e[0].len();
-        let ilc = NormOptimal::new(&model, weights(), n, 1.0).unwrap();
-        let reference = trial_indices(&e, &v, 1.0);
-        let prox = crate::fmu::DEFAULT_ILC_PROX;
-        let j = |e: &[Vec<f64>; 2], v: &[Vec<f64>; 2]| -> f64 {
-            let x = trial_indices(e, v, 1.0);
-            x.iter().zip(&reference).map(|(a, r)| a / r).sum::<f64>() / 8.0
-        };
-        let (nominal, limits) = ([48.79, 36.45], InputLimits::default());
-        let mut ff = [vec![0.0; n], vec![0.0; n]];
-        let mut js = vec![j(&e, &v)];
-        for _ in 0..8 {
-            let next = ilc
-                .next_feedforward_index(&ff, &v, &e, &reference, prox, nominal, &limits)
-                .unwrap();
-            let d: [Vec<f64>; 2] =
-                std::array::from_fn(|i| (0..n).map(|k| next[i][k] - ff[i][k]).collect());
-            let (gd, hd) = (ilc.apply_g(&d), ilc.apply_h(&d));
-            for i in 0..2 {
-                for k in 0..n {
-                    e[i][k] -= gd[i][k];
-                    v[i][k] += hd[i][k];
+        // model as the plant (e and v move by -G Δ and H Δ) and no limit active, J_ε against the
+        // first trial (C1's recorded standard trial) plus prox/2 ||Δ||² never rises from trial
+        // to trial; J <= J_ε <= J + ε/2 Σ weights. At Ts = 2 s too (the weights carry Ts).
+        let (e1, v1) = c1_standard_trial();
+        for (ts, trials) in [(1.0, 20), (2.0, 4)] {
+            let mut model =
+                ClosedLoopModel::from_json(include_str!("../resources/c1_closed_loop.json"))
+                    .unwrap();
+            model.ts = ts;
+            let (mut e, mut v) = (e1.clone(), v1.clone());
+            let n = e[0].len();
+            let ilc = NormOptimal::new(&model, weights(), n, ts).unwrap();
+            let reference = trial_indices(&e, &v, ts);
+            let prox = crate::fmu::DEFAULT_ILC_PROX;
+            let mean_ratio = |x: [f64; 8]| -> f64 {
+                x.iter().zip(&reference).map(|(a, r)| a / r).sum::<f64>() / 8.0
+            };
+            let (nominal, limits) = ([48.79, 36.45], InputLimits::default());
+            let mut ff = [vec![0.0; n], vec![0.0; n]];
+            let mut last = mean_ratio(huber_indices(&e, &v, ts));
+            let mut js = vec![mean_ratio(trial_indices(&e, &v, ts))];
+            // J_ε - J <= ε/2 per term: J of errors of ε_e/2 and moves of ε_u/2 everywhere
+            let gap_bound = mean_ratio(trial_indices(
+                &[
+                    vec![INDEX_FLOOR_ERROR / 2.0; n],
+                    vec![INDEX_FLOOR_ERROR / 2.0; n],
+                ],
+                &std::array::from_fn(|_| {
+                    (1..=n)
+                        .map(|k| k as f64 * INDEX_FLOOR_INPUT / 2.0)
+                        .collect()
+                }),
+                ts,
+            ));
+            let mut gap: f64 = 0.0;
+            for _ in 0..trials {
+                let next = ilc
+                    .next_feedforward_index(&ff, &v, &e, &reference, prox, nominal, &limits)
+                    .unwrap();
+                for j in 0..2 {
+                    let (lo, hi) = (limits.min[j] - nominal[j], limits.max[j] - nominal[j]);
+                    assert!(
+                        next[j].iter().all(|x| *x > lo && *x < hi),
+                        "a limit is active"
+                    );
                 }
+                let d: Trial =
+                    std::array::from_fn(|i| (0..n).map(|k| next[i][k] - ff[i][k]).collect());
+                let (gd, hd) = (ilc.apply_g(&d), ilc.apply_h(&d));
+                for i in 0..2 {
+                    for k in 0..n {
+                        e[i][k] -= gd[i][k];
+                        v[i][k] += hd[i][k];
+                    }
+                }
+                let now = mean_ratio(huber_indices(&e, &v, ts));
+                let j = mean_ratio(trial_indices(&e, &v, ts));
+                let step = prox / 2.0 * dot(&d, &d);
+                assert!(
+                    now + step <= last + 1e-12,
+                    "Ts {ts}: J_ε {now} + {step} after {last}"
+                );
+                assert!(
+                    j <= now && now <= j + gap_bound,
+                    "Ts {ts}: J {j}, J_ε {now}"
+                );
+                gap = gap.max(now - j);
+                (last, ff) = (now, next);
+                js.push(j);
             }
-            let step = prox / 2.0 * dot(&d, &d);
-            let now = j(&e, &v);
-            println!("J {now:.4} (prox term {step:.2e})");
-            assert!(
-                now + step <= js[js.len() - 1] * (1.0 + 1e-6),
-                "{now} after {js:?}"
+            println!(
+                "Ts {ts}: J on the model {js:.4?}; J_ε - J at most {gap:.2e} (bound {gap_bound:.2e})"
             );
-            js.push(now);
-            ff = next;
+            assert!(js[0] == 1.0 && js[trials] < 0.5, "{js:?}");
         }
-        assert!(js[0] == 1.0 && js[8] < 0.5, "{js:?}");
     }
 
     #[test]

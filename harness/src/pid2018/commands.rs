@@ -525,10 +525,11 @@ pub fn run_benchmark(
         c.j("C6", "C1", None)?
     );
     if let Some(r) = &c.robust {
-        let (pass, each) = r.passing();
+        let (pass, stacked) = r.passing();
         println!(
             "robustness: C6 passes on {pass} of {} plants (J <= {} against C1 on the same plant, \
-             ||e|| converging), on {each} with each error's 2-norm alone; table in report.md",
+             each error's 2-norm converging), on {stacked} with both errors stacked (mostly \
+             TSH's); table in report.md",
             r.outcomes.len(),
             crate::pid2018::robust::J_TARGET
         );
@@ -618,11 +619,11 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
         crate::pid2018::robust::run(&lp, &offsets, &plants, &c6, &weights, req.parallel, &tick)?;
     pb.finish_and_clear();
     print!("{}", study.table());
-    let (pass, each) = study.passing();
+    let (pass, stacked) = study.passing();
     println!(
-        "C6 passes on {pass} of {} plants (converging: no rise of ||e||, both outputs' errors \
-         stacked, above {} x, the last below {} of the first; J <= {} against C1 on the same \
-         plant), on {each} with each output's error alone; {:.1} s wall",
+        "C6 passes on {pass} of {} plants (converging: no rise of either error's 2-norm above {} \
+         x, the last below {} of the first; J <= {} against C1 on the same plant), on {stacked} \
+         with both outputs' errors stacked into one norm (mostly TSH's); {:.1} s wall",
         study.outcomes.len(),
         crate::pid2018::robust::MAX_RISE,
         crate::pid2018::robust::MAX_LAST_SHARE,

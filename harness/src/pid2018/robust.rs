@@ -7,10 +7,11 @@
 //! that plant's own steady outputs, as for the nominal plant.
 //!
 //! Acceptance, from the issue: it converges (no iteration raises ||e|| by more than 5 %, and the
-//! last is below half the first) and the last J against C1 is at most 0.40. ||e|| is the 2-norm
-//! of the whole trial's error, both outputs stacked (both in K), as the issue writes it for
-//! step 4 (step 3 says "each tracking error"); the stricter reading, each output's error alone,
-//! is reported beside it ([`Outcome::passes_each`]) and was the only one before.
+//! last is below half the first) and the last J against C1 is at most 0.40, with ||e|| read as
+//! each output's tracking error alone ([`Outcome::passes`]). The issue writes ||e|| without
+//! "each" for this step, so the other reading, both outputs stacked into one 2-norm (both in K),
+//! is reported beside it ([`Outcome::passes_stacked`]); TSH's errors are about 13 times
+//! Tsec_evap_out's, so the stacked norm is almost all TSH's.
 
 use std::path::Path;
 
@@ -169,14 +170,14 @@ impl Outcome {
             && self.last_j().is_some_and(|j| j <= J_TARGET)
     }
 
-    /// The issue's test on `||e||`, both outputs stacked.
+    /// The issue's test on each output's error alone.
     pub fn passes(&self, iterations: usize) -> bool {
-        self.passes_on(iterations, &[2])
+        self.passes_on(iterations, &[0, 1])
     }
 
-    /// The stricter reading: the test on each output's error alone.
-    pub fn passes_each(&self, iterations: usize) -> bool {
-        self.passes_on(iterations, &[0, 1])
+    /// The looser reading: the test on both outputs' errors stacked (mostly TSH's).
+    pub fn passes_stacked(&self, iterations: usize) -> bool {
+        self.passes_on(iterations, &[2])
     }
 }
 
@@ -245,12 +246,12 @@ pub fn run(
 }
 
 impl Study {
-    /// How many plants pass [`Outcome::passes`] and [`Outcome::passes_each`].
+    /// How many plants pass [`Outcome::passes`] and [`Outcome::passes_stacked`].
     pub fn passing(&self) -> (usize, usize) {
         let count = |f: &dyn Fn(&Outcome) -> bool| self.outcomes.iter().filter(|o| f(o)).count();
         (
             count(&|o| o.passes(self.iterations)),
-            count(&|o| o.passes_each(self.iterations)),
+            count(&|o| o.passes_stacked(self.iterations)),
         )
     }
 
@@ -260,7 +261,7 @@ impl Study {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "| plant | steady Tsec_evap_out, TSH | J it 1 | J it 10 | J last | max rise of ‖e1‖, ‖e2‖, ‖e‖ | last/first ‖e1‖, ‖e2‖, ‖e‖ | s on a limit: C1, C6 (worst iteration) | passes (‖e‖) | passes (each error) |"
+            "| plant | steady Tsec_evap_out, TSH | J it 1 | J it 10 | J last | max rise of ‖e1‖, ‖e2‖, ‖e‖ | last/first ‖e1‖, ‖e2‖, ‖e‖ | s on a limit: C1, C6 (worst iteration) | passes (each error) | passes (‖e‖ stacked) |"
         );
         let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
         for o in &self.outcomes {
@@ -298,7 +299,7 @@ impl Study {
                 l[2],
                 o.c1_on_limits[0] + o.c1_on_limits[1],
                 verdict(o.passes(self.iterations)),
-                verdict(o.passes_each(self.iterations)),
+                verdict(o.passes_stacked(self.iterations)),
             );
         }
         s
@@ -322,7 +323,7 @@ impl Study {
                     "max_rise": o.max_rise(),
                     "last_share": o.last_share(),
                     "passes": o.passes(self.iterations),
-                    "passes_each_error": o.passes_each(self.iterations),
+                    "passes_stacked": o.passes_stacked(self.iterations),
                     "iterations": o.iterations.iter().map(|i| json!({
                         "iteration": i.iteration,
                         "J": i.j,
@@ -489,28 +490,28 @@ mod tests {
     fn the_criteria_are_the_issues() {
         // falls by half and more, never rises: passes with J 0.39, not with 0.41
         let good = [[4.0, 2.0], [3.0, 1.5], [1.9, 0.9]];
-        assert!(outcome(&good, 0.39).passes(3) && outcome(&good, 0.39).passes_each(3));
+        assert!(outcome(&good, 0.39).passes(3) && outcome(&good, 0.39).passes_stacked(3));
         assert!(!outcome(&good, 0.41).passes(3));
         // one iteration 6 % up (both errors, so ||e|| too) fails, 4 % passes
         let up6 = [[4.0, 2.0], [3.0, 1.5], [3.18, 1.59], [1.0, 0.5]];
         let up4 = [[4.0, 2.0], [3.0, 1.5], [3.12, 1.56], [1.0, 0.5]];
         assert!((outcome(&up6, 0.3).max_rise()[2] - 1.06).abs() < 1e-12);
-        assert!(!outcome(&up6, 0.3).passes(4) && !outcome(&up6, 0.3).passes_each(4));
-        assert!(outcome(&up4, 0.3).passes(4) && outcome(&up4, 0.3).passes_each(4));
+        assert!(!outcome(&up6, 0.3).passes(4) && !outcome(&up6, 0.3).passes_stacked(4));
+        assert!(outcome(&up4, 0.3).passes(4) && outcome(&up4, 0.3).passes_stacked(4));
         // the second error ends at 0.6 of its first: not converged enough
         let slow = [[4.0, 2.0], [3.0, 1.5], [1.9, 1.2]];
         assert!((outcome(&slow, 0.3).last_share()[1] - 0.6).abs() < 1e-12);
         assert!(!outcome(&slow, 0.3).passes(3));
-        assert!(!outcome(&slow, 0.3).passes_each(3));
-        // ||e|| stacks both outputs: e1 ending at 0.6 of its first under an e2 that falls to a
-        // tenth passes on ||e|| (0.112: sqrt(0.36 + 1.69) / sqrt(1 + 169)) but not on each error
+        assert!(!outcome(&slow, 0.3).passes_stacked(3));
+        // the stacked ||e||: e1 ending at 0.6 of its first under an e2 that falls to a tenth
+        // passes stacked (0.110: sqrt(0.36 + 1.69) / sqrt(1 + 169)) but not on each error
         let e1_slow = [[1.0, 13.0], [0.8, 5.0], [0.6, 1.3]];
         let o = outcome(&e1_slow, 0.3);
         assert!((o.last_share()[2] - (2.05f64 / 170.0).sqrt()).abs() < 1e-12);
-        assert!(o.passes(3) && !o.passes_each(3));
-        // a rise of 6 % in e1 alone is hidden in ||e|| by e2's fall, and caught by each error
+        assert!(!o.passes(3) && o.passes_stacked(3));
+        // a rise of 6 % in e1 alone is hidden in the stacked norm by e2's fall
         let e1_up = [[1.0, 13.0], [1.06, 5.0], [0.4, 1.3]];
-        assert!(outcome(&e1_up, 0.3).passes(3) && !outcome(&e1_up, 0.3).passes_each(3));
+        assert!(!outcome(&e1_up, 0.3).passes(3) && outcome(&e1_up, 0.3).passes_stacked(3));
         // fewer iterations than asked, or a failure, never passes
         assert!(!outcome(&good, 0.3).passes(4));
         let mut failed = outcome(&good, 0.3);

@@ -367,19 +367,20 @@ fn robustness(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
         s,
         "## Robustness: C6 on perturbed plants (`harness robust`)\n"
     )?;
-    let (pass, each) = r.passing();
+    let (pass, stacked) = r.passing();
     writeln!(
         s,
         "C6's closed-loop model is the nominal plant's (the FMU's resource); each plant sets the \
          plant FMU's uncertainty factors named in its label (start 1), C1 runs once on it as \
          the reference, and C6 learns {} iterations. A plant passes when every iteration \
-         completed, the trial's tracking error ||e|| (both outputs stacked, both in K) never \
-         rose by more than {:.0} % from one iteration to the next and ended below \
-         {MAX_LAST_SHARE} of its first, and the last J is at most {J_TARGET}. **C6 passes on \
-         {pass} of {n} plants**; on {each} of {n} when each output's error must meet the test \
-         alone (the stricter reading, the last column). C6's settings were chosen on the \
-         nominal plant and the standard scenario only, by the rule in `campaign.rs` \
-         (`C6_ITERATIONS`), which also says what this study was run with before.\n",
+         completed, neither tracking error's 2-norm rose by more than {:.0} % from one \
+         iteration to the next, both ended below {MAX_LAST_SHARE} of their first, and the \
+         last J is at most {J_TARGET}. **C6 passes on {pass} of {n} plants.** With both \
+         outputs' errors stacked into one 2-norm ||e|| (both in K; TSH's are about 13 times \
+         Tsec_evap_out's, so ||e|| is almost all TSH's) it passes on {stacked} of {n} (the \
+         last column). C6's settings were chosen on the nominal plant and the standard scenario \
+         only, by the rule in `campaign.rs` (`C6_ITERATIONS`), which also says what this study \
+         was run with before.\n",
         r.iterations,
         (MAX_RISE - 1.0) * 100.0,
         n = r.outcomes.len()
