@@ -329,7 +329,11 @@ early leaves the file as it was (warning). -->
     </ScalarVariable>
     <!-- 69 -->
     <ScalarVariable name="ilc_prox" valueReference="61" description="index-optimal ILC (lffc = 4): weight of the trial-to-trial change of both feedforwards, in units of J per %2 (Av) and per Hz2 (N); sets the learning speed; > 0; part of the learning setup, so a memory learned with another value is refused" causality="parameter" variability="fixed">
-      <Real min="1e-12" start="1e-5"/>
+      <Real min="1e-12" start="1e-6"/>
+    </ScalarVariable>
+    <!-- 70 -->
+    <ScalarVariable name="ilc_index_q_Tsec" valueReference="62" description="index-optimal ILC (lffc = 4): weight q of the squared Tsec_evap_out error the law adds to J (it minimises J + q/2 sum e1^2 over the trial), in units of J per K2 and sample; >= 0, 0 = J alone; part of the learning setup" causality="parameter" variability="fixed">
+      <Real unit="1/K2" min="0" start="0.3"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

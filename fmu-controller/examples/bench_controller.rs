@@ -114,6 +114,7 @@ fn main() {
                 &e1,
                 &reference,
                 fmu_controller::fmu::DEFAULT_ILC_PROX,
+                fmu_controller::fmu::DEFAULT_ILC_INDEX_Q_TSEC,
                 NOMINAL_INPUTS,
                 &limits,
             )

@@ -142,6 +142,8 @@ pub struct Parameters {
     pub ilc: IlcWeights,
     /// Trial-to-trial weight of the index-optimal law (`lffc = 4`).
     pub ilc_prox: f64,
+    /// Its weight of the squared Tsec_evap_out error added to J.
+    pub ilc_index_q_tsec: f64,
 }
 
 /// The closed-loop model shipped in the FMU's `resources/` (C1 around the nominal plant).
@@ -156,8 +158,10 @@ pub const DEFAULT_ILC_WEIGHTS: IlcWeights = IlcWeights {
     s: [1.0, 0.3],
 };
 
-/// Start value of `ilc_prox` (the XML's), chosen like [`DEFAULT_ILC_WEIGHTS`].
-pub const DEFAULT_ILC_PROX: f64 = 1e-5;
+/// Start values of `ilc_prox` and `ilc_index_q_Tsec` (the XML's), chosen on the nominal plant
+/// and the standard scenario by the rule of `harness/src/pid2018/campaign.rs` (`C6_ITERATIONS`).
+pub const DEFAULT_ILC_PROX: f64 = 1e-6;
+pub const DEFAULT_ILC_INDEX_Q_TSEC: f64 = 0.3;
 
 impl Default for Parameters {
     fn default() -> Self {
@@ -182,6 +186,7 @@ impl Default for Parameters {
             model_file: Arc::from(""),
             ilc: DEFAULT_ILC_WEIGHTS,
             ilc_prox: DEFAULT_ILC_PROX,
+            ilc_index_q_tsec: DEFAULT_ILC_INDEX_Q_TSEC,
         }
     }
 }
@@ -254,8 +259,15 @@ impl Parameters {
                             self.ilc_prox
                         ));
                     }
+                    if !(self.ilc_index_q_tsec.is_finite() && self.ilc_index_q_tsec >= 0.0) {
+                        return Err(format!(
+                            "ilc_index_q_Tsec must be finite and >= 0, got {}",
+                            self.ilc_index_q_tsec
+                        ));
+                    }
                     LearningFilter::IndexOptimal(IndexOptimalSetup {
                         prox: self.ilc_prox,
+                        q_tsec: self.ilc_index_q_tsec,
                         model: model.fingerprint(),
                     })
                 }
@@ -700,6 +712,7 @@ impl Model for PidLffcController {
             vr::ILC_S_AV => p.ilc.s[AV],
             vr::ILC_S_N => p.ilc.s[N],
             vr::ILC_PROX => p.ilc_prox,
+            vr::ILC_INDEX_Q_TSEC => p.ilc_index_q_tsec,
             vr::TS => p.ts,
             vr::TRIAL_LENGTH => p.trial_length,
             vr::AV_NOMINAL => p.nominal[AV],
@@ -757,6 +770,7 @@ impl Model for PidLffcController {
                     vr::ILC_S_AV => p.ilc.s[AV] = value,
                     vr::ILC_S_N => p.ilc.s[N] = value,
                     vr::ILC_PROX => p.ilc_prox = value,
+                    vr::ILC_INDEX_Q_TSEC => p.ilc_index_q_tsec = value,
                     vr::TS => p.ts = value,
                     vr::TRIAL_LENGTH => p.trial_length = value,
                     vr::AV_NOMINAL => p.nominal[AV] = value,

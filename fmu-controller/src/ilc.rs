@@ -39,17 +39,20 @@
 //! majorize-minimize step: with `|z| <= z²/(2c) + c/2`, `c = max(|z₀|, ε)` at this trial's
 //! errors and input moves `z₀`,
 //!
-//! `Δu = argmin Σ a_k (e_k - (G Δu)_k)²/(2 c_k) + Σ b_k (d_k + (D H Δu)_k)²/(2 c_k) + prox/2 ||Δu||²`
+//! `Δu = argmin Σ a_k (e_k - (G Δu)_k)²/(2 c_k) + Σ b_k (d_k + (D H Δu)_k)²/(2 c_k)
+//!        + q/2 Σ (e1_k - (G Δu)1_k)² + prox/2 ||Δu||²`
 //!
 //! (`a_k` the sample's weight in `J`, `b` that of an input move, `d = D v` this trial's moves,
 //! `ε` = [`INDEX_FLOOR_ERROR`], [`INDEX_FLOOR_INPUT`]), solved by CG with a circulant
 //! preconditioner (the same normal equations with each channel's weights averaged over the
 //! trial, diagonal in frequency). The floor makes the bound touch, at `Δu = 0`, not `J` but its
 //! Huber-smoothed form `J_ε` (each `|z|` below `ε` counted as `z²/(2ε) + ε/2`; `J <= J_ε <= J +
-//! ε/2 Σ weights`: 0.013 on the standard trial, 4e-3 reached over 20 trials on the model). So on the model, with no limit active,
-//! `J_ε + prox/2 ||Δu||²` never rises from trial to trial, for any `prox > 0` and also for a CG
-//! stopped early (every CG iterate from 0 lowers the quadratic). A test checks it on the shipped
-//! model from C1's recorded standard trial. `prox` (`ilc_prox`) sets the learning speed.
+//! ε/2 Σ weights`: 0.013 on the standard trial). So on the model, with no limit active,
+//! `J_ε + q/2 ||e1||² + prox/2 ||Δu||²` never rises from trial to trial, for any `prox > 0` and
+//! also for a CG stopped early (every CG iterate from 0 lowers the quadratic). A test checks it
+//! on the shipped model from C1's recorded standard trial. `prox` (`ilc_prox`) sets the learning speed; `q`
+//! (`ilc_index_q_Tsec`) adds `Tsec_evap_out`'s squared error to J: J alone left its 2-norm at
+//! 0.55 of C1's, pricing that error at the input variation removing it would cost.
 //!
 //! Input limits: the new `u_F` is clamped per sample so that `nominal + u_F` lies within the
 //! limits, and the update is taken from the feedforward actually in force, so while an input
@@ -321,6 +324,9 @@ pub struct IndexOptimalSetup {
     /// Weight of the trial-to-trial change of the feedforward (`ilc_prox`), in units of `J`
     /// per %² and per Hz².
     pub prox: f64,
+    /// Weight `q` of the squared `Tsec_evap_out` error added to J (`ilc_index_q_Tsec`): the law
+    /// minimises `J + q/2 Σ e1²` (J per K² and sample).
+    pub q_tsec: f64,
     /// [`ClosedLoopModel::fingerprint`].
     pub model: u32,
 }
@@ -740,6 +746,7 @@ impl NormOptimal {
         e: &[Vec<f64>; 2],
         reference: &[f64; 8],
         prox: f64,
+        q_tsec: f64,
         nominal: [f64; 2],
         limits: &InputLimits,
     ) -> Result<[Vec<f64>; 2], String> {
@@ -763,6 +770,11 @@ impl NormOptimal {
         }
         if !(prox.is_finite() && prox > 0.0) {
             return Err(format!("ilc_prox must be finite and > 0, got {prox}"));
+        }
+        if !(q_tsec.is_finite() && q_tsec >= 0.0) {
+            return Err(format!(
+                "ilc_index_q_Tsec must be finite and >= 0, got {q_tsec}"
+            ));
         }
         if let Some(k) = reference.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
             return Err(format!(
@@ -789,9 +801,11 @@ impl NormOptimal {
         let b = [1.0 / (8.0 * reference[6]), 1.0 / (8.0 * reference[7])];
         let d = [differences(&v[0]), differences(&v[1])];
         // |z| <= z²/(2|z0|) + |z0|/2: the weights of the quadratic that majorizes J at this trial.
+        // plus q/2 e1², its own quadratic
         let we: [Vec<f64>; 2] = std::array::from_fn(|i| {
+            let q = if i == 0 { q_tsec } else { 0.0 };
             (0..n)
-                .map(|k| a[i][k] / e[i][k].abs().max(INDEX_FLOOR_ERROR))
+                .map(|k| a[i][k] / e[i][k].abs().max(INDEX_FLOOR_ERROR) + q)
                 .collect()
         });
         let wu: [Vec<f64>; 2] = std::array::from_fn(|j| {
@@ -1182,7 +1196,10 @@ mod tests {
             let n = e[0].len();
             let ilc = NormOptimal::new(&model, weights(), n, ts).unwrap();
             let reference = trial_indices(&e, &v, ts);
-            let prox = crate::fmu::DEFAULT_ILC_PROX;
+            let (prox, q) = (
+                crate::fmu::DEFAULT_ILC_PROX,
+                crate::fmu::DEFAULT_ILC_INDEX_Q_TSEC,
+            );
             let mean_ratio = |x: [f64; 8]| -> f64 {
                 x.iter().zip(&reference).map(|(a, r)| a / r).sum::<f64>() / 8.0
             };
@@ -1206,7 +1223,7 @@ mod tests {
             let mut gap: f64 = 0.0;
             for _ in 0..trials {
                 let next = ilc
-                    .next_feedforward_index(&ff, &v, &e, &reference, prox, nominal, &limits)
+                    .next_feedforward_index(&ff, &v, &e, &reference, prox, q, nominal, &limits)
                     .unwrap();
                 for j in 0..2 {
                     let (lo, hi) = (limits.min[j] - nominal[j], limits.max[j] - nominal[j]);
@@ -1258,7 +1275,7 @@ mod tests {
         let laws: [Law; 2] = [
             &|u, e| ilc.next_feedforward(u, e, nominal, &limits).unwrap(),
             &|u, e| {
-                ilc.next_feedforward_index(u, u, e, &reference, 1e-3, nominal, &limits)
+                ilc.next_feedforward_index(u, u, e, &reference, 1e-3, 0.1, nominal, &limits)
                     .unwrap()
             },
         ];
@@ -1300,7 +1317,7 @@ mod tests {
         zero[6] = 0.0;
         let u = [vec![0.0; n], vec![0.0; n]];
         let err = ilc
-            .next_feedforward_index(&u, &u, &u, &zero, 1e-3, nominal, &limits)
+            .next_feedforward_index(&u, &u, &u, &zero, 1e-3, 0.1, nominal, &limits)
             .unwrap_err();
         assert!(err.contains("IAVU1"), "{err}");
     }

@@ -123,7 +123,10 @@ impl LearningLaw {
                 );
             }
             LearningFilter::IndexOptimal(n) => {
-                return format!("index-optimal ILC (prox {}, model {:08x})", n.prox, n.model);
+                return format!(
+                    "index-optimal ILC (prox {}, q_Tsec {}, model {:08x})",
+                    n.prox, n.q_tsec, n.model
+                );
             }
         };
         let mut q = if self.q_filter.tau() > 0.0 {

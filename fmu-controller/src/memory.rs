@@ -169,6 +169,7 @@ impl LearningMemory {
                     &error,
                     &r,
                     s.prox,
+                    s.q_tsec,
                     self.setup.nominal,
                     limits,
                 )?

@@ -63,13 +63,10 @@ fn c6_keeps_riavu_and_limits_and_its_j_and_error_norms_fall() {
             assert!(e[k][0] < e[k - 1][0], "||e1||: {e:?}");
             assert!(e[k][1] < e[k - 1][1], "||e2||: {e:?}");
         }
-        // ||e2|| ends below half its first; ||e1|| does not (0.555, README "C6": J charges
-        // Tsec_evap_out's error at the rate of the input variation it would cost)
-        assert!(e[e.len() - 1][1] < 0.5 * e[0][1], "{e:?}");
-        assert!(
-            e[e.len() - 1][0] > 0.5 * e[0][0],
-            "now below half: update README: {e:?}"
-        );
+        // and each ends below half its first (issue 13, step 4's test, on the nominal plant)
+        for i in 0..2 {
+            assert!(e[e.len() - 1][i] < 0.5 * e[0][i], "||e{}||: {e:?}", i + 1);
+        }
         // the learning works on the errors C1 leaves: the first trial is C1's own
         assert_eq!(c6[0].absolute, c1.absolute);
     });

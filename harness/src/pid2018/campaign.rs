@@ -37,20 +37,28 @@ pub const C5_GAMMA: f64 = 0.02;
 pub const C5_TAU: f64 = 0.0;
 
 /// Learning iterations of C6 (C1 + index-optimal ILC, `lffc = 4`, ours, not the paper's): issue
-/// 13 asks for J by iteration 10 and every iteration to 20. Its one weight, `ilc_prox` (the
-/// controller FMU's start value), is chosen on the nominal plant and the standard scenario by one
-/// rule: the lowest J at iteration 10 among the settings that meet every condition of issue 13's
-/// step 3 at every iteration to 20 (RIAVU1, RIAVU2 <= 1.2; each error's 2-norm falling; at most
-/// 20 s on a limit). Grid 1e-6, 3e-6, 1e-5, 3e-5, 1e-4 (`harness sweep --base 1 --lffc 4 -n 20
-/// --grid ilc_prox=1e-6,3e-6,1e-5,3e-5,1e-4`, the 2-norms from `harness learn --out`),
-/// 2026-12-18: J at iteration 10 0.2623, 0.2652, 0.2722, 0.2982, 0.3330; 1e-6 and 3e-6 fail
-/// (||e1|| rises at some iteration), so 1e-5. The floors of |e| and |du| (1e-3) are a free
-/// choice, not swept. This rule adds the 2-norm and limit conditions to the one the quadratic
-/// law (`lffc = 3`, C6 until 2026-12-18) was chosen by (lowest J at iteration 10 with RIAVU <=
-/// 1.2: q_TSH 0.1, s_Av 1, s_N 0.3 from a 36-point grid, J 0.3467 at iteration 10), because
-/// under that rule alone 1e-6 would be picked and miss a target the nominal run judges. The
-/// robustness study had been run with the quadratic law, twice (its first weights, then its
-/// chosen ones), before this law existed (README, "C6").
+/// 13 asks for J by iteration 10 and every iteration to 20. Its two weights, `ilc_prox` and
+/// `ilc_index_q_Tsec` (the controller FMU's start values), are chosen on the nominal plant and
+/// the standard scenario by one rule: the lowest J at iteration 10 among the settings that, at
+/// every iteration to 20, meet issue 13's step-3 conditions (RIAVU1, RIAVU2 <= 1.2; each error's
+/// 2-norm falling; at most 20 s on a limit) and, on this nominal plant, step 4's convergence
+/// test (each error's 2-norm ending below half its first). Grid `ilc_prox` 1e-6, 3e-6, 1e-5,
+/// 3e-5, 1e-4 by `ilc_index_q_Tsec` 0, 0.01, 0.03, 0.1, 0.3, 1 (`harness sweep --base 1 --lffc
+/// 4 -n 20 --grid ilc_prox=1e-6,3e-6,1e-5,3e-5,1e-4 --grid
+/// ilc_index_q_Tsec=0,0.01,0.03,0.1,0.3,1`, the 2-norms from `harness learn --out`),
+/// 2026-12-18: prox 1e-6, q 0.3 (J 0.2567 at iteration 10); with q 0 no prox passes (||e1||
+/// ends at 0.55 to 0.71 of its first), with q 1 ||e2|| rises at some iteration. The choice lies
+/// on the prox axis's edge; prox 3e-7 and 1e-7 (q 0.1, 0.3, 1) give J 0.2566 at iteration 10, the
+/// same to 1e-4, so 1e-6 is kept (a smaller prox only stiffens the solve). The floors of |e| and
+/// |du| (1e-3) are a free choice, not swept.
+///
+/// History, said plainly: this law first ran with q 0 (J alone) and prox 1e-5, picked from a
+/// Python prototype's nominal runs, and the robustness study was run with that setting (J <= 0.40
+/// on all 13 plants, but ||e1|| below half its first on 1 of 13); `ilc_index_q_Tsec` and the
+/// step-4 term of the rule were added after seeing that. Before this law, the quadratic law
+/// (`lffc = 3`, C6 until 2026-12-18) was chosen by the lowest J at iteration 10 with RIAVU <= 1.2
+/// (q_TSH 0.1, s_Av 1, s_N 0.3 from a 36-point grid, J 0.3467), and the study was run with it
+/// twice (README, "C6").
 pub const C6_ITERATIONS: usize = 20;
 
 /// The learning options that are not the paper's (Q-filter, forgetting, per-channel gains),
