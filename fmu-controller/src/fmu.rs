@@ -253,18 +253,7 @@ impl Parameters {
                         model: model.fingerprint(),
                     })
                 } else {
-                    if !(self.ilc_prox.is_finite() && self.ilc_prox > 0.0) {
-                        return Err(format!(
-                            "ilc_prox must be finite and > 0, got {}",
-                            self.ilc_prox
-                        ));
-                    }
-                    if !(self.ilc_index_q_tsec.is_finite() && self.ilc_index_q_tsec >= 0.0) {
-                        return Err(format!(
-                            "ilc_index_q_Tsec must be finite and >= 0, got {}",
-                            self.ilc_index_q_tsec
-                        ));
-                    }
+                    crate::ilc::check_index_weights(self.ilc_prox, self.ilc_index_q_tsec)?;
                     LearningFilter::IndexOptimal(IndexOptimalSetup {
                         prox: self.ilc_prox,
                         q_tsec: self.ilc_index_q_tsec,

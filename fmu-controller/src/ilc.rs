@@ -50,8 +50,8 @@
 //! ε/2 Σ weights`: 0.013 on the standard trial). So on the model, with no limit active,
 //! `J_ε + q/2 ||e1||² + prox/2 ||Δu||²` never rises from trial to trial, for any `prox > 0` and
 //! also for a CG stopped early (every CG iterate from 0 lowers the quadratic). A test checks it
-//! on the shipped model from C1's recorded standard trial. `prox` (`ilc_prox`) sets the learning speed; `q`
-//! (`ilc_index_q_Tsec`) adds `Tsec_evap_out`'s squared error to J: J alone left its 2-norm at
+//! on the shipped model from C1's recorded standard trial. `prox` (`ilc_prox`) sets the
+//! learning speed; `q` (`ilc_index_q_Tsec`) adds `Tsec_evap_out`'s squared error to J: J alone left its 2-norm at
 //! 0.55 of C1's, pricing that error at the input variation removing it would cost.
 //!
 //! Input limits: the new `u_F` is clamped per sample so that `nominal + u_F` lies within the
@@ -189,11 +189,32 @@ fn pulses_of(step: &[[Vec<f64>; 2]; 2], n: usize) -> [[Vec<f64>; 2]; 2] {
     })
 }
 
-/// Sample-to-sample differences, from 0 before the first sample.
+/// Sample-to-sample differences, from 0 before the first sample: `D v`.
 fn differences(v: &[f64]) -> Vec<f64> {
     (0..v.len())
         .map(|k| v[k] - if k > 0 { v[k - 1] } else { 0.0 })
         .collect()
+}
+
+/// The transpose of [`differences`]: `(Dᵀ w)[k] = w[k] - w[k + 1]`, `w[n] = 0`.
+fn differences_transposed(w: &[f64]) -> Vec<f64> {
+    let n = w.len();
+    (0..n)
+        .map(|k| w[k] - if k + 1 < n { w[k + 1] } else { 0.0 })
+        .collect()
+}
+
+/// Checks the index-optimal law's weights (`ilc_prox`, `ilc_index_q_Tsec`).
+pub fn check_index_weights(prox: f64, q_tsec: f64) -> Result<(), String> {
+    if !(prox.is_finite() && prox > 0.0) {
+        return Err(format!("ilc_prox must be finite and > 0, got {prox}"));
+    }
+    if !(q_tsec.is_finite() && q_tsec >= 0.0) {
+        return Err(format!(
+            "ilc_index_q_Tsec must be finite and >= 0, got {q_tsec}"
+        ));
+    }
+    Ok(())
 }
 
 /// ITAE windows `(output 1|2, tc, tw)` (s) of the benchmark's standard scenario, in the paper's
@@ -484,9 +505,15 @@ impl NormOptimal {
                 acc[f] += y0 + Complex::new(-y1.im, y1.re);
             }
         }
+        self.two_signals(acc, transposed)
+    }
+
+    /// The inverse FFT of `s_0 + i s_1`, two real signals' spectra: the signals (the first
+    /// `n` samples, reversed if asked).
+    fn two_signals(&self, mut acc: Vec<Complex<f64>>, reversed: bool) -> Trial {
         self.ifft.process(&mut acc);
-        let scale = 1.0 / len as f64;
-        let at = |k: usize| if transposed { self.n - 1 - k } else { k };
+        let scale = 1.0 / acc.len() as f64;
+        let at = |k: usize| if reversed { self.n - 1 - k } else { k };
         [
             (0..self.n).map(|k| acc[at(k)].re * scale).collect(),
             (0..self.n).map(|k| acc[at(k)].im * scale).collect(),
@@ -519,12 +546,45 @@ impl NormOptimal {
     /// `S Dᵀ D v` per channel.
     fn variation(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
         std::array::from_fn(|j| {
-            let n = self.n;
-            let d: Vec<f64> = (0..n)
-                .map(|k| v[j][k] - if k > 0 { v[j][k - 1] } else { 0.0 })
-                .collect();
-            (0..n)
-                .map(|k| self.weights.s[j] * (d[k] - if k + 1 < n { d[k + 1] } else { 0.0 }))
+            differences_transposed(&differences(&v[j]))
+                .into_iter()
+                .map(|x| self.weights.s[j] * x)
+                .collect()
+        })
+    }
+
+    /// Refuses signals that are not one finite value per sample of the trial.
+    fn check_signals(&self, signals: &[(&str, &Trial)]) -> Result<(), String> {
+        for (name, sig) in signals {
+            for ch in sig.iter() {
+                if ch.len() != self.n {
+                    return Err(format!(
+                        "ILC update: {name} has {} samples, the trial {}",
+                        ch.len(),
+                        self.n
+                    ));
+                }
+                if ch.iter().any(|v| !v.is_finite()) {
+                    return Err(format!("ILC update: {name} holds a non-finite value"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `u + du` clamped so that `nominal + u_F` lies within the limits, the first sample held
+    /// at 0 (module doc).
+    fn clamped(&self, u: &Trial, du: &Trial, nominal: [f64; 2], limits: &InputLimits) -> Trial {
+        std::array::from_fn(|j| {
+            let (lo, hi) = (limits.min[j] - nominal[j], limits.max[j] - nominal[j]);
+            (0..self.n)
+                .map(|k| {
+                    if k == 0 {
+                        0.0
+                    } else {
+                        (u[j][k] + du[j][k]).clamp(lo, hi)
+                    }
+                })
                 .collect()
         })
     }
@@ -600,7 +660,7 @@ impl NormOptimal {
     /// `Eᵀ C⁻¹ E r` for the blocks of [`Self::circulant_inverse`].
     fn apply_circulant(&self, inv: &[[[Complex<f64>; 2]; 2]], r: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
         let rs = self.spectra(r, false);
-        let mut acc: Vec<Complex<f64>> = inv
+        let acc: Vec<Complex<f64>> = inv
             .iter()
             .enumerate()
             .map(|(f, m)| {
@@ -609,16 +669,11 @@ impl NormOptimal {
                 z0 + Complex::new(-z1.im, z1.re)
             })
             .collect();
-        self.ifft.process(&mut acc);
-        let scale = 1.0 / acc.len() as f64;
-        [
-            (0..self.n).map(|k| acc[k].re * scale).collect(),
-            (0..self.n).map(|k| acc[k].im * scale).collect(),
-        ]
+        self.two_signals(acc, false)
     }
 
-    /// Preconditioned CG on `apply x = b` (symmetric positive definite), Jacobi preconditioner
-    /// `diag`, the first sample held at 0. From `x = 0` every iterate lowers the quadratic
+    /// Preconditioned CG on `apply x = b` (symmetric positive definite, as is the
+    /// `preconditioner`), the first sample held at 0. From `x = 0` every iterate lowers the quadratic
     /// `x'Ax/2 - b'x`, so a solve stopped at `max_iter` is still a descent step.
     fn pcg(
         &self,
@@ -694,20 +749,7 @@ impl NormOptimal {
         nominal: [f64; 2],
         limits: &InputLimits,
     ) -> Result<[Vec<f64>; 2], String> {
-        for (name, sig) in [("feedforward", u), ("tracking error", e)] {
-            for ch in sig {
-                if ch.len() != self.n {
-                    return Err(format!(
-                        "ILC update: {name} has {} samples, the trial {}",
-                        ch.len(),
-                        self.n
-                    ));
-                }
-                if ch.iter().any(|v| !v.is_finite()) {
-                    return Err(format!("ILC update: {name} holds a non-finite value"));
-                }
-            }
-        }
+        self.check_signals(&[("feedforward", u), ("tracking error", e)])?;
         let mut qe = e.clone();
         for (i, ch) in qe.iter_mut().enumerate() {
             ch.iter_mut().for_each(|x| *x *= self.weights.q[i]);
@@ -720,18 +762,7 @@ impl NormOptimal {
             }
         }
         let (du, _) = self.solve(&b)?;
-        Ok(std::array::from_fn(|j| {
-            let (lo, hi) = (limits.min[j] - nominal[j], limits.max[j] - nominal[j]);
-            (0..self.n)
-                .map(|k| {
-                    if k == 0 {
-                        0.0
-                    } else {
-                        (u[j][k] + du[j][k]).clamp(lo, hi)
-                    }
-                })
-                .collect()
-        }))
+        Ok(self.clamped(u, &du, nominal, limits))
     }
 
     /// The index-optimal law's next feedforward (`lffc = 4`, module doc): one majorize-minimize
@@ -751,31 +782,12 @@ impl NormOptimal {
         limits: &InputLimits,
     ) -> Result<[Vec<f64>; 2], String> {
         let n = self.n;
-        for (name, sig) in [
+        self.check_signals(&[
             ("feedforward", ff),
             ("plant input", v),
             ("tracking error", e),
-        ] {
-            for ch in sig {
-                if ch.len() != n {
-                    return Err(format!(
-                        "ILC update: {name} has {} samples, the trial {n}",
-                        ch.len()
-                    ));
-                }
-                if ch.iter().any(|x| !x.is_finite()) {
-                    return Err(format!("ILC update: {name} holds a non-finite value"));
-                }
-            }
-        }
-        if !(prox.is_finite() && prox > 0.0) {
-            return Err(format!("ilc_prox must be finite and > 0, got {prox}"));
-        }
-        if !(q_tsec.is_finite() && q_tsec >= 0.0) {
-            return Err(format!(
-                "ilc_index_q_Tsec must be finite and >= 0, got {q_tsec}"
-            ));
-        }
+        ])?;
+        check_index_weights(prox, q_tsec)?;
         if let Some(k) = reference.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
             return Err(format!(
                 "ILC update: the reference trial's {} is {}: J against it is undefined",
@@ -816,13 +828,7 @@ impl NormOptimal {
         let weigh = |w: &[Vec<f64>; 2], x: [Vec<f64>; 2]| -> [Vec<f64>; 2] {
             std::array::from_fn(|i| x[i].iter().zip(&w[i]).map(|(x, w)| x * w).collect())
         };
-        let dt = |x: [Vec<f64>; 2]| -> [Vec<f64>; 2] {
-            std::array::from_fn(|i| {
-                (0..n)
-                    .map(|k| x[i][k] - if k + 1 < n { x[i][k + 1] } else { 0.0 })
-                    .collect()
-            })
-        };
+        let dt = |x: Trial| -> Trial { x.map(|c| differences_transposed(&c)) };
 
         let add = |mut x: [Vec<f64>; 2], y: [Vec<f64>; 2], sign: f64| -> [Vec<f64>; 2] {
             for i in 0..2 {
@@ -852,22 +858,11 @@ impl NormOptimal {
             self.product(&self.h_in, &dt(weigh(&wu, d.clone())), true),
             -1.0,
         );
-        let mean = |w: &[Vec<f64>; 2]| w.clone().map(|c| c.iter().sum::<f64>() / n as f64);
+        let mean = |w: &Trial| [0, 1].map(|i| w[i].iter().sum::<f64>() / n as f64);
         let inv = self.circulant_inverse(mean(&we), mean(&wu), prox);
         let circulant = |r: &[Vec<f64>; 2]| self.apply_circulant(&inv, r);
         let (dx, _) = self.pcg(&apply, &circulant, &rhs, INDEX_CG_MAX_ITER, INDEX_CG_RTOL)?;
-        Ok(std::array::from_fn(|j| {
-            let (lo, hi) = (limits.min[j] - nominal[j], limits.max[j] - nominal[j]);
-            (0..n)
-                .map(|k| {
-                    if k == 0 {
-                        0.0
-                    } else {
-                        (ff[j][k] + dx[j][k]).clamp(lo, hi)
-                    }
-                })
-                .collect()
-        }))
+        Ok(self.clamped(ff, &dx, nominal, limits))
     }
 
     /// Spectral radius of the trial-to-trial map `T = I - A⁻¹B` on the model (power iteration

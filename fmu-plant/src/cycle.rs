@@ -591,18 +591,6 @@ mod tests {
         }
     }
 
-    /// A pseudo-random sequence in [-1, 1) (xorshift64*), for the tests below.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            let u = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
-            (u >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        }
-    }
-
     #[test]
     fn structured_block_solve_equals_nalgebras_lu_bit_for_bit() {
         let mut plant = Plant::new(Params::nominal(), Inputs::nominal());
@@ -618,21 +606,21 @@ mod tests {
             assert_eq!(bits(ours), bits(full), "{z}");
         };
         check(&e0);
-        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut rng = crate::envelope::Rng::new(1);
         for trial in 0..5000 {
             let mut e = e0.clone();
             // Rows of very different scales, exact zeros, equal magnitudes (pivot ties).
             for row in e.evap.z.iter_mut() {
-                let s = 10f64.powf(6.0 * rng.next());
-                row.iter_mut().for_each(|v| *v = s * rng.next());
+                let s = 10f64.powf(6.0 * rng.uniform(-1.0, 1.0));
+                row.iter_mut().for_each(|v| *v = s * rng.uniform(-1.0, 1.0));
             }
             for row in e.cond.z.iter_mut() {
-                let s = 10f64.powf(6.0 * rng.next());
-                row.iter_mut().for_each(|v| *v = s * rng.next());
+                let s = 10f64.powf(6.0 * rng.uniform(-1.0, 1.0));
+                row.iter_mut().for_each(|v| *v = s * rng.uniform(-1.0, 1.0));
             }
-            e.evap.f = std::array::from_fn(|_| 1e3 * rng.next());
-            e.cond.f = std::array::from_fn(|_| 1e3 * rng.next());
-            e.f_dl = 1e3 * rng.next();
+            e.evap.f = std::array::from_fn(|_| 1e3 * rng.uniform(-1.0, 1.0));
+            e.cond.f = std::array::from_fn(|_| 1e3 * rng.uniform(-1.0, 1.0));
+            e.f_dl = 1e3 * rng.uniform(-1.0, 1.0);
             match trial % 5 {
                 0 => {
                     // The flooded evaporator's rows: L1 held.

@@ -26,14 +26,15 @@ pub struct EnvelopeRun {
 /// Duration of one run, s.
 pub const RUN_LENGTH: f64 = 600.0;
 
-/// xorshift64*: a seeded generator, so that every run can be repeated.
-struct Rng(u64);
+/// xorshift64*: a seeded generator, so that every run can be repeated (the crate's tests use it
+/// too).
+pub(crate) struct Rng(u64);
 
 impl Rng {
-    fn new(seed: u64) -> Self {
+    pub(crate) fn new(seed: u64) -> Self {
         Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
     }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+    pub(crate) fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;

@@ -212,7 +212,7 @@ enum Cmd {
         /// Factor levels, comma-separated (each in [0.2, 5]).
         #[arg(long, value_delimiter = ',', default_value = "0.8,1.2")]
         levels: Vec<f64>,
-        /// Controller parameters NAME=VALUE for C6 and its C1 reference (e.g. ilc_s_Av);
+        /// Controller parameters NAME=VALUE for C6 and its C1 reference (e.g. ilc_prox);
         /// repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
