@@ -21,7 +21,7 @@ fn arm(label: &str) -> Arm {
 fn standard(lp: &Loop, set: &[(String, String)]) -> harness::cosim::scenario::Scenario {
     let offsets =
         harness::cosim::scenario::Scenario::read(&pid2018::standard_scenario_path()).unwrap();
-    pid2018::absolute_scenario(&offsets, lp.steady_outputs_with(set).unwrap()).unwrap()
+    pid2018::absolute_scenario(&offsets, lp.steady_outputs_for(set).unwrap()).unwrap()
 }
 
 #[test]
@@ -95,7 +95,7 @@ fn plant_factors_reach_the_plant_through_the_master_and_one_changes_nothing() {
         // a larger valve: less superheat at the same (nominal) inputs
         let (y0, y1) = (
             lp.steady_outputs().unwrap(),
-            lp.steady_outputs_with(&valve.settings()).unwrap(),
+            lp.steady_outputs_for(&valve.settings()).unwrap(),
         );
         assert!(y1.1 < y0.1 - 0.5, "{y0:?} -> {y1:?}");
         assert_ne!(c1_trial(lp, &valve.settings()).absolute, nominal.absolute);

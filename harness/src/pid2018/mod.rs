@@ -49,6 +49,10 @@ pub const LINKS: [(&str, &str); 4] = [
     ("controller.N", "plant.N"),
 ];
 
+/// The plant's command inputs and the controller parameters that hold their nominal values
+/// (the steady state the scenario starts from).
+pub const NOMINAL_INPUTS: [(&str, &str); 2] = [("Av", "Av_nominal"), ("N", "N_nominal")];
+
 /// System inputs (scenario columns) and where they go.
 pub const SYSTEM_INPUTS: [(&str, &str); 4] = [
     ("Tsec_evap_out_ref", "controller.Tsec_evap_out_ref"),
@@ -180,15 +184,63 @@ impl Loop {
         Master::new(units, &links, &routes, scenario)
     }
 
-    /// Steady outputs at the nominal point: the plant's outputs after initialization.
-    pub fn steady_outputs(&self) -> Result<(f64, f64), MasterError> {
-        self.steady_outputs_with(&[])
+    /// The steady outputs of the plant an arm with settings `extra` runs on: the plant's
+    /// outputs after initialization at the controller's nominal inputs (`Av_nominal`,
+    /// `N_nominal`, from `extra` when it sets them), with its `plant.X` settings (a perturbed
+    /// plant's factors, say). A scenario's references are offsets from these, so a changed
+    /// plant starts on its own reference.
+    pub fn steady_outputs_for(
+        &self,
+        extra: &[(String, String)],
+    ) -> Result<(f64, f64), MasterError> {
+        let prefix = format!("{PLANT}.");
+        let mut set: Vec<(String, String)> = Vec::new();
+        for (input, nominal) in NOMINAL_INPUTS {
+            let own = format!("{CONTROLLER}.{nominal}");
+            let given = extra
+                .iter()
+                .rev()
+                .find(|(n, _)| *n == own || n == nominal)
+                .map(|(_, v)| v.clone());
+            let text = match given {
+                Some(v) => v,
+                None => {
+                    let md = self.controller.model_description();
+                    let start = md.variable(nominal).and_then(|v| match &v.kind {
+                        fmi2::model_description::VariableType::Real(a) => a.start,
+                        _ => None,
+                    });
+                    let start = start.ok_or_else(|| {
+                        MasterError::Config(format!(
+                            "the controller FMU has no Real parameter `{nominal}` with a start \
+                             value: the nominal input of the steady state"
+                        ))
+                    })?;
+                    format!("{start:?}")
+                }
+            };
+            set.push((format!("{PLANT}.{input}"), text));
+        }
+        set.extend(
+            extra
+                .iter()
+                .filter(|(n, _)| n.starts_with(&prefix))
+                .cloned(),
+        );
+        self.steady_outputs_with(&set)
     }
 
-    /// As [`Loop::steady_outputs`], with parameters `UNIT.NAME = VALUE` set first (a perturbed
-    /// plant's factors, for instance).
-    pub fn steady_outputs_with(&self, set: &[(String, String)]) -> Result<(f64, f64), MasterError> {
-        let mut m = self.master("-steady", None)?;
+    /// Steady outputs at the nominal point: the plant's outputs after initialization.
+    pub fn steady_outputs(&self) -> Result<(f64, f64), MasterError> {
+        self.steady_outputs_for(&[])
+    }
+
+    /// The plant alone, initialized with parameters and inputs `plant.NAME = VALUE` (the
+    /// others at their start values): its outputs at t0.
+    fn steady_outputs_with(&self, set: &[(String, String)]) -> Result<(f64, f64), MasterError> {
+        let mut plant = system::unit(&self.plant, &format!("{PLANT}-steady"))?;
+        plant.name = PLANT.into();
+        let mut m = Master::new(vec![plant], &[], &[], None)?;
         for (name, value) in set {
             m.set_text(name, value)?;
         }
@@ -198,8 +250,9 @@ impl Loop {
             step: TS,
             ..Default::default()
         })?;
-        let y1 = r.table.column("plant.Tsec_evap_out").expect("wired")[0];
-        let y2 = r.table.column("plant.TSH").expect("wired")[0];
+        // one unit: its columns are named without the unit
+        let y1 = r.table.column("Tsec_evap_out").expect("an output")[0];
+        let y2 = r.table.column("TSH").expect("an output")[0];
         Ok((y1, y2))
     }
 }

@@ -116,6 +116,9 @@ pub struct Outcome {
     pub perturbation: Perturbation,
     /// This plant's steady outputs at the nominal inputs.
     pub steady: (f64, f64),
+    /// The lowest TSH reference the scenario asks of this plant (its steady TSH plus the
+    /// scenario's lowest offset), K: at or below 0 no superheat meets it.
+    pub lowest_tsh_reference: f64,
     /// C1's tracking-error 2-norms on this plant.
     pub c1_e_norm: [f64; 2],
     /// Seconds C1's inputs spent on a limit on this plant (saturation that is the plant's and
@@ -151,6 +154,11 @@ impl Outcome {
                 _ => f64::NAN,
             },
         )
+    }
+
+    /// Whether the scenario asks this plant for a superheat no steady state has (at or below 0).
+    pub fn reference_unreachable(&self) -> bool {
+        self.lowest_tsh_reference <= 0.0
     }
 
     pub fn last_j(&self) -> Option<f64> {
@@ -203,7 +211,7 @@ pub fn run(
     let t0 = std::time::Instant::now();
     let one = |p: &Perturbation| -> Result<Outcome, MasterError> {
         let settings = p.settings();
-        let steady = lp.steady_outputs_with(&settings)?;
+        let steady = lp.steady_outputs_for(&settings)?;
         let sc = pid2018::absolute_scenario(offsets, steady)?;
         let with = |arm: &Arm, label: &str| {
             let mut a = arm.clone();
@@ -213,9 +221,15 @@ pub fn run(
         };
         let c1_arm = with(&learning::reference_arm(1, &c6.extra), "C1");
         let (c1, f1) = learning::run_arm_partial(lp, &sc, &c1_arm, |_| {})?;
+        let lowest_tsh_reference = sc
+            .column(pid2018::REFERENCE_OFFSETS[1].0)
+            .map_or(steady.1, |j| {
+                sc.columns[j].iter().copied().fold(f64::INFINITY, f64::min)
+            });
         let mut out = Outcome {
             perturbation: p.clone(),
             steady,
+            lowest_tsh_reference,
             c1_e_norm: [f64::NAN; 2],
             c1_on_limits: [f64::NAN; 2],
             iterations: Vec::new(),
@@ -261,9 +275,9 @@ impl Study {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "| plant | steady Tsec_evap_out, TSH | J it 1 | J it 10 | J last | max rise of ‖e1‖, ‖e2‖, ‖e‖ | last/first ‖e1‖, ‖e2‖, ‖e‖ | s on a limit: C1, C6 (worst iteration) | passes (each error) | passes (‖e‖ stacked) |"
+            "| plant | steady Tsec_evap_out, TSH | lowest TSH reference | J it 1 | J it 10 | J last | max rise of ‖e1‖, ‖e2‖, ‖e‖ | last/first ‖e1‖, ‖e2‖, ‖e‖ | s on a limit: C1, C6 (worst iteration) | passes (each error) | passes (‖e‖ stacked) |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
         for o in &self.outcomes {
             let j_at = |k: usize| {
                 o.iterations
@@ -273,10 +287,19 @@ impl Study {
             };
             let last = o.last_j().map_or("-".into(), |j| format!("{j:.4}"));
             let (r, l) = (o.max_rise(), o.last_share());
+            let unreachable = if o.reference_unreachable() {
+                format!(
+                    " (the scenario asks TSH {:.2} K of this plant: no superheat at or below 0 K \
+                     exists)",
+                    o.lowest_tsh_reference
+                )
+            } else {
+                String::new()
+            };
             let verdict = |ok: bool| match (&o.failure, ok) {
-                (Some(f), _) => format!("no: {f}"),
+                (Some(f), _) => format!("no{unreachable}: {f}"),
                 (None, true) => "yes".to_string(),
-                (None, false) => "no".to_string(),
+                (None, false) => format!("no{unreachable}"),
             };
             let limit = o
                 .iterations
@@ -285,10 +308,11 @@ impl Study {
                 .fold(0.0, f64::max);
             let _ = writeln!(
                 s,
-                "| {} | {:.3} degC, {:.3} K | {} | {} | {last} | {:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3} | {:.0}, {limit:.0} | {} | {} |",
+                "| {} | {:.3} degC, {:.3} K | {:.2} K | {} | {} | {last} | {:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3} | {:.0}, {limit:.0} | {} | {} |",
                 o.perturbation.label,
                 o.steady.0,
                 o.steady.1,
+                o.lowest_tsh_reference,
                 j_at(1),
                 j_at(10),
                 r[0],
@@ -317,6 +341,8 @@ impl Study {
                         .map(|(n, v)| (n.to_string(), json!(v)))
                         .collect::<serde_json::Map<_, _>>(),
                     "steady_outputs": {"Tsec_evap_out": o.steady.0, "TSH": o.steady.1},
+                    "lowest_tsh_reference": o.lowest_tsh_reference,
+                    "reference_unreachable": o.reference_unreachable(),
                     "c1_e_norm": o.c1_e_norm,
                     "c1_seconds_on_limits": o.c1_on_limits,
                     "failure": o.failure,
@@ -457,6 +483,7 @@ mod tests {
         Outcome {
             perturbation: perturbations(&LEVELS)[1].clone(),
             steady: (-22.0, 14.0),
+            lowest_tsh_reference: 9.0,
             c1_e_norm: [1.0, 1.0],
             c1_on_limits: [0.0, 0.0],
             iterations: e
@@ -517,13 +544,24 @@ mod tests {
         let mut failed = outcome(&good, 0.3);
         failed.failure = Some("C6 trial 4: Discard".into());
         assert!(!failed.passes(3));
+        // a plant asked for a superheat below zero fails with that said
+        let mut flooded = outcome(&[[4.0, 2.0], [5.0, 3.0]], 3.0);
+        flooded.lowest_tsh_reference = -1.07;
+        assert!(flooded.reference_unreachable() && !outcome(&good, 0.3).reference_unreachable());
         let table = Study {
             iterations: 3,
-            outcomes: vec![outcome(&good, 0.39), failed],
+            outcomes: vec![outcome(&good, 0.39), failed, flooded],
             wall_seconds: 0.0,
         }
         .table();
-        assert!(table.contains("| yes | yes |"), "{table}");
+        assert!(
+            table.contains("| 9.00 K |") && table.contains("| yes | yes |"),
+            "{table}"
+        );
         assert!(table.contains("no: C6 trial 4: Discard"), "{table}");
+        assert!(
+            table.contains("no (the scenario asks TSH -1.07 K of this plant"),
+            "{table}"
+        );
     }
 }

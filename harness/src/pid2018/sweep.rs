@@ -390,7 +390,7 @@ pub fn run_arms(
     parallel: bool,
     progress: &(dyn Fn(&str, usize) + Sync),
 ) -> Result<Ran> {
-    let steady = lp.steady_outputs()?;
+    let steady = lp.steady_outputs_for(&setup.base.extra)?;
     let sc = pid2018::absolute_scenario(offsets, steady)?;
     let (index, arms): (Vec<usize>, Vec<Arm>) = arms(grid, setup)
         .into_iter()
