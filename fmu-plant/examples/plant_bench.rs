@@ -1,7 +1,8 @@
 //! Wall time of the plant's integration over 1200 s with 1 s communication steps.
 //!
-//! Open loop (default): the standard scenario, nominal inputs, Tc_sec_in 30 -> 28 °C at 450 s,
-//! Te_sec_in -20 -> -20.5 °C at 750 s. With `--replay FILE` the same scenario, but Av and N
+//! Open loop (default): the standard scenario's disturbances (`Tc_sec_in`, `Te_sec_in` of
+//! `scenarios/standard.csv`, or of `--scenario FILE`), nominal inputs. With `--replay FILE` the
+//! same scenario, but Av and N
 //! each second from a recorded closed-loop run (a harness CSV with the columns `controller.Av`
 //! and `controller.N`, one row per second), so the inputs jump at every communication point.
 //! Prints wall time, RHS evaluations, steps, rejected steps, Jacobians (full and single
@@ -13,8 +14,8 @@
 //! tighter tolerance and prints the largest deviation of Tsec_evap_out and TSH from it over the
 //! 1200 s (the accuracy actually reached).
 //!
-//! `cargo run --release -p fmu-plant --example plant_bench -- [--replay FILE] [--repeat K]
-//! [--check] [TOL]`
+//! `cargo run --release -p fmu-plant --example plant_bench -- [--scenario FILE] [--replay FILE]
+//! [--repeat K] [--check] [TOL]`
 use std::time::Instant;
 
 use fmu_plant::params::{Inputs, Params, T_ZERO_CELSIUS};
@@ -48,11 +49,50 @@ fn read_replay(path: &str) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The scenario's disturbances: rows of (t, Tc_sec_in, Te_sec_in), °C.
+type Disturbances = Vec<(f64, f64, f64)>;
+
+/// `Tc_sec_in` and `Te_sec_in` of a scenario CSV (the harness's format: a `time` column, steps
+/// as two rows at the same time).
+fn read_disturbances(path: &str) -> Disturbances {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines
+        .next()
+        .expect("header line")
+        .split(',')
+        .map(|s| s.trim().trim_matches('"'))
+        .collect();
+    let col = |name: &str| {
+        head.iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("{path}: no column {name}"))
+    };
+    let (it, ic, ie) = (col("time"), col("Tc_sec_in"), col("Te_sec_in"));
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split(',')
+                .map(|v| v.trim().parse().expect("number"))
+                .collect();
+            (v[it], v[ic], v[ie])
+        })
+        .collect()
+}
+
+/// The disturbances in force over a step from `t`: the last row at or before it (after a step at
+/// `t`, as the harness applies it); the scenario holds piecewise-constant values.
+fn disturbances_at(d: &Disturbances, t: f64) -> (f64, f64) {
+    let row = d.iter().rev().find(|r| r.0 <= t).unwrap_or(&d[0]);
+    (row.1, row.2)
+}
+
 /// The inputs of communication step k: the scenario's disturbances, and the replayed Av, N.
-fn set_inputs(plant: &mut Plant, k: usize, replay: Option<&[(f64, f64)]>) {
-    let t = k as f64;
-    plant.inputs.tc_sec_in = if t >= 450.0 { 28.0 } else { 30.0 } + T_ZERO_CELSIUS;
-    plant.inputs.te_sec_in = if t >= 750.0 { -20.5 } else { -20.0 } + T_ZERO_CELSIUS;
+fn set_inputs(plant: &mut Plant, k: usize, d: &Disturbances, replay: Option<&[(f64, f64)]>) {
+    let (tc, te) = disturbances_at(d, k as f64);
+    plant.inputs.tc_sec_in = tc + T_ZERO_CELSIUS;
+    plant.inputs.te_sec_in = te + T_ZERO_CELSIUS;
     // A harness row at t_k holds the command sampled at t_(k-1): the one applied over
     // [t_(k-1), t_k). So step k (over [t_k, t_(k+1))) takes row k + 1.
     if let Some(r) = replay {
@@ -61,10 +101,10 @@ fn set_inputs(plant: &mut Plant, k: usize, replay: Option<&[(f64, f64)]>) {
 }
 
 /// 1200 communication steps from `plant`; how many took 0, 1, ..., 7+ internal steps.
-fn run(plant: &mut Plant, replay: Option<&[(f64, f64)]>) -> [u32; 8] {
+fn run(plant: &mut Plant, d: &Disturbances, replay: Option<&[(f64, f64)]>) -> [u32; 8] {
     let mut per_step = [0u32; 8];
     for k in 0..1200 {
-        set_inputs(plant, k, replay);
+        set_inputs(plant, k, d, replay);
         let steps = plant.stats.steps;
         plant.step(1.0).expect("scenario step");
         per_step[((plant.stats.steps - steps) as usize).min(7)] += 1;
@@ -73,10 +113,14 @@ fn run(plant: &mut Plant, replay: Option<&[(f64, f64)]>) -> [u32; 8] {
 }
 
 /// Like `run`, reading the outputs after each step (not timed).
-fn run_recorded(plant: &mut Plant, replay: Option<&[(f64, f64)]>) -> Vec<(f64, f64)> {
+fn run_recorded(
+    plant: &mut Plant,
+    d: &Disturbances,
+    replay: Option<&[(f64, f64)]>,
+) -> Vec<(f64, f64)> {
     let mut out = Vec::with_capacity(1200);
     for k in 0..1200 {
-        set_inputs(plant, k, replay);
+        set_inputs(plant, k, d, replay);
         plant.step(1.0).expect("scenario step");
         let o = plant.outputs().expect("outputs");
         out.push((o.tsec_evap_out, o.tsh));
@@ -89,9 +133,13 @@ fn main() {
     let mut replay = None;
     let mut repeat = 1usize;
     let mut check = false;
+    let mut scenario =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/standard.csv").to_string();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
-        if a == "--replay" {
+        if a == "--scenario" {
+            scenario = args.next().expect("--scenario FILE");
+        } else if a == "--replay" {
             replay = Some(read_replay(&args.next().expect("--replay FILE")));
         } else if a == "--repeat" {
             repeat = args
@@ -115,6 +163,7 @@ fn main() {
         );
     }
     let replay = replay.as_deref();
+    let d = read_disturbances(&scenario);
     let mut plant = Plant::new(params, Inputs::nominal());
     let t0 = Instant::now();
     plant.initialize().expect("steady state");
@@ -125,7 +174,7 @@ fn main() {
     for _ in 0..repeat {
         plant = start.clone();
         let t1 = Instant::now();
-        per_step = run(&mut plant, replay);
+        per_step = run(&mut plant, &d, replay);
         walls.push(t1.elapsed().as_secs_f64() * 1e3);
     }
     walls.sort_by(f64::total_cmp);
@@ -165,10 +214,10 @@ fn main() {
     );
     if check {
         let mut a = start.clone();
-        let ya = run_recorded(&mut a, replay);
+        let ya = run_recorded(&mut a, &d, replay);
         let mut r = start.clone();
         r.params.numerics.tol *= 1e-4;
-        let yr = run_recorded(&mut r, replay);
+        let yr = run_recorded(&mut r, &d, replay);
         let (mut dt, mut ds): (f64, f64) = (0.0, 0.0);
         for (p, q) in ya.iter().zip(&yr) {
             dt = dt.max((p.0 - q.0).abs());
