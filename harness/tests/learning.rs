@@ -261,50 +261,66 @@ fn learn_writes_every_file_before_printing() {
 
 /// `harness learn --set plant.X=..` runs the changed plant on its own references: the scenario's
 /// offsets are taken from that plant's steady outputs (as `harness robust` takes them), so the
-/// trial starts on its reference, not on the nominal plant's.
+/// trial starts on its reference, not on the nominal plant's. The same for another nominal
+/// input (`Av_nominal`): the plant starts from the steady state there.
 #[test]
-fn learn_on_a_changed_plant_starts_on_that_plants_reference() {
-    let dir = tempfile::tempdir().unwrap();
+fn learn_on_a_changed_plant_or_nominal_input_starts_on_its_reference() {
     let offsets = Scenario::read(&harness::pid2018::standard_scenario_path()).unwrap();
-    let mut c1 = Arm::fixed("C1", 1);
-    c1.iterations = 1;
-    c1.extra = vec![
-        ("plant.factor_valve_cv".into(), "1.2".into()),
-        // a controller setting is not the plant's: left out of the steady outputs
-        ("C1_TSH_Kp".into(), "-3".into()),
-    ];
     let f = fmus();
-    harness::pid2018::commands::run_learn(
-        &f,
-        &offsets,
-        &c1,
-        1,
-        Some(dir.path()),
-        harness::pid2018::indices::Weights::default(),
-    )
-    .unwrap();
-    // a fixed arm's one trial is iteration 0
-    let csv = Scenario::read(&dir.path().join("iteration_00.csv")).unwrap();
-    let at0 = |name: &str| {
-        let j = csv.column(name).unwrap_or_else(|| panic!("{name} missing"));
-        csv.value(j, 0.0, false, false)
-    };
-    for (output, reference) in [
-        ("plant.TSH", "TSH_ref"),
-        ("plant.Tsec_evap_out", "Tsec_evap_out_ref"),
-    ] {
+    let nominal = Loop::open(&f).unwrap().steady_outputs().unwrap();
+    let cases: [(&[(&str, &str)], f64); 2] = [
+        (
+            &[
+                ("plant.factor_valve_cv", "1.2"),
+                // a controller setting is not the plant's: left out of the steady outputs
+                ("C1_TSH_Kp", "-3"),
+            ],
+            48.79,
+        ),
+        (&[("controller.Av_nominal", "55")], 55.0),
+    ];
+    for (set, av0) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let mut c1 = Arm::fixed("C1", 1);
+        c1.iterations = 1;
+        c1.extra = set
+            .iter()
+            .map(|(n, v)| (n.to_string(), v.to_string()))
+            .collect();
+        harness::pid2018::commands::run_learn(
+            &f,
+            &offsets,
+            &c1,
+            1,
+            Some(dir.path()),
+            harness::pid2018::indices::Weights::default(),
+        )
+        .unwrap();
+        // a fixed arm's one trial is iteration 0
+        let csv = Scenario::read(&dir.path().join("iteration_00.csv")).unwrap();
+        let at0 = |name: &str| {
+            let j = csv.column(name).unwrap_or_else(|| panic!("{name} missing"));
+            csv.value(j, 0.0, false, false)
+        };
+        for (output, reference) in [
+            ("plant.TSH", "TSH_ref"),
+            ("plant.Tsec_evap_out", "Tsec_evap_out_ref"),
+        ] {
+            assert!(
+                (at0(output) - at0(reference)).abs() < 1e-9,
+                "{set:?}: {output} {} against {reference} {}",
+                at0(output),
+                at0(reference)
+            );
+        }
+        // on its reference, C1 holds the nominal input
+        assert!((at0("controller.Av") - av0).abs() < 1e-9, "{set:?}");
+        // and that plant or point is not the nominal one: a larger valve or a wider opening
+        // leaves less superheat
         assert!(
-            (at0(output) - at0(reference)).abs() < 1e-9,
-            "{output} {} against {reference} {}",
-            at0(output),
-            at0(reference)
+            at0("plant.TSH") < nominal.1 - 1.0,
+            "{set:?}: {} {nominal:?}",
+            at0("plant.TSH")
         );
     }
-    // and that plant is not the nominal one: a larger valve leaves less superheat
-    let nominal = Loop::open(&f).unwrap().steady_outputs().unwrap();
-    assert!(
-        at0("plant.TSH") < nominal.1 - 1.0,
-        "{} {nominal:?}",
-        at0("plant.TSH")
-    );
 }

@@ -184,17 +184,15 @@ impl Loop {
         Master::new(units, &links, &routes, scenario)
     }
 
-    /// The steady outputs of the plant an arm with settings `extra` runs on: the plant's
-    /// outputs after initialization at the controller's nominal inputs (`Av_nominal`,
-    /// `N_nominal`, from `extra` when it sets them), with its `plant.X` settings (a perturbed
-    /// plant's factors, say). A scenario's references are offsets from these, so a changed
-    /// plant starts on its own reference.
-    pub fn steady_outputs_for(
+    /// `plant.Av` and `plant.N` at the controller's nominal inputs (`Av_nominal`, `N_nominal`,
+    /// from `extra` when it sets them, else the controller's start values): the inputs a trial
+    /// starts from. Set on a closed loop they seed its initialization, which then starts from
+    /// the steady state at them, as the references do.
+    pub fn nominal_inputs(
         &self,
         extra: &[(String, String)],
-    ) -> Result<(f64, f64), MasterError> {
-        let prefix = format!("{PLANT}.");
-        let mut set: Vec<(String, String)> = Vec::new();
+    ) -> Result<Vec<(String, String)>, MasterError> {
+        let mut set = Vec::new();
         for (input, nominal) in NOMINAL_INPUTS {
             let own = format!("{CONTROLLER}.{nominal}");
             let given = extra
@@ -221,6 +219,20 @@ impl Loop {
             };
             set.push((format!("{PLANT}.{input}"), text));
         }
+        Ok(set)
+    }
+
+    /// The steady outputs of the plant an arm with settings `extra` runs on: the plant's
+    /// outputs after initialization at the controller's nominal inputs (`Av_nominal`,
+    /// `N_nominal`, from `extra` when it sets them), with its `plant.X` settings (a perturbed
+    /// plant's factors, say). A scenario's references are offsets from these, so a changed
+    /// plant starts on its own reference.
+    pub fn steady_outputs_for(
+        &self,
+        extra: &[(String, String)],
+    ) -> Result<(f64, f64), MasterError> {
+        let prefix = format!("{PLANT}.");
+        let mut set = self.nominal_inputs(extra)?;
         set.extend(
             extra
                 .iter()
