@@ -940,6 +940,34 @@ fn learn_refuses_controller_numbers_out_of_range() {
     }
 }
 
+/// A plant input the loop drives would be overwritten in the trial while it moved the steady
+/// state the references start from; a nominal input on a grid would give the combinations one
+/// shared start that is not theirs.
+#[test]
+fn settings_that_would_move_the_start_off_its_steady_state_are_refused() {
+    for (args, needle) in [
+        (
+            vec!["learn", "-n", "1", "--set", "plant.Av=55"],
+            "`plant.Av` is driven by `controller.Av` in the loop; set `Av_nominal`",
+        ),
+        (
+            vec!["tune", "--set", "plant.N=40"],
+            "`plant.N` is driven by `controller.N`",
+        ),
+        (
+            vec!["learn", "-n", "1", "--set", "plant.Tc_sec_in=25"],
+            "driven by the scenario's `Tc_sec_in` column",
+        ),
+        (
+            vec!["sweep", "-n", "1", "--grid", "Av_nominal=50,55"],
+            "--grid Av_nominal: `Av_nominal` moves the steady state",
+        ),
+    ] {
+        let (ok, _, err) = harness(&args);
+        assert!(!ok && err.contains(needle), "{args:?}: {err}");
+    }
+}
+
 #[test]
 fn robust_refuses_what_it_sets_itself_and_levels_outside_the_plants_range() {
     for (args, needle) in [

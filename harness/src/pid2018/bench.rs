@@ -20,12 +20,14 @@ pub fn cli_bench(
     common: &[(String, String)],
 ) -> anyhow::Result<()> {
     let lp = Loop::open(fmus)?;
-    let steady = lp.steady_outputs()?;
-    let sc = pid2018::absolute_scenario(offsets, steady)?;
+    let (sc, _) = lp.scenario_for(offsets, common)?;
     // timings mean nothing without the machine they were taken on
     println!("machine: {}", machine());
     // one C1 trial, profiled: time inside FMU calls vs the whole trial
     let mut m = lp.master("-bench", Some(sc.clone()))?;
+    for (n, v) in lp.nominal_inputs(common)? {
+        m.set_text(&n, &v)?;
+    }
     m.set_text("controller.learn", "false")?;
     for (n, v) in common {
         m.set_text(&format!("{}.{n}", pid2018::CONTROLLER), v)?;
@@ -86,6 +88,9 @@ pub fn cli_bench(
     );
     // a learning trial (LPF, C4's law) carries the memory and the record in the controller state
     let mut m = lp.master("-bench-lpf", Some(sc.clone()))?;
+    for (n, v) in lp.nominal_inputs(common)? {
+        m.set_text(&n, &v)?;
+    }
     for (n, v) in common {
         m.set_text(&format!("{}.{n}", pid2018::CONTROLLER), v)?;
     }

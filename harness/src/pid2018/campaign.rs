@@ -6,12 +6,12 @@ use std::time::Instant;
 use serde_json::json;
 
 use crate::cosim::scenario::Scenario;
+use crate::pid2018::Loop;
 use crate::pid2018::indices::{self, Absolute, Weights};
 use crate::pid2018::learning::{Arm, TrialResult, run_arms_partial};
 use crate::pid2018::robust::{self, Study};
 use crate::pid2018::sweep::{self, Grid, Sweep};
 use crate::pid2018::tune::TuneResult;
-use crate::pid2018::{self, Loop};
 
 /// The paper's J values (spec §6): (controller, reference, J).
 pub const PAPER: [(&str, &str, f64); 4] = [
@@ -249,8 +249,7 @@ pub fn run(
     progress: &(dyn Fn(&str, usize) + Sync),
 ) -> anyhow::Result<Campaign> {
     let t0 = Instant::now();
-    let steady = lp.steady_outputs()?;
-    let sc = pid2018::absolute_scenario(offsets, steady)?;
+    let (sc, steady) = lp.scenario_for(offsets, setup.common)?;
     let arms = arms(setup.pistar, setup.common);
     let outcomes = run_arms_partial(lp, &sc, &arms, parallel, progress)?;
     let (results, failures): (Vec<_>, Vec<_>) = outcomes.into_iter().unzip();

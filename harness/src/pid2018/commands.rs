@@ -270,8 +270,7 @@ pub fn run_learn(
         .map(|d| crate::cosim::util::Staged::new(d, "--out", "learn.json"))
         .transpose()?;
     let lp = Loop::open(fmus)?;
-    let y0 = lp.steady_outputs_for(&arm.extra)?;
-    let sc = pid2018::absolute_scenario(offsets, y0)?;
+    let (sc, y0) = lp.scenario_for(offsets, &arm.extra)?;
     // extra settings (e.g. C1 gains) apply to the reference controller as well
     let ref_arm = reference_arm(reference, &arm.extra);
     let pb = progress_bar(arm.iterations as u64 + 1);

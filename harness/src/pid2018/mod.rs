@@ -231,8 +231,40 @@ impl Loop {
         &self,
         extra: &[(String, String)],
     ) -> Result<(f64, f64), MasterError> {
+        self.steady_outputs_in(extra, None)
+    }
+
+    /// The scenario `offsets` made absolute for the plant an arm with settings `extra` runs on,
+    /// and that plant's steady outputs: at the nominal inputs and the disturbances of the
+    /// scenario's first row, the trial's start.
+    pub fn scenario_for(
+        &self,
+        offsets: &Scenario,
+        extra: &[(String, String)],
+    ) -> Result<(Scenario, (f64, f64)), MasterError> {
+        let y0 = self.steady_outputs_in(extra, Some(offsets))?;
+        Ok((absolute_scenario(offsets, y0)?, y0))
+    }
+
+    /// [`Loop::steady_outputs_for`], the plant's scenario-driven inputs at `scenario`'s first
+    /// row when given (the plant's start values otherwise).
+    fn steady_outputs_in(
+        &self,
+        extra: &[(String, String)],
+        scenario: Option<&Scenario>,
+    ) -> Result<(f64, f64), MasterError> {
+        refuse_driven_inputs(extra).map_err(MasterError::Config)?;
         let prefix = format!("{PLANT}.");
         let mut set = self.nominal_inputs(extra)?;
+        if let Some(sc) = scenario {
+            for (column, to) in SYSTEM_INPUTS {
+                if let (true, Some(j)) = (to.starts_with(&prefix), sc.column(column)) {
+                    // the value before any event at t0, as the master sets it
+                    let v = sc.value(j, sc.time[0], false, false);
+                    set.push((to.to_string(), format!("{v:?}")));
+                }
+            }
+        }
         set.extend(
             extra
                 .iter()
@@ -267,6 +299,32 @@ impl Loop {
         let y2 = r.table.column("TSH").expect("an output")[0];
         Ok((y1, y2))
     }
+}
+
+/// Refuses a setting of a plant input that the loop drives (the controller's commands, the
+/// scenario's disturbances): the trial would overwrite it, its steady state would not be the
+/// trial's start.
+pub fn refuse_driven_inputs(extra: &[(String, String)]) -> Result<(), String> {
+    for (name, _) in extra {
+        if let Some((from, _)) = LINKS.iter().find(|(_, to)| to == name) {
+            let hint = NOMINAL_INPUTS
+                .iter()
+                .find(|(input, _)| format!("{PLANT}.{input}") == *name)
+                .map_or(String::new(), |(_, nominal)| {
+                    format!("; set `{nominal}` for another nominal input")
+                });
+            return Err(format!(
+                "--set {name}: `{name}` is driven by `{from}` in the loop{hint}"
+            ));
+        }
+        if let Some((column, _)) = SYSTEM_INPUTS.iter().find(|(_, to)| to == name) {
+            return Err(format!(
+                "--set {name}: `{name}` is driven by the scenario's `{column}` column; change \
+                 it in the scenario file"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The standard scenario with absolute references: offsets plus the steady outputs.

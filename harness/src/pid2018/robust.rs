@@ -189,6 +189,16 @@ impl Outcome {
     }
 }
 
+/// The lowest TSH reference of the absolute scenario `sc` (its steady value `steady_tsh` when
+/// the scenario holds no TSH reference): a scenario holds piecewise-constant rows, so the lowest
+/// row is the lowest value.
+pub fn lowest_tsh_reference(sc: &Scenario, steady_tsh: f64) -> f64 {
+    sc.column(pid2018::REFERENCE_OFFSETS[1].0)
+        .map_or(steady_tsh, |j| {
+            sc.columns[j].iter().copied().fold(f64::INFINITY, f64::min)
+        })
+}
+
 /// The study's result.
 pub struct Study {
     pub iterations: usize,
@@ -211,8 +221,9 @@ pub fn run(
     let t0 = std::time::Instant::now();
     let one = |p: &Perturbation| -> Result<Outcome, MasterError> {
         let settings = p.settings();
-        let steady = lp.steady_outputs_for(&settings)?;
-        let sc = pid2018::absolute_scenario(offsets, steady)?;
+        // the plant's factors and the user's settings, as the arms get them (`with`)
+        let all: Vec<(String, String)> = settings.iter().chain(&c6.extra).cloned().collect();
+        let (sc, steady) = lp.scenario_for(offsets, &all)?;
         let with = |arm: &Arm, label: &str| {
             let mut a = arm.clone();
             a.label = format!("{label} {}", p.label);
@@ -221,11 +232,7 @@ pub fn run(
         };
         let c1_arm = with(&learning::reference_arm(1, &c6.extra), "C1");
         let (c1, f1) = learning::run_arm_partial(lp, &sc, &c1_arm, |_| {})?;
-        let lowest_tsh_reference = sc
-            .column(pid2018::REFERENCE_OFFSETS[1].0)
-            .map_or(steady.1, |j| {
-                sc.columns[j].iter().copied().fold(f64::INFINITY, f64::min)
-            });
+        let lowest_tsh_reference = lowest_tsh_reference(&sc, steady.1);
         let mut out = Outcome {
             perturbation: p.clone(),
             steady,
@@ -493,6 +500,18 @@ mod tests {
                 .collect(),
             failure: None,
         }
+    }
+
+    #[test]
+    fn the_lowest_tsh_reference_is_the_steady_tsh_plus_the_lowest_offset() {
+        let offsets = Scenario::parse(
+            "time,Tsec_evap_out_ref,TSH_ref\n0,0,0\n300,0,-2.5\n600,0,-5\n900,0,-2.5\n",
+        )
+        .unwrap();
+        let sc = pid2018::absolute_scenario(&offsets, (-22.4, 3.93)).unwrap();
+        assert!((lowest_tsh_reference(&sc, 3.93) - (3.93 - 5.0)).abs() < 1e-12);
+        let none = Scenario::parse("time,Tc_sec_in\n0,30\n").unwrap();
+        assert_eq!(lowest_tsh_reference(&none, 3.93), 3.93);
     }
 
     #[test]

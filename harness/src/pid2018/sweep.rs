@@ -76,6 +76,13 @@ fn parameter<'a>(md: &'a ModelDescription, what: &str, name: &str) -> Result<&'a
     if let Some((_, by)) = RESERVED.iter().find(|(n, _)| *n == name) {
         bail!("{what} {name}: `{name}` is set by {by}, not by {what}");
     }
+    // every combination shares one scenario, its references from one steady state
+    if what == "--grid" && pid2018::NOMINAL_INPUTS.iter().any(|(_, n)| *n == name) {
+        bail!(
+            "--grid {name}: `{name}` moves the steady state the references start from, which all \
+             combinations share; give it with --set (one sweep per value)"
+        );
+    }
     let v = md.variable(name).ok_or_else(|| {
         anyhow!(
             "{what} {name}: the controller FMU ({}) has no parameter `{name}` (`harness info` \
@@ -390,8 +397,7 @@ pub fn run_arms(
     parallel: bool,
     progress: &(dyn Fn(&str, usize) + Sync),
 ) -> Result<Ran> {
-    let steady = lp.steady_outputs_for(&setup.base.extra)?;
-    let sc = pid2018::absolute_scenario(offsets, steady)?;
+    let (sc, steady) = lp.scenario_for(offsets, &setup.base.extra)?;
     let (index, arms): (Vec<usize>, Vec<Arm>) = arms(grid, setup)
         .into_iter()
         .enumerate()

@@ -250,8 +250,7 @@ pub fn cli_tune(
     weights: Weights,
 ) -> anyhow::Result<()> {
     let lp = Loop::open(fmus)?;
-    let y0 = lp.steady_outputs_for(common)?;
-    let sc = pid2018::absolute_scenario(offsets, y0)?;
+    let (sc, _) = lp.scenario_for(offsets, common)?;
     let start = default_gains(&lp)?;
     let r = tune(&lp, &sc, start, max_iters, common, weights)?;
     // the result first: a closed stdout ends the process at its first print
