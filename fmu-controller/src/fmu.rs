@@ -966,6 +966,23 @@ impl Model for PidLffcController {
                 ),
             );
         }
+        if let (true, Some(b), Some(now)) = (
+            memory::BestTrial::backed_off(&next),
+            next.best.as_ref(),
+            next.last_objective,
+        ) {
+            // not a warning: the law's own safeguard, but the user should see it act
+            log.log(
+                Level::Info,
+                "logEvents",
+                &format!(
+                    "index-optimal ILC: this trial's objective {now:.4} is above the best trial's \
+                     {:.4}; the next trial runs the best trial's feedforward plus half the step \
+                     just tried",
+                    b.objective
+                ),
+            );
+        }
         if let Some(path) = &run.memory_path {
             // Under the file's lock, and only if the file still holds the trial this run read.
             memory::store_checked(path, &next, mem.next_trial())?;

@@ -54,6 +54,16 @@
 //! learning speed; `q` (`ilc_index_q_Tsec`) adds `Tsec_evap_out`'s squared error to J: J alone left its 2-norm at
 //! 0.55 of C1's, pricing that error at the input variation removing it would cost.
 //!
+//! Safeguard (index-optimal law): the model is not the plant, so a step that lowers the objective
+//! on the model may raise it on the plant. After each trial the law compares that trial's
+//! objective ([`index_objective`], measured) with the best trial's so far. When it did not rise,
+//! that trial becomes the best and the law takes a new step from it; when it rose, the next trial
+//! runs the best trial's feedforward plus half of the step that was just tried (a bisection along
+//! it, halving again at every further rise). So the feedforward never moves away from the best
+//! trial by more than a step that has not yet failed, and learning on a plant the model misjudges,
+//! or asked for what it cannot do, backs off instead of running away. While the objective falls
+//! at every trial, as on the nominal plant, the safeguard never acts.
+//!
 //! Input limits: the new `u_F` is clamped per sample so that `nominal + u_F` lies within the
 //! limits, and the update is taken from the feedforward actually in force, so while an input
 //! saturates the learned signal stays at the limit instead of winding up beyond it.
@@ -299,6 +309,25 @@ pub fn trial_indices(e: &[Vec<f64>; 2], v: &[Vec<f64>; 2], ts: f64) -> [f64; 8] 
             * ts;
     }
     out
+}
+
+/// The index-optimal law's objective for one trial: `J` against `reference` (the mean of the
+/// eight ratios, [`trial_indices`]) plus `q_tsec/2 Σ e1²`, what each of its steps descends on
+/// the model and what its safeguard watches on the plant (module doc).
+pub fn index_objective(
+    e: &[Vec<f64>; 2],
+    v: &[Vec<f64>; 2],
+    reference: &[f64; 8],
+    q_tsec: f64,
+    ts: f64,
+) -> f64 {
+    let j = trial_indices(e, v, ts)
+        .iter()
+        .zip(reference)
+        .map(|(a, r)| a / r)
+        .sum::<f64>()
+        / 8.0;
+    j + q_tsec / 2.0 * e[0].iter().map(|x| x * x).sum::<f64>()
 }
 
 /// Weights of the norm-optimal update, per channel.

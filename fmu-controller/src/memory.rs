@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PLFFCMEM";
 /// Version of the file layout and payload written by this build.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 const HEADER_LEN: usize = 8 + 4 + 8;
 
 /// What a memory was learned with; a file learned under another setup is refused.
@@ -97,6 +97,34 @@ pub struct LearningMemory {
     /// of the index-optimal law's `J` (`lffc = 4`; `None` before the first trial and for the
     /// other laws).
     pub reference: Option<[f64; 8]>,
+    /// The index-optimal law's best trial so far (`lffc = 4`, its safeguard: `crate::ilc` module
+    /// doc); `None` before the first trial and for the other laws.
+    pub best: Option<BestTrial>,
+    /// The index-optimal law's objective ([`crate::ilc::index_objective`]) of the last completed
+    /// trial.
+    pub last_objective: Option<f64>,
+}
+
+/// The best trial of the index-optimal law so far and the step the next trial takes from it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BestTrial {
+    /// Its objective ([`crate::ilc::index_objective`]).
+    pub objective: f64,
+    /// The feedforward it ran.
+    pub feedforward: [Vec<f64>; 2],
+    /// The next trial's feedforward minus `feedforward`.
+    pub step: [Vec<f64>; 2],
+}
+
+impl BestTrial {
+    /// Whether the last trial's objective rose above the best one, so that the next trial backs
+    /// off along the step.
+    pub fn backed_off(memory: &LearningMemory) -> bool {
+        match (&memory.best, memory.last_objective) {
+            (Some(b), Some(last)) => last > b.objective,
+            _ => false,
+        }
+    }
 }
 
 impl LearningMemory {
@@ -110,6 +138,8 @@ impl LearningMemory {
             last_feedback: [vec![0.0; n], vec![0.0; n]],
             last_error: [vec![0.0; n], vec![0.0; n]],
             reference: None,
+            best: None,
+            last_objective: None,
         }
     }
 
@@ -145,6 +175,7 @@ impl LearningMemory {
             ));
         }
         let mut reference = self.reference;
+        let (mut best, mut last_objective) = (None, None);
         let feedforward = match (&self.setup.law.filter, ilc) {
             (LearningFilter::NormOptimal(_), Some(ilc)) => {
                 ilc.next_feedforward(&self.feedforward, &error, self.setup.nominal, limits)?
@@ -163,16 +194,49 @@ impl LearningMemory {
                 });
                 let r = *reference
                     .get_or_insert_with(|| crate::ilc::trial_indices(&error, &v, self.setup.ts));
-                ilc.next_feedforward_index(
-                    &self.feedforward,
-                    &v,
-                    &error,
-                    &r,
-                    s.prox,
-                    s.q_tsec,
-                    self.setup.nominal,
-                    limits,
-                )?
+                let now = crate::ilc::index_objective(&error, &v, &r, s.q_tsec, self.setup.ts);
+                last_objective = Some(now);
+                let (next, b) = match self.best.as_ref().filter(|b| now > b.objective) {
+                    // it rose: back to the best trial, half the step just tried
+                    Some(b) => {
+                        let step: [Vec<f64>; 2] =
+                            b.step.clone().map(|c| c.iter().map(|x| 0.5 * x).collect());
+                        let next = std::array::from_fn(|j| {
+                            (0..n).map(|k| b.feedforward[j][k] + step[j][k]).collect()
+                        });
+                        let b = BestTrial {
+                            objective: b.objective,
+                            feedforward: b.feedforward.clone(),
+                            step,
+                        };
+                        (next, b)
+                    }
+                    None => {
+                        let next: [Vec<f64>; 2] = ilc.next_feedforward_index(
+                            &self.feedforward,
+                            &v,
+                            &error,
+                            &r,
+                            s.prox,
+                            s.q_tsec,
+                            self.setup.nominal,
+                            limits,
+                        )?;
+                        let step = std::array::from_fn(|j| {
+                            (0..n)
+                                .map(|k| next[j][k] - self.feedforward[j][k])
+                                .collect()
+                        });
+                        let b = BestTrial {
+                            objective: now,
+                            feedforward: self.feedforward.clone(),
+                            step,
+                        };
+                        (next, b)
+                    }
+                };
+                best = Some(b);
+                next
             }
             (LearningFilter::NormOptimal(_) | LearningFilter::IndexOptimal(_), None) => {
                 return Err(format!(
@@ -194,6 +258,8 @@ impl LearningMemory {
             last_feedback: feedback,
             last_error: error,
             reference,
+            best,
+            last_objective,
         })
     }
 
@@ -596,5 +662,98 @@ mod tests {
         mem.feedforward[0].pop();
         let e = LearningMemory::from_bytes(&mem.to_bytes().unwrap()).unwrap_err();
         assert!(e.contains("samples"), "{e}");
+    }
+
+    /// The index-optimal law's safeguard (`crate::ilc` module doc) on C1's recorded standard
+    /// trial and the shipped model: a trial whose objective rose sends the next one back to the
+    /// best trial's feedforward plus exactly half the step just tried; a trial that beats the
+    /// best becomes the best and the law steps afresh from it.
+    #[test]
+    fn the_index_law_backs_off_half_the_step_when_the_objective_rises() {
+        use crate::ilc::{ClosedLoopModel, IndexOptimalSetup, NormOptimal, Trial, index_objective};
+        let (e1, v1) = crate::ilc::parse_trial_csv(include_str!(
+            "../../tests/data/controller/c1_standard_trial.csv"
+        ))
+        .unwrap();
+        let n = e1[0].len();
+        let model =
+            ClosedLoopModel::from_json(include_str!("../resources/c1_closed_loop.json")).unwrap();
+        let q = crate::fmu::DEFAULT_ILC_INDEX_Q_TSEC;
+        let law = LearningLaw::new(
+            LearningFilter::IndexOptimal(IndexOptimalSetup {
+                prox: crate::fmu::DEFAULT_ILC_PROX,
+                q_tsec: q,
+                model: model.fingerprint(),
+            }),
+            [0.0, 0.0],
+        )
+        .unwrap();
+        let setup = LearningSetup {
+            samples: n as u32,
+            law,
+            ..setup()
+        };
+        let ilc = NormOptimal::new(&model, crate::fmu::DEFAULT_ILC_WEIGHTS, n, 1.0).unwrap();
+        let limits = InputLimits::default();
+        let scaled =
+            |x: &Trial, f: f64| -> Trial { x.clone().map(|c| c.iter().map(|v| v * f).collect()) };
+        // the feedback that, with the feedforward in force, gives C1's plant inputs again
+        let feedback = |m: &LearningMemory| -> Trial {
+            std::array::from_fn(|j| (0..n).map(|k| v1[j][k] - m.feedforward[j][k]).collect())
+        };
+        let m1 = LearningMemory::first(setup)
+            .learn_from(v1.clone(), e1.clone(), &limits, Some(&ilc))
+            .unwrap();
+        let b1 = m1.best.clone().unwrap();
+        let reference = m1.reference.unwrap();
+        assert_eq!(b1.objective, index_objective(&e1, &v1, &reference, q, 1.0));
+        assert!(
+            (b1.objective - (1.0 + q / 2.0 * e1[0].iter().map(|x| x * x).sum::<f64>())).abs()
+                < 1e-12
+        );
+        assert_eq!(
+            b1.step, m1.feedforward,
+            "the first step is from no feedforward"
+        );
+        assert!(!BestTrial::backed_off(&m1));
+        // worse errors at the same inputs: the objective rose
+        let m2 = m1
+            .learn_from(feedback(&m1), scaled(&e1, 1.5), &limits, Some(&ilc))
+            .unwrap();
+        assert!(BestTrial::backed_off(&m2) && m2.last_objective.unwrap() > b1.objective);
+        assert_eq!(m2.feedforward, scaled(&m1.feedforward, 0.5));
+        let b2 = m2.best.clone().unwrap();
+        assert_eq!(
+            (b2.objective, &b2.feedforward),
+            (b1.objective, &b1.feedforward)
+        );
+        // it rises again: a quarter of the first step
+        let m3 = m2
+            .learn_from(feedback(&m2), scaled(&e1, 1.2), &limits, Some(&ilc))
+            .unwrap();
+        assert_eq!(m3.feedforward, scaled(&m1.feedforward, 0.25));
+        // better errors: this trial is the best, and the law steps from its feedforward
+        let m4 = m3
+            .learn_from(feedback(&m3), scaled(&e1, 0.5), &limits, Some(&ilc))
+            .unwrap();
+        let b4 = m4.best.clone().unwrap();
+        assert!(!BestTrial::backed_off(&m4) && b4.objective < b1.objective);
+        assert_eq!(b4.feedforward, m3.feedforward);
+        let expect: Trial = std::array::from_fn(|j| {
+            (0..n)
+                .map(|k| m4.feedforward[j][k] - m3.feedforward[j][k])
+                .collect()
+        });
+        assert_eq!(b4.step, expect);
+        assert_ne!(
+            m4.feedforward,
+            scaled(&m1.feedforward, 0.125),
+            "a fresh step, not a bisection"
+        );
+        // and the memory round-trips its safeguard
+        assert_eq!(
+            LearningMemory::from_bytes(&m4.to_bytes().unwrap()).unwrap(),
+            m4
+        );
     }
 }
