@@ -58,7 +58,10 @@ pub const C5_TAU: f64 = 0.0;
 /// step-4 term of the rule were added after seeing that. Before this law, the quadratic law
 /// (`lffc = 3`, C6 until 2026-12-18) was chosen by the lowest J at iteration 10 with RIAVU <= 1.2
 /// (q_TSH 0.1, s_Av 1, s_N 0.3 from a 36-point grid, J 0.3467), and the study was run with it
-/// twice (README, "C6").
+/// twice (README, "C6"). The law's safeguard (back to the best trial with half the step when the
+/// objective rises; `fmu_controller::ilc` module doc) came after the study too, once a plant
+/// asked for a negative superheat (`factor_valve_cv=1.2`) had made C6 run away; it has no
+/// setting and never acts on the nominal plant, so the choice above stands as it was.
 pub const C6_ITERATIONS: usize = 20;
 
 /// The learning options that are not the paper's (Q-filter, forgetting, per-channel gains),
