@@ -21,8 +21,8 @@ use std::time::Instant;
 use fmu_plant::params::{Inputs, Params, T_ZERO_CELSIUS};
 use fmu_plant::plant::Plant;
 
-/// Av and N per second from a harness CSV.
-fn read_replay(path: &str) -> Vec<(f64, f64)> {
+/// The named columns of a CSV with a header line (quoted names allowed), one row per line.
+fn read_columns<const K: usize>(path: &str, names: [&str; K]) -> Vec<[f64; K]> {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let mut lines = text.lines();
     let head: Vec<&str> = lines
@@ -31,12 +31,11 @@ fn read_replay(path: &str) -> Vec<(f64, f64)> {
         .split(',')
         .map(|s| s.trim().trim_matches('"'))
         .collect();
-    let col = |name: &str| {
+    let at = names.map(|name| {
         head.iter()
             .position(|h| *h == name)
             .unwrap_or_else(|| panic!("{path}: no column {name}"))
-    };
-    let (ia, inn) = (col("controller.Av"), col("controller.N"));
+    });
     lines
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
@@ -44,8 +43,16 @@ fn read_replay(path: &str) -> Vec<(f64, f64)> {
                 .split(',')
                 .map(|v| v.trim().parse().expect("number"))
                 .collect();
-            (v[ia], v[inn])
+            at.map(|i| v[i])
         })
+        .collect()
+}
+
+/// Av and N per second from a harness CSV.
+fn read_replay(path: &str) -> Vec<(f64, f64)> {
+    read_columns(path, ["controller.Av", "controller.N"])
+        .into_iter()
+        .map(|[a, n]| (a, n))
         .collect()
 }
 
@@ -55,29 +62,9 @@ type Disturbances = Vec<(f64, f64, f64)>;
 /// `Tc_sec_in` and `Te_sec_in` of a scenario CSV (the harness's format: a `time` column, steps
 /// as two rows at the same time).
 fn read_disturbances(path: &str) -> Disturbances {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines
-        .next()
-        .expect("header line")
-        .split(',')
-        .map(|s| s.trim().trim_matches('"'))
-        .collect();
-    let col = |name: &str| {
-        head.iter()
-            .position(|h| *h == name)
-            .unwrap_or_else(|| panic!("{path}: no column {name}"))
-    };
-    let (it, ic, ie) = (col("time"), col("Tc_sec_in"), col("Te_sec_in"));
-    lines
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let v: Vec<f64> = l
-                .split(',')
-                .map(|v| v.trim().parse().expect("number"))
-                .collect();
-            (v[it], v[ic], v[ie])
-        })
+    read_columns(path, ["time", "Tc_sec_in", "Te_sec_in"])
+        .into_iter()
+        .map(|[t, c, e]| (t, c, e))
         .collect()
 }
 
