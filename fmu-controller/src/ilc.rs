@@ -61,8 +61,12 @@
 //! runs the best trial's feedforward plus half of the step that was just tried (a bisection along
 //! it, halving again at every further rise). So the feedforward never moves away from the best
 //! trial by more than a step that has not yet failed, and learning on a plant the model misjudges,
-//! or asked for what it cannot do, backs off instead of running away. While the objective falls
-//! at every trial, as on the nominal plant, the safeguard never acts.
+//! or asked for what it cannot do, backs off instead of running away; where every fresh step
+//! fails, it stays near the best trial instead of converging anywhere else. It watches `J`, not
+//! the smoothed `J_ε` the steps descend on the model, so even on an exact model it may act once
+//! `J` is within the floors' gap (at most 0.013) of its limit. While the objective falls at
+//! every trial, as on the nominal plant, it never acts. The midpoint of two feedforwards within
+//! the limits (both with the first sample at 0) is within them, so a back-off needs no clamp.
 //!
 //! Input limits: the new `u_F` is clamped per sample so that `nominal + u_F` lies within the
 //! limits, and the update is taken from the feedforward actually in force, so while an input
@@ -1208,8 +1212,8 @@ mod tests {
     fn index_law_lowers_j_at_every_trial_on_the_identified_model() {
         // The convergence condition of the module doc, checked on the shipped model: with the
         // model as the plant (e and v move by -G Δ and H Δ) and no limit active, J_ε against the
-        // first trial (C1's recorded standard trial) plus prox/2 ||Δ||² never rises from trial
-        // to trial; J <= J_ε <= J + ε/2 Σ weights. At Ts = 2 s too (the weights carry Ts).
+        // first trial (C1's recorded standard trial) plus q/2 ||e1||² plus prox/2 ||Δ||² never
+        // rises from trial to trial; J <= J_ε <= J + ε/2 Σ weights. At Ts = 2 s too (the weights carry Ts).
         let (e1, v1) = c1_standard_trial();
         for (ts, trials) in [(1.0, 20), (2.0, 4)] {
             let mut model =
@@ -1230,6 +1234,7 @@ mod tests {
             let (nominal, limits) = ([48.79, 36.45], InputLimits::default());
             let mut ff = [vec![0.0; n], vec![0.0; n]];
             let mut last = mean_ratio(huber_indices(&e, &v, ts));
+            let mut last_sq = q / 2.0 * e[0].iter().map(|x| x * x).sum::<f64>();
             let mut js = vec![mean_ratio(trial_indices(&e, &v, ts))];
             // J_ε - J <= ε/2 per term: J of errors of ε_e/2 and moves of ε_u/2 everywhere
             let gap_bound = mean_ratio(trial_indices(
@@ -1268,10 +1273,12 @@ mod tests {
                 let now = mean_ratio(huber_indices(&e, &v, ts));
                 let j = mean_ratio(trial_indices(&e, &v, ts));
                 let step = prox / 2.0 * dot(&d, &d);
+                let sq = q / 2.0 * e[0].iter().map(|x| x * x).sum::<f64>();
                 assert!(
-                    now + step <= last + 1e-12,
-                    "Ts {ts}: J_ε {now} + {step} after {last}"
+                    now + sq + step <= last + last_sq + 1e-12,
+                    "Ts {ts}: J_ε {now} + q/2 ||e1||² {sq} + {step} after {last} + {last_sq}"
                 );
+                last_sq = sq;
                 assert!(
                     j <= now && now <= j + gap_bound,
                     "Ts {ts}: J {j}, J_ε {now}"

@@ -265,11 +265,19 @@ impl LearningMemory {
 
     fn check_shape(&self) -> Result<(), String> {
         let n = self.setup.samples as usize;
-        for (name, sig) in [
+        let mut signals = vec![
             ("feedforward", &self.feedforward),
             ("feedback", &self.last_feedback),
             ("error", &self.last_error),
-        ] {
+        ];
+        if let Some(b) = &self.best {
+            signals.push(("best trial's feedforward", &b.feedforward));
+            signals.push(("best trial's step", &b.step));
+            if !b.objective.is_finite() {
+                return Err("the best trial's objective is not finite".into());
+            }
+        }
+        for (name, sig) in signals {
             for ch in sig {
                 if ch.len() != n {
                     return Err(format!("{name} has {} samples, setup says {n}", ch.len()));
@@ -745,15 +753,54 @@ mod tests {
                 .collect()
         });
         assert_eq!(b4.step, expect);
-        assert_ne!(
-            m4.feedforward,
-            scaled(&m1.feedforward, 0.125),
-            "a fresh step, not a bisection"
-        );
-        // and the memory round-trips its safeguard
+        // a fresh step: the law's own from m3's feedforward, the plant inputs as the memory
+        // forms them (nominal + feedback + feedforward, within the limits) and m4's errors
+        let fb3 = feedback(&m3);
+        let v4: Trial = std::array::from_fn(|j| {
+            let nom = NOMINAL_INPUTS[j];
+            (0..n)
+                .map(|k| {
+                    (nom + fb3[j][k] + m3.feedforward[j][k]).clamp(limits.min[j], limits.max[j])
+                        - nom
+                })
+                .collect()
+        });
+        let direct = ilc
+            .next_feedforward_index(
+                &m3.feedforward,
+                &v4,
+                &scaled(&e1, 0.5),
+                &reference,
+                crate::fmu::DEFAULT_ILC_PROX,
+                q,
+                NOMINAL_INPUTS,
+                &limits,
+            )
+            .unwrap();
+        assert_eq!(m4.feedforward, direct);
+        // a rise from a best trial that has a feedforward: back to it, half its step
+        let m5 = m4
+            .learn_from(feedback(&m4), scaled(&e1, 0.9), &limits, Some(&ilc))
+            .unwrap();
+        assert!(BestTrial::backed_off(&m5));
+        let half: Trial = std::array::from_fn(|j| {
+            (0..n)
+                .map(|k| b4.feedforward[j][k] + 0.5 * b4.step[j][k])
+                .collect()
+        });
+        assert_eq!(m5.feedforward, half);
+        assert_ne!(m5.feedforward, scaled(&m4.feedforward, 0.5));
+        // the memory round-trips its safeguard; a short best trial in a file is refused
         assert_eq!(
-            LearningMemory::from_bytes(&m4.to_bytes().unwrap()).unwrap(),
-            m4
+            LearningMemory::from_bytes(&m5.to_bytes().unwrap()).unwrap(),
+            m5
         );
+        let mut bad = m5.clone();
+        bad.best.as_mut().unwrap().step[1].pop();
+        let err = LearningMemory::from_bytes(&bad.to_bytes().unwrap()).unwrap_err();
+        assert!(err.contains("best trial's step"), "{err}");
+        // the other laws keep no best trial
+        let other = learned();
+        assert!(other.best.is_none() && other.last_objective.is_none());
     }
 }

@@ -61,7 +61,8 @@ pub const C5_TAU: f64 = 0.0;
 /// twice (README, "C6"). The law's safeguard (back to the best trial with half the step when the
 /// objective rises; `fmu_controller::ilc` module doc) came after the study too, once a plant
 /// asked for a negative superheat (`factor_valve_cv=1.2`) had made C6 run away; it has no
-/// setting and never acts on the nominal plant, so the choice above stands as it was.
+/// setting and never acts on the chosen setting's nominal run, which is bit for bit as before;
+/// the rule's other grid points were not run again with it.
 pub const C6_ITERATIONS: usize = 20;
 
 /// The learning options that are not the paper's (Q-filter, forgetting, per-channel gains),

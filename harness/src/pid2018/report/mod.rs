@@ -371,8 +371,11 @@ fn robustness(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
     writeln!(
         s,
         "C6's closed-loop model is the nominal plant's (the FMU's resource); each plant sets the \
-         plant FMU's uncertainty factors named in its label (start 1), C1 runs once on it as \
-         the reference, and C6 learns {} iterations. A plant passes when every iteration \
+         plant FMU's uncertainty factors named in its label (start 1) and starts from its own \
+         steady state at the nominal inputs, its references offsets from its own steady \
+         outputs (the lowest TSH reference column: what the scenario asks of it; at or below \
+         0 K no superheat meets it); C1 runs once on it as the reference, and C6 learns {} \
+         iterations. A plant passes when every iteration \
          completed, neither tracking error's 2-norm rose by more than {:.0} % from one \
          iteration to the next, both ended below {MAX_LAST_SHARE} of their first, and the \
          last J is at most {J_TARGET}. **C6 passes on {pass} of {n} plants.** With both \
