@@ -6,7 +6,7 @@
 
 use fmu_controller::bspline::BSplineNetwork;
 use fmu_controller::feedback::{ControllerKind, Feedback};
-use fmu_controller::ilc::{ClosedLoopModel, NormOptimal};
+use fmu_controller::ilc::{ClosedLoopModel, LiftedModel, NormOptimal};
 use fmu_controller::lffc::{LearningFilter, LearningLaw};
 use fmu_controller::lowpass::ZeroPhaseLowPass;
 use fmu_controller::memory::{self, LearningMemory, LearningSetup};
@@ -105,8 +105,7 @@ fn main() {
         fmu_controller::ilc::parse_trial_csv(&std::fs::read_to_string(trial).unwrap()).unwrap();
     let reference = fmu_controller::ilc::trial_indices(&e1, &v1, 1.0);
     per_call("index-optimal ILC update 1200 samples (C6)", 1, || {
-        let ilc =
-            NormOptimal::new(&model, fmu_controller::fmu::DEFAULT_ILC_WEIGHTS, n, 1.0).unwrap();
+        let ilc = LiftedModel::new(&model, n, 1.0).unwrap();
         black_box(
             ilc.next_feedforward_index(
                 &u0,

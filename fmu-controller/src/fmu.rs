@@ -28,7 +28,10 @@
 
 use crate::bspline::BSplineNetwork;
 use crate::feedback::{ControllerKind, Feedback};
-use crate::ilc::{ClosedLoopModel, IlcWeights, IndexOptimalSetup, NormOptimal, NormOptimalSetup};
+use crate::ilc::{
+    ClosedLoopModel, IlcWeights, IndexOptimalSetup, LiftedModel, ModelUpdate, NormOptimal,
+    NormOptimalSetup,
+};
 use crate::lffc::{LearningFilter, LearningLaw};
 use crate::lowpass::ZeroPhaseLowPass;
 use crate::memory::{self, LearningMemory, LearningSetup};
@@ -936,20 +939,19 @@ impl Model for PidLffcController {
         }
         let [fb_av, fb_n, e_tsec, e_tsh] = run.record.to_vecs();
         let started = std::time::Instant::now();
-        let ilc = match &run.model {
-            // lffc 4 uses the model's products only: the quadratic law's weights do not apply
-            Some(model) => Some(NormOptimal::new(
-                model,
-                if self.params.lffc == 3 {
-                    self.params.ilc
-                } else {
-                    DEFAULT_ILC_WEIGHTS
-                },
-                n as usize,
-                mem.setup.ts,
-            )?),
-            None => None,
-        };
+        let ilc =
+            match &run.model {
+                Some(model) if self.params.lffc == 3 => Some(ModelUpdate::Quadratic(
+                    NormOptimal::new(model, self.params.ilc, n as usize, mem.setup.ts)?,
+                )),
+                // lffc 4 uses the model's products only
+                Some(model) => Some(ModelUpdate::Index(LiftedModel::new(
+                    model,
+                    n as usize,
+                    mem.setup.ts,
+                )?)),
+                None => None,
+            };
         let next = mem.learn_from(
             [fb_av, fb_n],
             [e_tsec, e_tsh],

@@ -391,11 +391,11 @@ type Operator<'a> = dyn Fn(&[Vec<f64>; 2]) -> [Vec<f64>; 2] + 'a;
 /// FFTs of zero-padded pulse responses, `[output][input]`.
 type Spectra = [[Vec<Complex<f64>>; 2]; 2];
 
-/// The update over trials of `n` samples, with `G` and `Gᵀ` in the frequency domain.
-pub struct NormOptimal {
+/// The closed-loop model lifted over trials of `n` samples: `G`, `Gᵀ`, `H` in the frequency
+/// domain, and the index-optimal law (`lffc = 4`), which needs nothing else.
+pub struct LiftedModel {
     n: usize,
     ts: f64,
-    weights: IlcWeights,
     /// FFT of the zero-padded pulse responses, `[output][input]`.
     h: Spectra,
     /// The same of the plant inputs' pulse responses, `[plant input][feedforward input]`.
@@ -404,8 +404,39 @@ pub struct NormOptimal {
     h_in_d: Spectra,
     fft: Arc<dyn Fft<f64>>,
     ifft: Arc<dyn Fft<f64>>,
+}
+
+impl std::fmt::Debug for LiftedModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiftedModel")
+            .field("n", &self.n)
+            .field("ts", &self.ts)
+            .finish_non_exhaustive()
+    }
+}
+
+/// What a model-based law needs at the end of a trial: the quadratic law (`lffc = 3`) its
+/// weights and preconditioner, the index-optimal law (`lffc = 4`) the lifted model alone.
+#[derive(Debug)]
+pub enum ModelUpdate {
+    Quadratic(NormOptimal),
+    Index(LiftedModel),
+}
+
+/// The quadratic norm-optimal law (`lffc = 3`): the lifted model with its weights and the Jacobi
+/// preconditioner they give. It reaches the model's products through `Deref`.
+pub struct NormOptimal {
+    lifted: LiftedModel,
+    weights: IlcWeights,
     /// Diagonal of `A` per input and sample (the preconditioner).
     diag: [Vec<f64>; 2],
+}
+
+impl std::ops::Deref for NormOptimal {
+    type Target = LiftedModel;
+    fn deref(&self) -> &LiftedModel {
+        &self.lifted
+    }
 }
 
 impl std::fmt::Debug for NormOptimal {
@@ -422,7 +453,7 @@ const CG_MAX_ITER: usize = 400;
 const CG_RTOL: f64 = 1e-9;
 
 impl NormOptimal {
-    /// The update for trials of `n` samples at sample time `ts`.
+    /// The quadratic law for trials of `n` samples at sample time `ts`.
     pub fn new(
         model: &ClosedLoopModel,
         weights: IlcWeights,
@@ -430,6 +461,135 @@ impl NormOptimal {
         ts: f64,
     ) -> Result<Self, String> {
         weights.check()?;
+        let lifted = LiftedModel::new(model, n, ts)?;
+        let pulses = model.pulses(n);
+        // diag(GᵀQG)_j[k] = Σ_i q_i Σ_(m < n - k) h_ij[m]² (suffix sums); diag(DᵀD) = 2 (1 at
+        // the end).
+        let diag = std::array::from_fn(|j| {
+            let mut tail = vec![0.0; n + 1];
+            for k in (0..n).rev() {
+                let m = n - 1 - k;
+                tail[k] = tail[k + 1]
+                    + (0..2)
+                        .map(|i| weights.q[i] * pulses[i][j][m] * pulses[i][j][m])
+                        .sum::<f64>();
+            }
+            (0..n)
+                .map(|k| {
+                    let d = if k + 1 < n { 2.0 } else { 1.0 };
+                    tail[k] + weights.r[j] + weights.s[j] * d
+                })
+                .collect()
+        });
+        Ok(Self {
+            lifted,
+            weights,
+            diag,
+        })
+    }
+
+    /// `S Dᵀ D v` per channel.
+    fn variation(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
+        std::array::from_fn(|j| {
+            differences_transposed(&differences(&v[j]))
+                .into_iter()
+                .map(|x| self.weights.s[j] * x)
+                .collect()
+        })
+    }
+
+    /// `B v = GᵀQG v + SDᵀD v` and `A v = B v + R v`.
+    fn apply_b(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
+        let mut gv = self.apply_g(v);
+        for (i, ch) in gv.iter_mut().enumerate() {
+            ch.iter_mut().for_each(|x| *x *= self.weights.q[i]);
+        }
+        let mut out = self.apply_gt(&gv);
+        let var = self.variation(v);
+        for j in 0..2 {
+            for k in 0..self.n {
+                out[j][k] += var[j][k];
+            }
+        }
+        out
+    }
+
+    fn apply_a(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
+        let mut out = self.apply_b(v);
+        for (j, ch) in out.iter_mut().enumerate() {
+            for (o, x) in ch.iter_mut().zip(&v[j]) {
+                *o += self.weights.r[j] * x;
+            }
+        }
+        out
+    }
+
+    /// Solves `A x = b` (preconditioned CG); the iterations used.
+    fn solve(&self, b: &[Vec<f64>; 2]) -> Result<([Vec<f64>; 2], usize), String> {
+        let jacobi = |r: &[Vec<f64>; 2]| -> [Vec<f64>; 2] {
+            std::array::from_fn(|j| r[j].iter().zip(&self.diag[j]).map(|(r, d)| r / d).collect())
+        };
+        self.pcg(&|v| self.apply_a(v), &jacobi, b, CG_MAX_ITER, CG_RTOL)
+    }
+
+    /// The next trial's feedforward from this trial's feedforward in force `u` and tracking
+    /// error `e = r - y` (`[Tsec, TSH]`, K), clamped so that `nominal + u_F` is within limits.
+    pub fn next_feedforward(
+        &self,
+        u: &[Vec<f64>; 2],
+        e: &[Vec<f64>; 2],
+        nominal: [f64; 2],
+        limits: &InputLimits,
+    ) -> Result<[Vec<f64>; 2], String> {
+        self.check_signals(&[("feedforward", u), ("tracking error", e)])?;
+        let mut qe = e.clone();
+        for (i, ch) in qe.iter_mut().enumerate() {
+            ch.iter_mut().for_each(|x| *x *= self.weights.q[i]);
+        }
+        let mut b = self.apply_gt(&qe);
+        let su = self.variation(u);
+        for j in 0..2 {
+            for k in 0..self.n {
+                b[j][k] -= su[j][k];
+            }
+        }
+        let (du, _) = self.solve(&b)?;
+        Ok(self.clamped(u, &du, nominal, limits))
+    }
+
+    /// Spectral radius of the trial-to-trial map `T = I - A⁻¹B` on the model (power iteration
+    /// from a fixed start), the convergence condition of the module doc: below 1 converges.
+    pub fn spectral_radius(&self, iterations: usize) -> Result<f64, String> {
+        let n = self.n;
+        // A deterministic start with every frequency in it.
+        let mut v: [Vec<f64>; 2] = std::array::from_fn(|j| {
+            (0..n)
+                .map(|k| match k {
+                    // the held first sample is not part of the iteration
+                    0 => 0.0,
+                    _ => ((k * 7919 + j * 104_729) % 1000) as f64 / 1000.0 - 0.5,
+                })
+                .collect()
+        });
+        let norm = |v: &[Vec<f64>; 2]| v.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
+        let mut rho = 0.0;
+        for _ in 0..iterations {
+            let bv = self.apply_b(&v);
+            let (abv, _) = self.solve(&bv)?;
+            let tv: [Vec<f64>; 2] =
+                std::array::from_fn(|j| (0..n).map(|k| v[j][k] - abv[j][k]).collect());
+            let nv = norm(&v);
+            let nt = norm(&tv);
+            rho = nt / nv;
+            v = tv.map(|ch| ch.into_iter().map(|x| x / nt).collect());
+        }
+        Ok(rho)
+    }
+}
+
+impl LiftedModel {
+    /// The model lifted over trials of `n` samples at sample time `ts`.
+    pub fn new(model: &ClosedLoopModel, n: usize, ts: f64) -> Result<Self, String> {
         if (model.ts - ts).abs() > 1e-9 * ts {
             return Err(format!(
                 "the model was identified at Ts = {} s, the controller samples at {ts} s",
@@ -462,34 +622,14 @@ impl NormOptimal {
         let h = spectra(&pulses, &|p| p.to_vec());
         let h_in = spectra(&in_pulses, &|p| p.to_vec());
         let h_in_d = spectra(&in_pulses, &differences);
-        // diag(GᵀQG)_j[k] = Σ_i q_i Σ_(m < n - k) h_ij[m]² (suffix sums); diag(DᵀD) = 2 (1 at
-        // the end).
-        let diag = std::array::from_fn(|j| {
-            let mut tail = vec![0.0; n + 1];
-            for k in (0..n).rev() {
-                let m = n - 1 - k;
-                tail[k] = tail[k + 1]
-                    + (0..2)
-                        .map(|i| weights.q[i] * pulses[i][j][m] * pulses[i][j][m])
-                        .sum::<f64>();
-            }
-            (0..n)
-                .map(|k| {
-                    let d = if k + 1 < n { 2.0 } else { 1.0 };
-                    tail[k] + weights.r[j] + weights.s[j] * d
-                })
-                .collect()
-        });
         Ok(Self {
             n,
             ts,
-            weights,
             h,
             h_in,
             h_in_d,
             fft,
             ifft,
-            diag,
         })
     }
 
@@ -576,16 +716,6 @@ impl NormOptimal {
         [a, b]
     }
 
-    /// `S Dᵀ D v` per channel.
-    fn variation(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
-        std::array::from_fn(|j| {
-            differences_transposed(&differences(&v[j]))
-                .into_iter()
-                .map(|x| self.weights.s[j] * x)
-                .collect()
-        })
-    }
-
     /// Refuses signals that are not one finite value per sample of the trial.
     fn check_signals(&self, signals: &[(&str, &Trial)]) -> Result<(), String> {
         for (name, sig) in signals {
@@ -620,40 +750,6 @@ impl NormOptimal {
                 })
                 .collect()
         })
-    }
-
-    /// `B v = GᵀQG v + SDᵀD v` and `A v = B v + R v`.
-    fn apply_b(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
-        let mut gv = self.apply_g(v);
-        for (i, ch) in gv.iter_mut().enumerate() {
-            ch.iter_mut().for_each(|x| *x *= self.weights.q[i]);
-        }
-        let mut out = self.apply_gt(&gv);
-        let var = self.variation(v);
-        for j in 0..2 {
-            for k in 0..self.n {
-                out[j][k] += var[j][k];
-            }
-        }
-        out
-    }
-
-    fn apply_a(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
-        let mut out = self.apply_b(v);
-        for (j, ch) in out.iter_mut().enumerate() {
-            for (o, x) in ch.iter_mut().zip(&v[j]) {
-                *o += self.weights.r[j] * x;
-            }
-        }
-        out
-    }
-
-    /// Solves `A x = b` (preconditioned CG); the iterations used.
-    fn solve(&self, b: &[Vec<f64>; 2]) -> Result<([Vec<f64>; 2], usize), String> {
-        let jacobi = |r: &[Vec<f64>; 2]| -> [Vec<f64>; 2] {
-            std::array::from_fn(|j| r[j].iter().zip(&self.diag[j]).map(|(r, d)| r / d).collect())
-        };
-        self.pcg(&|v| self.apply_a(v), &jacobi, b, CG_MAX_ITER, CG_RTOL)
     }
 
     /// The circulant preconditioner of the index-optimal update: `Gᵀ W̄_e G + (DH)ᵀ W̄_u (DH) +
@@ -773,31 +869,6 @@ impl NormOptimal {
         Ok((x, max_iter))
     }
 
-    /// The next trial's feedforward from this trial's feedforward in force `u` and tracking
-    /// error `e = r - y` (`[Tsec, TSH]`, K), clamped so that `nominal + u_F` is within limits.
-    pub fn next_feedforward(
-        &self,
-        u: &[Vec<f64>; 2],
-        e: &[Vec<f64>; 2],
-        nominal: [f64; 2],
-        limits: &InputLimits,
-    ) -> Result<[Vec<f64>; 2], String> {
-        self.check_signals(&[("feedforward", u), ("tracking error", e)])?;
-        let mut qe = e.clone();
-        for (i, ch) in qe.iter_mut().enumerate() {
-            ch.iter_mut().for_each(|x| *x *= self.weights.q[i]);
-        }
-        let mut b = self.apply_gt(&qe);
-        let su = self.variation(u);
-        for j in 0..2 {
-            for k in 0..self.n {
-                b[j][k] -= su[j][k];
-            }
-        }
-        let (du, _) = self.solve(&b)?;
-        Ok(self.clamped(u, &du, nominal, limits))
-    }
-
     /// The index-optimal law's next feedforward (`lffc = 4`, module doc): one majorize-minimize
     /// step of the benchmark's `J` against `reference` (the first trial's [`trial_indices`]) on
     /// the model around this trial, with `ff` the feedforward in force, `v` the plant inputs'
@@ -896,35 +967,6 @@ impl NormOptimal {
         let circulant = |r: &[Vec<f64>; 2]| self.apply_circulant(&inv, r);
         let (dx, _) = self.pcg(&apply, &circulant, &rhs, INDEX_CG_MAX_ITER, INDEX_CG_RTOL)?;
         Ok(self.clamped(ff, &dx, nominal, limits))
-    }
-
-    /// Spectral radius of the trial-to-trial map `T = I - A⁻¹B` on the model (power iteration
-    /// from a fixed start), the convergence condition of the module doc: below 1 converges.
-    pub fn spectral_radius(&self, iterations: usize) -> Result<f64, String> {
-        let n = self.n;
-        // A deterministic start with every frequency in it.
-        let mut v: [Vec<f64>; 2] = std::array::from_fn(|j| {
-            (0..n)
-                .map(|k| match k {
-                    // the held first sample is not part of the iteration
-                    0 => 0.0,
-                    _ => ((k * 7919 + j * 104_729) % 1000) as f64 / 1000.0 - 0.5,
-                })
-                .collect()
-        });
-        let norm = |v: &[Vec<f64>; 2]| v.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
-        let mut rho = 0.0;
-        for _ in 0..iterations {
-            let bv = self.apply_b(&v);
-            let (abv, _) = self.solve(&bv)?;
-            let tv: [Vec<f64>; 2] =
-                std::array::from_fn(|j| (0..n).map(|k| v[j][k] - abv[j][k]).collect());
-            let nv = norm(&v);
-            let nt = norm(&tv);
-            rho = nt / nv;
-            v = tv.map(|ch| ch.into_iter().map(|x| x / nt).collect());
-        }
-        Ok(rho)
     }
 }
 
@@ -1222,7 +1264,7 @@ mod tests {
             model.ts = ts;
             let (mut e, mut v) = (e1.clone(), v1.clone());
             let n = e[0].len();
-            let ilc = NormOptimal::new(&model, weights(), n, ts).unwrap();
+            let ilc = LiftedModel::new(&model, n, ts).unwrap();
             let reference = trial_indices(&e, &v, ts);
             let (prox, q) = (
                 crate::fmu::DEFAULT_ILC_PROX,

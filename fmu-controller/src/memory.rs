@@ -19,7 +19,7 @@
 //! last long, and two instances of one process would block each other for ever).
 
 use crate::feedback::ControllerKind;
-use crate::ilc::NormOptimal;
+use crate::ilc::ModelUpdate;
 use crate::lffc::{LearningFilter, LearningLaw};
 use crate::operating_point::InputLimits;
 use serde::{Deserialize, Serialize};
@@ -162,7 +162,7 @@ impl LearningMemory {
         feedback: [Vec<f64>; 2],
         error: [Vec<f64>; 2],
         limits: &InputLimits,
-        ilc: Option<&NormOptimal>,
+        ilc: Option<&ModelUpdate>,
     ) -> Result<Self, String> {
         let n = self.setup.samples as usize;
         if feedback.iter().chain(&error).any(|c| c.len() != n) {
@@ -177,10 +177,10 @@ impl LearningMemory {
         let mut reference = self.reference;
         let (mut best, mut last_objective) = (None, None);
         let feedforward = match (&self.setup.law.filter, ilc) {
-            (LearningFilter::NormOptimal(_), Some(ilc)) => {
+            (LearningFilter::NormOptimal(_), Some(ModelUpdate::Quadratic(ilc))) => {
                 ilc.next_feedforward(&self.feedforward, &error, self.setup.nominal, limits)?
             }
-            (LearningFilter::IndexOptimal(s), Some(ilc)) => {
+            (LearningFilter::IndexOptimal(s), Some(ModelUpdate::Index(ilc))) => {
                 // the plant inputs as applied: feedback + feedforward, within the limits
                 let v: [Vec<f64>; 2] = std::array::from_fn(|j| {
                     let nom = self.setup.nominal[j];
@@ -238,7 +238,7 @@ impl LearningMemory {
                 best = Some(b);
                 next
             }
-            (LearningFilter::NormOptimal(_) | LearningFilter::IndexOptimal(_), None) => {
+            (LearningFilter::NormOptimal(_) | LearningFilter::IndexOptimal(_), _) => {
                 return Err(format!(
                     "the norm-optimal law (lffc = {}) needs its closed-loop model",
                     self.setup.law.filter.code()
@@ -678,7 +678,7 @@ mod tests {
     /// best becomes the best and the law steps afresh from it.
     #[test]
     fn the_index_law_backs_off_half_the_step_when_the_objective_rises() {
-        use crate::ilc::{ClosedLoopModel, IndexOptimalSetup, NormOptimal, Trial, index_objective};
+        use crate::ilc::{ClosedLoopModel, IndexOptimalSetup, LiftedModel, Trial, index_objective};
         let (e1, v1) = crate::ilc::parse_trial_csv(include_str!(
             "../../tests/data/controller/c1_standard_trial.csv"
         ))
@@ -701,7 +701,8 @@ mod tests {
             law,
             ..setup()
         };
-        let ilc = NormOptimal::new(&model, crate::fmu::DEFAULT_ILC_WEIGHTS, n, 1.0).unwrap();
+        let lifted = LiftedModel::new(&model, n, 1.0).unwrap();
+        let ilc = ModelUpdate::Index(LiftedModel::new(&model, n, 1.0).unwrap());
         let limits = InputLimits::default();
         let scaled =
             |x: &Trial, f: f64| -> Trial { x.clone().map(|c| c.iter().map(|v| v * f).collect()) };
@@ -765,7 +766,7 @@ mod tests {
                 })
                 .collect()
         });
-        let direct = ilc
+        let direct = lifted
             .next_feedforward_index(
                 &m3.feedforward,
                 &v4,
