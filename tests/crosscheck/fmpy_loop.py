@@ -189,9 +189,23 @@ def closed_loop(scenario: np.ndarray, stop: float, step: float, controller_param
 
 
 def steady_outputs() -> dict:
-    """The plant's outputs after initializing the closed loop with every input at its start
-    value (no scenario, no step): the steady state the standard scenario's reference offsets
-    are relative to (scenarios/README.md)."""
-    none = np.zeros(1, dtype=[("time", np.float64)])
-    r = closed_loop(none, 0.0, 1.0, {})
-    return {n: float(r[n][0]) for n in ("Tsec_evap_out", "TSH")}
+    """The plant's outputs after initializing the plant FMU alone, at the controller's nominal
+    inputs (the start values of its `Av_nominal`, `N_nominal`) and every other input at its start
+    value: the steady state the standard scenario's reference offsets are relative to, as the
+    harness takes it (`Loop::steady_outputs_for`; scenarios/README.md)."""
+    from fmpy import read_model_description
+
+    ctrl = {v.name: v for v in read_model_description(str(ct.fmu_path(ct.CONTROLLER))).modelVariables}
+    plant = _Unit(ct.fmu_path(ct.PLANT), "plant")
+    ok = False
+    try:
+        plant.slave.setupExperiment(startTime=0.0, stopTime=0.0)
+        plant.slave.enterInitializationMode()
+        for name, nominal in (("Av", "Av_nominal"), ("N", "N_nominal")):
+            plant.set(name, float(ctrl[nominal].start))
+        y = plant.read_outputs()
+        plant.slave.exitInitializationMode()
+        ok = True
+    finally:
+        plant.close(terminate=ok)
+    return {n: float(y[n]) for n in ("Tsec_evap_out", "TSH")}
