@@ -723,9 +723,8 @@ pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
 /// outputs, written to `output`.
 pub fn absolute_scenario(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
     let lp = Loop::open(fmus)?;
-    let y0 = lp.steady_outputs()?;
     let p = scenario.map_or_else(pid2018::standard_scenario_path, Path::to_path_buf);
-    let abs = pid2018::absolute_scenario(&Scenario::read(&p)?, y0)?;
+    let (abs, y0) = lp.scenario_for(&Scenario::read(&p)?, &[])?;
     abs.write(output)
         .with_context(|| format!("cannot write {}", output.display()))?;
     eprintln!(

@@ -538,7 +538,7 @@ pub fn cli_score(
                 return Err(ScoreError::LiveTs(ts).into());
             }
             let lp = crate::pid2018::Loop::open(fmus)?;
-            let sc = crate::pid2018::absolute_scenario(offsets, lp.steady_outputs()?)?;
+            let (sc, _) = lp.scenario_for(offsets, &[])?;
             let arm = crate::pid2018::learning::reference_arm(c, &[]);
             let trial = crate::pid2018::learning::run_arm(&lp, &sc, &arm, |_| {})?
                 .pop()

@@ -42,7 +42,7 @@ pub fn cli_soak(
     max_growth_mb: f64,
 ) -> Result<()> {
     let lp = Loop::open(f)?;
-    let sc = pid2018::absolute_scenario(offsets, lp.steady_outputs()?)?;
+    let (sc, _) = lp.scenario_for(offsets, &[])?;
     let dir = tempfile::tempdir()?;
     let memory = dir.path().join("soak-memory.bin");
     let stop = length.unwrap_or(*sc.time.last().expect("a scenario has rows"));
