@@ -230,13 +230,7 @@ impl Parameters {
                     ));
                 }
                 // checked here, at initialization, not first at the end of a whole trial
-                if (model.ts - self.ts).abs() > 1e-9 * self.ts {
-                    return Err(format!(
-                        "the closed-loop model was identified at Ts = {} s, the controller \
-                         samples at Ts = {} s",
-                        model.ts, self.ts
-                    ));
-                }
+                model.check_ts(self.ts)?;
                 let itae_end = crate::ilc::ITAE_WINDOWS
                     .iter()
                     .map(|(_, tc, tw)| tc + tw)

@@ -181,6 +181,18 @@ impl ClosedLoopModel {
         h.finalize()
     }
 
+    /// Refuses a controller sample time `ts` other than the one the model was identified at.
+    pub fn check_ts(&self, ts: f64) -> Result<(), String> {
+        if (self.ts - ts).abs() > 1e-9 * ts {
+            return Err(format!(
+                "the closed-loop model was identified at Ts = {} s, the controller samples at \
+                 Ts = {ts} s",
+                self.ts
+            ));
+        }
+        Ok(())
+    }
+
     /// Impulse (pulse) responses `h[i][j][k] = step[k] - step[k - 1]`, `step[-1] = 0`, extended
     /// with the last value's change of 0 (settled) up to `n` samples.
     fn pulses(&self, n: usize) -> [[Vec<f64>; 2]; 2] {
@@ -216,6 +228,14 @@ fn differences_transposed(w: &[f64]) -> Vec<f64> {
     (0..n)
         .map(|k| w[k] - if k + 1 < n { w[k + 1] } else { 0.0 })
         .collect()
+}
+
+/// `x + sign y`, channel by channel.
+fn plus(mut x: Trial, y: &Trial, sign: f64) -> Trial {
+    for (a, b) in x.iter_mut().zip(y) {
+        a.iter_mut().zip(b).for_each(|(a, b)| *a += sign * b);
+    }
+    x
 }
 
 /// Checks the index-optimal law's weights (`ilc_prox`, `ilc_index_q_Tsec`).
@@ -259,7 +279,7 @@ pub const INDEX_FLOOR_ERROR: f64 = 1e-3;
 pub const INDEX_FLOOR_INPUT: f64 = 1e-3;
 /// CG limits of the index-optimal update. Its weights span three decades: with a Jacobi
 /// preconditioner it took about 1 900 iterations on the standard trial, with the circulant one
-/// ([`NormOptimal::circulant_inverse`]) a tenth of that.
+/// ([`LiftedModel::circulant_inverse`]) a tenth of that.
 const INDEX_CG_MAX_ITER: usize = 5000;
 const INDEX_CG_RTOL: f64 = 1e-6;
 
@@ -325,13 +345,18 @@ pub fn index_objective(
     q_tsec: f64,
     ts: f64,
 ) -> f64 {
-    let j = trial_indices(e, v, ts)
+    index_j(&trial_indices(e, v, ts), reference)
+        + q_tsec / 2.0 * e[0].iter().map(|x| x * x).sum::<f64>()
+}
+
+/// `J` with equal weights: the mean of the eight indices' ratios to `reference`'s.
+pub fn index_j(indices: &[f64; 8], reference: &[f64; 8]) -> f64 {
+    indices
         .iter()
         .zip(reference)
         .map(|(a, r)| a / r)
         .sum::<f64>()
-        / 8.0;
-    j + q_tsec / 2.0 * e[0].iter().map(|x| x * x).sum::<f64>()
+        / 8.0
 }
 
 /// Weights of the norm-optimal update, per channel.
@@ -442,7 +467,7 @@ impl std::ops::Deref for NormOptimal {
 impl std::fmt::Debug for NormOptimal {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("NormOptimal")
-            .field("n", &self.n)
+            .field("lifted", &self.lifted)
             .field("weights", &self.weights)
             .finish_non_exhaustive()
     }
@@ -498,20 +523,18 @@ impl NormOptimal {
         })
     }
 
-    /// `B v = GᵀQG v + SDᵀD v` and `A v = B v + R v`.
-    fn apply_b(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
-        let mut gv = self.apply_g(v);
-        for (i, ch) in gv.iter_mut().enumerate() {
+    /// `Q x` (the output weights per channel).
+    fn q_weighted(&self, mut x: Trial) -> Trial {
+        for (i, ch) in x.iter_mut().enumerate() {
             ch.iter_mut().for_each(|x| *x *= self.weights.q[i]);
         }
-        let mut out = self.apply_gt(&gv);
-        let var = self.variation(v);
-        for j in 0..2 {
-            for k in 0..self.n {
-                out[j][k] += var[j][k];
-            }
-        }
-        out
+        x
+    }
+
+    /// `B v = GᵀQG v + SDᵀD v` and `A v = B v + R v`.
+    fn apply_b(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
+        let out = self.apply_gt(&self.q_weighted(self.apply_g(v)));
+        plus(out, &self.variation(v), 1.0)
     }
 
     fn apply_a(&self, v: &[Vec<f64>; 2]) -> [Vec<f64>; 2] {
@@ -542,17 +565,8 @@ impl NormOptimal {
         limits: &InputLimits,
     ) -> Result<[Vec<f64>; 2], String> {
         self.check_signals(&[("feedforward", u), ("tracking error", e)])?;
-        let mut qe = e.clone();
-        for (i, ch) in qe.iter_mut().enumerate() {
-            ch.iter_mut().for_each(|x| *x *= self.weights.q[i]);
-        }
-        let mut b = self.apply_gt(&qe);
-        let su = self.variation(u);
-        for j in 0..2 {
-            for k in 0..self.n {
-                b[j][k] -= su[j][k];
-            }
-        }
+        let b = self.apply_gt(&self.q_weighted(e.clone()));
+        let b = plus(b, &self.variation(u), -1.0);
         let (du, _) = self.solve(&b)?;
         Ok(self.clamped(u, &du, nominal, limits))
     }
@@ -590,12 +604,7 @@ impl NormOptimal {
 impl LiftedModel {
     /// The model lifted over trials of `n` samples at sample time `ts`.
     pub fn new(model: &ClosedLoopModel, n: usize, ts: f64) -> Result<Self, String> {
-        if (model.ts - ts).abs() > 1e-9 * ts {
-            return Err(format!(
-                "the model was identified at Ts = {} s, the controller samples at {ts} s",
-                model.ts
-            ));
-        }
+        model.check_ts(ts)?;
         if n == 0 {
             return Err("a trial needs at least one sample".into());
         }
@@ -934,12 +943,6 @@ impl LiftedModel {
         };
         let dt = |x: Trial| -> Trial { x.map(|c| differences_transposed(&c)) };
 
-        let add = |mut x: [Vec<f64>; 2], y: [Vec<f64>; 2], sign: f64| -> [Vec<f64>; 2] {
-            for i in 0..2 {
-                x[i].iter_mut().zip(&y[i]).for_each(|(x, y)| *x += sign * y);
-            }
-            x
-        };
         // Gᵀ W_e G x + (DH)ᵀ W_u (DH) x + prox x, sharing x's spectra and one inverse FFT
         let apply = |x: &[Vec<f64>; 2]| -> [Vec<f64>; 2] {
             let xs = self.spectra(x, false);
@@ -957,9 +960,9 @@ impl LiftedModel {
             }
             out
         };
-        let rhs = add(
+        let rhs = plus(
             self.apply_gt(&weigh(&we, e.clone())),
-            self.product(&self.h_in, &dt(weigh(&wu, d.clone())), true),
+            &self.product(&self.h_in, &dt(weigh(&wu, d)), true),
             -1.0,
         );
         let mean = |w: &Trial| [0, 1].map(|i| w[i].iter().sum::<f64>() / n as f64);
@@ -1051,20 +1054,21 @@ mod tests {
         let ilc = NormOptimal::new(&m, weights(), n, 1.0).unwrap();
         let v = signal(n, 1);
         let w = signal(n, 2);
-        let gv = ilc.apply_g(&v);
-        let want = direct_g(&m, &v);
-        for i in 0..2 {
-            for k in 0..n {
-                assert!((gv[i][k] - want[i][k]).abs() < 1e-12, "{i} {k}");
+        // the FFT product against the direct one, and <M v, w> = <v, Mᵀ w>
+        let same = |got: &Trial, want: &Trial, mt_w: &Trial, what: &str| {
+            for i in 0..2 {
+                for k in 0..n {
+                    assert!((got[i][k] - want[i][k]).abs() < 1e-12, "{what} {i} {k}");
+                }
             }
-        }
-        // <G v, w> = <v, Gᵀ w>
-        let lhs = dot(&gv, &w);
-        let rhs = dot(&v, &ilc.apply_gt(&w));
-        assert!(
-            (lhs - rhs).abs() < 1e-10 * lhs.abs().max(1.0),
-            "{lhs} {rhs}"
-        );
+            let (lhs, rhs) = (dot(got, &w), dot(&v, mt_w));
+            assert!(
+                (lhs - rhs).abs() < 1e-10 * lhs.abs().max(1.0),
+                "{what}: {lhs} {rhs}"
+            );
+        };
+        let gv = ilc.apply_g(&v);
+        same(&gv, &direct_g(&m, &v), &ilc.apply_gt(&w), "G");
         // Causal: the response at k does not see inputs after k (h[0] = 0 here: none at k).
         let mut v2 = v.clone();
         v2[0][100] += 1.0;
@@ -1082,17 +1086,11 @@ mod tests {
             ..mh.clone()
         };
         let hv = ilc_h.apply_h(&v);
-        let want = direct_g(&as_outputs, &v);
-        for i in 0..2 {
-            for k in 0..n {
-                assert!((hv[i][k] - want[i][k]).abs() < 1e-12, "H {i} {k}");
-            }
-        }
-        let lhs = dot(&hv, &w);
-        let rhs = dot(&v, &ilc_h.product(&ilc_h.h_in, &w, true));
-        assert!(
-            (lhs - rhs).abs() < 1e-10 * lhs.abs().max(1.0),
-            "{lhs} {rhs}"
+        same(
+            &hv,
+            &direct_g(&as_outputs, &v),
+            &ilc_h.product(&ilc_h.h_in, &w, true),
+            "H",
         );
     }
 
@@ -1270,9 +1268,7 @@ mod tests {
                 crate::fmu::DEFAULT_ILC_PROX,
                 crate::fmu::DEFAULT_ILC_INDEX_Q_TSEC,
             );
-            let mean_ratio = |x: [f64; 8]| -> f64 {
-                x.iter().zip(&reference).map(|(a, r)| a / r).sum::<f64>() / 8.0
-            };
+            let mean_ratio = |x: [f64; 8]| index_j(&x, &reference);
             let (nominal, limits) = ([48.79, 36.45], InputLimits::default());
             let mut ff = [vec![0.0; n], vec![0.0; n]];
             let mut last = mean_ratio(huber_indices(&e, &v, ts));

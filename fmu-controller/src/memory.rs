@@ -19,7 +19,7 @@
 //! last long, and two instances of one process would block each other for ever).
 
 use crate::feedback::ControllerKind;
-use crate::ilc::ModelUpdate;
+use crate::ilc::{IndexOptimalSetup, LiftedModel, ModelUpdate};
 use crate::lffc::{LearningFilter, LearningLaw};
 use crate::operating_point::InputLimits;
 use serde::{Deserialize, Serialize};
@@ -194,47 +194,8 @@ impl LearningMemory {
                 });
                 let r = *reference
                     .get_or_insert_with(|| crate::ilc::trial_indices(&error, &v, self.setup.ts));
-                let now = crate::ilc::index_objective(&error, &v, &r, s.q_tsec, self.setup.ts);
+                let (next, b, now) = self.index_optimal_step(s, ilc, &v, &error, &r, limits)?;
                 last_objective = Some(now);
-                let (next, b) = match self.best.as_ref().filter(|b| now > b.objective) {
-                    // it rose: back to the best trial, half the step just tried
-                    Some(b) => {
-                        let step: [Vec<f64>; 2] =
-                            b.step.clone().map(|c| c.iter().map(|x| 0.5 * x).collect());
-                        let next = std::array::from_fn(|j| {
-                            (0..n).map(|k| b.feedforward[j][k] + step[j][k]).collect()
-                        });
-                        let b = BestTrial {
-                            objective: b.objective,
-                            feedforward: b.feedforward.clone(),
-                            step,
-                        };
-                        (next, b)
-                    }
-                    None => {
-                        let next: [Vec<f64>; 2] = ilc.next_feedforward_index(
-                            &self.feedforward,
-                            &v,
-                            &error,
-                            &r,
-                            s.prox,
-                            s.q_tsec,
-                            self.setup.nominal,
-                            limits,
-                        )?;
-                        let step = std::array::from_fn(|j| {
-                            (0..n)
-                                .map(|k| next[j][k] - self.feedforward[j][k])
-                                .collect()
-                        });
-                        let b = BestTrial {
-                            objective: now,
-                            feedforward: self.feedforward.clone(),
-                            step,
-                        };
-                        (next, b)
-                    }
-                };
                 best = Some(b);
                 next
             }
@@ -261,6 +222,62 @@ impl LearningMemory {
             best,
             last_objective,
         })
+    }
+
+    /// The index-optimal law's next feedforward with its safeguard (`crate::ilc` module doc),
+    /// from this trial's plant inputs `v`, errors and first-trial indices `r`: the feedforward,
+    /// the best trial after this one, and this trial's objective.
+    fn index_optimal_step(
+        &self,
+        s: &IndexOptimalSetup,
+        ilc: &LiftedModel,
+        v: &[Vec<f64>; 2],
+        error: &[Vec<f64>; 2],
+        r: &[f64; 8],
+        limits: &InputLimits,
+    ) -> Result<([Vec<f64>; 2], BestTrial, f64), String> {
+        let n = self.setup.samples as usize;
+        let now = crate::ilc::index_objective(error, v, r, s.q_tsec, self.setup.ts);
+        let (next, best) = match self.best.as_ref().filter(|b| now > b.objective) {
+            // it rose: back to the best trial, half the step just tried
+            Some(b) => {
+                let step: [Vec<f64>; 2] =
+                    b.step.clone().map(|c| c.iter().map(|x| 0.5 * x).collect());
+                let next = std::array::from_fn(|j| {
+                    (0..n).map(|k| b.feedforward[j][k] + step[j][k]).collect()
+                });
+                let b = BestTrial {
+                    objective: b.objective,
+                    feedforward: b.feedforward.clone(),
+                    step,
+                };
+                (next, b)
+            }
+            None => {
+                let next: [Vec<f64>; 2] = ilc.next_feedforward_index(
+                    &self.feedforward,
+                    v,
+                    error,
+                    r,
+                    s.prox,
+                    s.q_tsec,
+                    self.setup.nominal,
+                    limits,
+                )?;
+                let step = std::array::from_fn(|j| {
+                    (0..n)
+                        .map(|k| next[j][k] - self.feedforward[j][k])
+                        .collect()
+                });
+                let b = BestTrial {
+                    objective: now,
+                    feedforward: self.feedforward.clone(),
+                    step,
+                };
+                (next, b)
+            }
+        };
+        Ok((next, best, now))
     }
 
     fn check_shape(&self) -> Result<(), String> {

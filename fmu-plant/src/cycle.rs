@@ -7,7 +7,7 @@
 //! 8x8 system, solved by its block structure), then the walls follow explicitly with the known
 //! dL/dt: the same result as one 13x13 solve, with the wall-motion terms kept out of the matrix.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
 use crate::compressor::{self, CompressorError, CompressorFlow};
@@ -343,10 +343,18 @@ pub fn evaluate(
     })
 }
 
-/// The refrigerant block: Z (8x8) and f over the columns `ix::REF`.
-fn refrigerant_block(e: &Evaluation) -> (SMatrix<f64, 8, 8>, SVector<f64, 8>) {
-    let mut z = SMatrix::<f64, 8, 8>::zeros();
-    let mut f = SVector::<f64, 8>::zeros();
+/// The refrigerant block's right-hand side f, in block row order (3 evaporator, 4 condenser,
+/// the discharge line).
+fn refrigerant_rhs(e: &Evaluation) -> [f64; 8] {
+    let (ev, c) = (&e.evap.f, &e.cond.f);
+    [ev[0], ev[1], ev[2], c[0], c[1], c[2], c[3], e.f_dl]
+}
+
+/// The refrigerant block as one dense system: Z (8x8) and f over the columns `ix::REF`, what
+/// [`solve_refrigerant_block`] solves by its structure (the test's reference).
+#[cfg(test)]
+fn refrigerant_block(e: &Evaluation) -> (nalgebra::SMatrix<f64, 8, 8>, SVector<f64, 8>) {
+    let mut z = nalgebra::SMatrix::<f64, 8, 8>::zeros();
     // Block columns: 0 E_L1, 1 E_P, 2 E_H, 3 C_L1, 4 C_L2, 5 C_P, 6 C_H, 7 H_DL.
     let evap_cols = [0, 1, 2, 6];
     let cond_cols = [3, 4, 5, 6, 7];
@@ -354,17 +362,14 @@ fn refrigerant_block(e: &Evaluation) -> (SMatrix<f64, 8, 8>, SVector<f64, 8>) {
         for (j, &c) in evap_cols.iter().enumerate() {
             z[(r, c)] += e.evap.z[r][j];
         }
-        f[r] = e.evap.f[r];
     }
     for r in 0..4 {
         for (j, &c) in cond_cols.iter().enumerate() {
             z[(3 + r, c)] += e.cond.z[r][j];
         }
-        f[3 + r] = e.cond.f[r];
     }
     z[(7, 7)] = 1.0;
-    f[7] = e.f_dl;
-    (z, f)
+    (z, SVector::from(refrigerant_rhs(e)))
 }
 
 /// Solves Z d = f for the refrigerant block (block order, as `refrigerant_block`) by its
@@ -488,7 +493,7 @@ pub fn derivatives(
 /// repeats the evaporator's: the cycle is closed) replaced by the charge condition.
 pub fn steady_residual(p: &Params, u: &Inputs, x: &StateVector) -> Result<StateVector, CycleError> {
     let e = evaluate(p, u, x, Mode::default())?;
-    let (_, f) = refrigerant_block(&e);
+    let f = refrigerant_rhs(&e);
     let (qe, qc) = (100.0, 100.0);
     let ms = 5.0e-3;
     let mut r = StateVector::zeros();

@@ -21,7 +21,7 @@ fn arm(label: &str) -> Arm {
 fn standard(lp: &Loop, set: &[(String, String)]) -> harness::cosim::scenario::Scenario {
     let offsets =
         harness::cosim::scenario::Scenario::read(&pid2018::standard_scenario_path()).unwrap();
-    pid2018::absolute_scenario(&offsets, lp.steady_outputs_for(set).unwrap()).unwrap()
+    lp.scenario_for(&offsets, set).unwrap().0
 }
 
 #[test]

@@ -24,10 +24,7 @@ pub fn cli_bench(
     // timings mean nothing without the machine they were taken on
     println!("machine: {}", machine());
     // one C1 trial, profiled: time inside FMU calls vs the whole trial
-    let mut m = lp.master("-bench", Some(sc.clone()))?;
-    for (n, v) in lp.nominal_inputs(common)? {
-        m.set_text(&n, &v)?;
-    }
+    let mut m = lp.trial_master("-bench", sc.clone(), common)?;
     m.set_text("controller.learn", "false")?;
     for (n, v) in common {
         m.set_text(&format!("{}.{n}", pid2018::CONTROLLER), v)?;
@@ -87,10 +84,7 @@ pub fn cli_bench(
         100.0 * (no_rb - best) / best
     );
     // a learning trial (LPF, C4's law) carries the memory and the record in the controller state
-    let mut m = lp.master("-bench-lpf", Some(sc.clone()))?;
-    for (n, v) in lp.nominal_inputs(common)? {
-        m.set_text(&n, &v)?;
-    }
+    let mut m = lp.trial_master("-bench-lpf", sc.clone(), common)?;
     for (n, v) in common {
         m.set_text(&format!("{}.{n}", pid2018::CONTROLLER), v)?;
     }

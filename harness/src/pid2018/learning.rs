@@ -189,14 +189,11 @@ pub fn run_arm_partial(
         std::fs::copy(p, &memory)
             .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
     }
-    let mut m = lp.master(
+    let mut m = lp.trial_master(
         &format!("-{}", arm.label.replace(' ', "_")),
-        Some(scenario.clone()),
+        scenario.clone(),
+        &arm.extra,
     )?;
-    // the plant's initialization starts from the nominal inputs, as its references do
-    for (name, value) in lp.nominal_inputs(&arm.extra)? {
-        m.set_text(&name, &value)?;
-    }
     let c = |n: &str| format!("{}.{n}", pid2018::CONTROLLER);
     m.set_text(&c("controller"), &arm.controller.to_string())?;
     m.set_text(&c("lffc"), &arm.lffc.to_string())?;

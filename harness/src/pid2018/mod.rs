@@ -184,6 +184,36 @@ impl Loop {
         Master::new(units, &links, &routes, scenario)
     }
 
+    /// A loop master (as [`Loop::master`]) whose plant initializes at the nominal inputs of the
+    /// settings `extra` ([`Loop::nominal_inputs`]): a trial's, starting on its references.
+    pub fn trial_master(
+        &self,
+        tag: &str,
+        scenario: Scenario,
+        extra: &[(String, String)],
+    ) -> Result<Master, MasterError> {
+        let mut m = self.master(tag, Some(scenario))?;
+        for (name, value) in self.nominal_inputs(extra)? {
+            m.set_text(&name, &value)?;
+        }
+        Ok(m)
+    }
+
+    /// The controller FMU's start value of its Real parameter `name`.
+    pub fn controller_start(&self, name: &str) -> Result<f64, MasterError> {
+        let md = self.controller.model_description();
+        md.variable(name)
+            .and_then(|v| match &v.kind {
+                fmi2::model_description::VariableType::Real(a) => a.start,
+                _ => None,
+            })
+            .ok_or_else(|| {
+                MasterError::Config(format!(
+                    "the controller FMU has no Real parameter `{name}` with a start value"
+                ))
+            })
+    }
+
     /// `plant.Av` and `plant.N` at the controller's nominal inputs (`Av_nominal`, `N_nominal`,
     /// from `extra` when it sets them, else the controller's start values): the inputs a trial
     /// starts from. Set on a closed loop they seed its initialization, which then starts from
@@ -202,20 +232,7 @@ impl Loop {
                 .map(|(_, v)| v.clone());
             let text = match given {
                 Some(v) => v,
-                None => {
-                    let md = self.controller.model_description();
-                    let start = md.variable(nominal).and_then(|v| match &v.kind {
-                        fmi2::model_description::VariableType::Real(a) => a.start,
-                        _ => None,
-                    });
-                    let start = start.ok_or_else(|| {
-                        MasterError::Config(format!(
-                            "the controller FMU has no Real parameter `{nominal}` with a start \
-                             value: the nominal input of the steady state"
-                        ))
-                    })?;
-                    format!("{start:?}")
-                }
+                None => format!("{:?}", self.controller_start(nominal)?),
             };
             set.push((format!("{PLANT}.{input}"), text));
         }

@@ -224,10 +224,11 @@ pub fn run(
         // the plant's factors and the user's settings, as the arms get them (`with`)
         let all: Vec<(String, String)> = settings.iter().chain(&c6.extra).cloned().collect();
         let (sc, steady) = lp.scenario_for(offsets, &all)?;
+        // both arms' own settings are c6's
         let with = |arm: &Arm, label: &str| {
             let mut a = arm.clone();
             a.label = format!("{label} {}", p.label);
-            a.extra = settings.iter().cloned().chain(a.extra).collect();
+            a.extra = all.clone();
             a
         };
         let c1_arm = with(&learning::reference_arm(1, &c6.extra), "C1");

@@ -46,7 +46,7 @@ pub fn cli_soak(
     let dir = tempfile::tempdir()?;
     let memory = dir.path().join("soak-memory.bin");
     let stop = length.unwrap_or(*sc.time.last().expect("a scenario has rows"));
-    let mut m = lp.master("-soak", Some(sc))?;
+    let mut m = lp.trial_master("-soak", sc, &[])?;
     let c = |n: &str| format!("{}.{n}", pid2018::CONTROLLER);
     m.set_text(&c("lffc"), &lffc.to_string())?;
     m.set_text(&c("trial_length"), &format!("{stop:?}"))?;

@@ -190,17 +190,9 @@ pub fn tune(
 
 /// The controller FMU's start values of the PI* gains.
 pub fn default_gains(lp: &Loop) -> anyhow::Result<[f64; 4]> {
-    let md = lp.controller.model_description();
     let mut g = [0.0; 4];
     for (slot, n) in g.iter_mut().zip(GAINS) {
-        let v = md
-            .variable(n)
-            .ok_or_else(|| anyhow::anyhow!("the controller has no parameter `{n}`"))?;
-        *slot = match &v.kind {
-            fmi2::model_description::VariableType::Real(a) => a.start,
-            _ => None,
-        }
-        .ok_or_else(|| anyhow::anyhow!("`{n}` has no Real start value"))?;
+        *slot = lp.controller_start(n)?;
     }
     Ok(g)
 }
