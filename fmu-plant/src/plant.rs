@@ -113,11 +113,97 @@ pub fn steady_state(p: &Params, u: &Inputs, guess: &StateVector) -> Result<State
     Ok(x)
 }
 
+/// The steady outputs (Tsec_evap_out, TSH) in K at inputs `u`, the steady state warm-started
+/// from `x` and left in it.
+fn steady_outputs_at(p: &Params, u: &Inputs, x: &mut StateVector) -> Result<[f64; 2], String> {
+    *x = steady_state(p, u, x)?;
+    let e = cycle::evaluate(p, u, x, Mode::default()).map_err(|e| e.to_string())?;
+    let o = cycle::outputs(&e);
+    Ok([o.tsec_evap_out, o.tsh])
+}
+
+/// A failure names the inputs it was reached at: past a limit means out of reach.
+fn at_inputs(u: &Inputs, e: impl std::fmt::Display) -> String {
+    format!("{e} (at Av {:.2} %, N {:.2} Hz)", u.av, u.n)
+}
+
+/// Newton on the inputs `free` selects (Av, N) until the steady outputs `targets` picks meet
+/// their values, with finite-difference sensitivities; a step whose steady state cannot be
+/// solved (a zone vanishing on the way) is halved, up to four times, before giving up.
+fn steady_newton(
+    p: &Params,
+    u: &Inputs,
+    targets: &[(usize, f64)],
+    free: &[usize],
+    guess: &StateVector,
+) -> Result<(Inputs, StateVector), String> {
+    // Input 0 is Av (%), 1 is N (Hz): perturbation, largest move per iteration.
+    const DU: [f64; 2] = [0.05, 0.02];
+    const MOVE: [f64; 2] = [5.0, 2.0];
+    const TOL: [f64; 2] = [1e-7, 1e-6];
+    let get = |u: &Inputs, i: usize| if i == 0 { u.av } else { u.n };
+    let set = |u: &mut Inputs, i: usize, v: f64| if i == 0 { u.av = v } else { u.n = v };
+    let n = free.len();
+    let (mut u, mut x) = (*u, *guess);
+    let residual = |o: [f64; 2]| -> Vec<f64> { targets.iter().map(|&(k, v)| o[k] - v).collect() };
+    let mut r = residual(steady_outputs_at(p, &u, &mut x).map_err(|e| at_inputs(&u, e))?);
+    for _ in 0..30 {
+        if targets
+            .iter()
+            .zip(&r)
+            .all(|(&(k, _), ri)| ri.abs() < TOL[k])
+        {
+            return Ok((u, x));
+        }
+        let mut jac = nalgebra::DMatrix::zeros(n, n);
+        for (c, &i) in free.iter().enumerate() {
+            let (mut ui, mut xi) = (u, x);
+            set(&mut ui, i, get(&u, i) + DU[i]);
+            let ri = residual(steady_outputs_at(p, &ui, &mut xi).map_err(|e| at_inputs(&ui, e))?);
+            for row in 0..n {
+                jac[(row, c)] = (ri[row] - r[row]) / DU[i];
+            }
+        }
+        let d = jac
+            .lu()
+            .solve(&nalgebra::DVector::from_iterator(n, r.iter().map(|v| -v)))
+            .ok_or_else(|| at_inputs(&u, "singular input sensitivity"))?;
+        let mut scale = 1.0;
+        loop {
+            let mut un = u;
+            for (c, &i) in free.iter().enumerate() {
+                set(
+                    &mut un,
+                    i,
+                    get(&u, i) + scale * d[c].clamp(-MOVE[i], MOVE[i]),
+                );
+            }
+            let mut xn = x;
+            match steady_outputs_at(p, &un, &mut xn) {
+                Ok(o) => {
+                    (u, x, r) = (un, xn, residual(o));
+                    break;
+                }
+                Err(_) if scale > 0.1 => scale *= 0.5,
+                Err(e) => return Err(at_inputs(&un, e)),
+            }
+        }
+    }
+    let wanted: Vec<String> = targets
+        .iter()
+        .map(|&(k, v)| format!("{} {v:.3} K", ["Tsec_evap_out", "TSH"][k]))
+        .collect();
+    Err(at_inputs(
+        &u,
+        format!("no inputs found for {}", wanted.join(", ")),
+    ))
+}
+
 /// The inputs (Av, N) whose steady state meets the outputs `tsec` (K) and `tsh` (K) at the
-/// disturbances of `u` (its Av and N are the starting guess): Newton on the two inputs with
-/// finite-difference sensitivities, each evaluation a steady state warm-started from the last.
-/// The plant saturates Av and N, so a target that needs inputs beyond the limits ends with an
-/// error (the sensitivity vanishes there). Returns the inputs and the steady state.
+/// disturbances of `u` (its Av and N are the starting guess), each evaluation a steady state
+/// warm-started from the last. The plant saturates Av and N, so a target that needs inputs
+/// beyond the limits ends with an error naming where it got to (the sensitivity vanishes
+/// there). Returns the inputs and the steady state.
 pub fn steady_inputs_for(
     p: &Params,
     u: &Inputs,
@@ -125,46 +211,21 @@ pub fn steady_inputs_for(
     tsh: f64,
     guess: &StateVector,
 ) -> Result<(Inputs, StateVector), String> {
-    let mut u = *u;
-    let mut x = *guess;
-    let outputs = |u: &Inputs, x: &mut StateVector| -> Result<[f64; 2], String> {
-        *x = steady_state(p, u, x)?;
-        let e = cycle::evaluate(p, u, x, Mode::default()).map_err(|e| e.to_string())?;
-        let o = cycle::outputs(&e);
-        Ok([o.tsec_evap_out - tsec, o.tsh - tsh])
-    };
-    for _ in 0..30 {
-        let r = outputs(&u, &mut x)?;
-        if r[0].abs() < 1e-7 && r[1].abs() < 1e-6 {
-            return Ok((u, x));
-        }
-        let (da, dn) = (0.05, 0.02);
-        let mut xa = x;
-        let mut ua = u;
-        ua.av += da;
-        let ra = outputs(&ua, &mut xa)?;
-        let mut xn = x;
-        let mut un = u;
-        un.n += dn;
-        let rn = outputs(&un, &mut xn)?;
-        let j = nalgebra::Matrix2::new(
-            (ra[0] - r[0]) / da,
-            (rn[0] - r[0]) / dn,
-            (ra[1] - r[1]) / da,
-            (rn[1] - r[1]) / dn,
-        );
-        let d = j
-            .lu()
-            .solve(&nalgebra::Vector2::new(-r[0], -r[1]))
-            .ok_or("singular input sensitivity")?;
-        // Moves of at most 5 % and 2 Hz: the steady-state solves stay warm.
-        u.av += d[0].clamp(-5.0, 5.0);
-        u.n += d[1].clamp(-2.0, 2.0);
-    }
-    Err(format!(
-        "no inputs found for Tsec_evap_out {:.3} K, TSH {tsh:.3} K",
-        tsec
-    ))
+    steady_newton(p, u, &[(0, tsec), (1, tsh)], &[0, 1], guess)
+}
+
+/// The valve opening whose steady state meets `tsec` (K) at the speed and disturbances of `u`,
+/// with the steady TSH there (K): where a pair of references is out of reach, the TSH an input
+/// on its limit leaves.
+pub fn steady_valve_for(
+    p: &Params,
+    u: &Inputs,
+    tsec: f64,
+    guess: &StateVector,
+) -> Result<(Inputs, StateVector, f64), String> {
+    let (u, mut x) = steady_newton(p, u, &[(0, tsec)], &[0], guess)?;
+    let tsh = steady_outputs_at(p, &u, &mut x)?[1];
+    Ok((u, x, tsh))
 }
 
 impl Plant {
