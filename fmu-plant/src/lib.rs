@@ -11,6 +11,7 @@ pub mod evaporator;
 pub mod fmu;
 pub mod params;
 pub mod plant;
+pub mod reach;
 pub mod solver;
 pub mod valve;
 pub mod zone;

@@ -180,7 +180,29 @@ impl Default for Params {
     }
 }
 
+/// The uncertainty factors by their FMU names (the plant's documentation page says what each
+/// scales).
+pub const UNCERTAINTY_FACTORS: [&str; 5] = [
+    "factor_evap_heat_transfer",
+    "factor_cond_heat_transfer",
+    "factor_valve_cv",
+    "factor_eta_v",
+    "factor_eta_is",
+];
+
 impl Params {
+    /// The uncertainty factor of FMU name `name` (one of [`UNCERTAINTY_FACTORS`]).
+    pub fn uncertainty_factor_mut(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "factor_evap_heat_transfer" => &mut self.evap.heat_transfer_factor,
+            "factor_cond_heat_transfer" => &mut self.cond.heat_transfer_factor,
+            "factor_valve_cv" => &mut self.valve.cv_factor,
+            "factor_eta_v" => &mut self.comp.eta_v_factor,
+            "factor_eta_is" => &mut self.comp.eta_is_factor,
+            _ => return None,
+        })
+    }
+
     /// The calibrated reconstruction.
     pub fn nominal() -> Self {
         let evap = Exchanger {

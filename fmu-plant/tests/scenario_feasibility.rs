@@ -3,70 +3,153 @@
 //! `scenarios/standard.csv`), the plant's own steady-state solver finds inputs that meet both
 //! references with Av and N at least 10 % of their range inside the limits.
 
-use fmu_plant::params::{AV_RANGE, Inputs, N_RANGE, Params, T_ZERO_CELSIUS};
-use fmu_plant::plant::{Plant, steady_inputs_for};
+use fmu_plant::params::{AV_RANGE, Inputs, N_RANGE, Params, UNCERTAINTY_FACTORS};
+use fmu_plant::plant::{Plant, steady_valve_for};
+use fmu_plant::reach::{Level, Reach, levels, scenario_reach};
 
-/// (Tc_sec_in degC, Te_sec_in degC, Tsec_evap_out offset K, TSH offset K) of each level.
-fn levels() -> Vec<[f64; 4]> {
-    let text = include_str!("../../scenarios/standard.csv");
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(
-        header,
-        [
-            "time",
-            "Tc_sec_in",
-            "Te_sec_in",
-            "Tsec_evap_out_ref",
-            "TSH_ref"
-        ]
-    );
-    let mut out: Vec<[f64; 4]> = Vec::new();
-    for l in lines {
-        let v: Vec<f64> = l.split(',').map(|s| s.trim().parse().unwrap()).collect();
-        let level = [v[1], v[2], v[3], v[4]];
-        if out.last() != Some(&level) {
-            out.push(level);
-        }
-    }
-    out
+fn standard() -> Vec<Level> {
+    levels(include_str!("../../scenarios/standard.csv")).unwrap()
 }
 
 #[test]
 fn every_level_of_the_standard_scenario_is_reachable_well_inside_the_limits() {
-    let p = Params::nominal();
-    let mut plant = Plant::new(p, Inputs::nominal());
-    plant.initialize().unwrap();
-    let o0 = plant.outputs().unwrap();
-    let (r1, r2) = (o0.tsec_evap_out, o0.tsh);
     let margin_av = 0.1 * (AV_RANGE.1 - AV_RANGE.0);
     let margin_n = 0.1 * (N_RANGE.1 - N_RANGE.0);
-    let mut x = plant.state();
-    let mut u = Inputs::nominal();
-    let levels = levels();
-    assert!(levels.len() >= 6, "{levels:?}");
-    for [tc, te, d1, d2] in levels {
-        u.tc_sec_in = tc + T_ZERO_CELSIUS;
-        u.te_sec_in = te + T_ZERO_CELSIUS;
-        let (ui, xi) = steady_inputs_for(&p, &u, r1 + d1, r2 + d2, &x)
-            .unwrap_or_else(|e| panic!("level {tc} {te} {d1} {d2}: {e}"));
-        println!(
-            "Tc_sec_in {tc:5.1} degC, Te_sec_in {te:6.1} degC, offsets {d1:+.2} K {d2:+.2} K: \
-             Av {:6.2} %, N {:6.2} Hz",
-            ui.av, ui.n
+    let reach = scenario_reach(&Params::nominal(), &standard()).unwrap();
+    assert!(reach.len() >= 6, "{reach:?}");
+    for r in reach {
+        println!("{:6.0} s: {}", r.level.time, r.reach.describe());
+        let Reach::Within { av, n } = r.reach else {
+            panic!("level {:?}: {}", r.level, r.reach.describe());
+        };
+        assert!(
+            av >= AV_RANGE.0 + margin_av && av <= AV_RANGE.1 - margin_av,
+            "Av {av} at level {:?}",
+            r.level
         );
         assert!(
-            ui.av >= AV_RANGE.0 + margin_av && ui.av <= AV_RANGE.1 - margin_av,
-            "Av {} at level {tc} {te} {d1} {d2}",
-            ui.av
+            n >= N_RANGE.0 + margin_n && n <= N_RANGE.1 - margin_n,
+            "N {n} at level {:?}",
+            r.level
         );
-        assert!(
-            ui.n >= N_RANGE.0 + margin_n && ui.n <= N_RANGE.1 - margin_n,
-            "N {} at level {tc} {te} {d1} {d2}",
-            ui.n
-        );
-        (u, x) = (ui, xi);
     }
+}
+
+fn perturbed(set: &[(&str, f64)]) -> Params {
+    let mut p = Params::nominal();
+    for (name, v) in set {
+        *p.uncertainty_factor_mut(name).unwrap() = *v;
+    }
+    p
+}
+
+/// The plants of the robustness study (issue 13, step 4): on four the standard scenario asks
+/// for levels no input inside the limits gives, on the other eight every level is in reach.
+#[test]
+fn the_standard_scenario_has_levels_out_of_reach_on_four_perturbed_plants() {
+    let lv = standard();
+    let time_of = |r: &fmu_plant::reach::LevelReach| r.level.time;
+    let mut out_of_reach = Vec::new();
+    for name in UNCERTAINTY_FACTORS.iter().map(|n| Some(*n)).chain([None]) {
+        for k in [0.8, 1.2] {
+            let set: Vec<(&str, f64)> = match name {
+                Some(n) => vec![(n, k)],
+                None => UNCERTAINTY_FACTORS.iter().map(|n| (*n, k)).collect(),
+            };
+            let label = format!("{}={k}", name.unwrap_or("all"));
+            for r in scenario_reach(&perturbed(&set), &lv).unwrap() {
+                match &r.reach {
+                    Reach::Within { .. } => {}
+                    Reach::Unsettled { why } => panic!("{label} at {} s: {why}", time_of(&r)),
+                    other => out_of_reach.push((label.clone(), time_of(&r), other.clone())),
+                }
+            }
+        }
+    }
+    let found: Vec<(&str, f64)> = out_of_reach
+        .iter()
+        .map(|(l, t, _)| (l.as_str(), *t))
+        .collect();
+    assert_eq!(
+        found,
+        [
+            ("factor_evap_heat_transfer=0.8", 900.0),
+            ("factor_valve_cv=0.8", 600.0),
+            ("factor_valve_cv=1.2", 600.0),
+            ("factor_valve_cv=1.2", 750.0),
+            ("all=0.8", 900.0),
+        ],
+        "{out_of_reach:#?}"
+    );
+    // A smaller valve leaves more superheat: at 600 s it needs a speed below the limit; a
+    // larger one leaves so little that the -5 K step asks for superheat below 0.
+    for (label, _, reach) in &out_of_reach {
+        match (label.as_str(), reach) {
+            (
+                "factor_valve_cv=0.8",
+                Reach::PastSpeedLimit {
+                    above,
+                    tsh_range,
+                    tsh_ref,
+                    ..
+                },
+            ) => {
+                assert!(!above && tsh_range.0 > *tsh_ref, "{reach:?}")
+            }
+            ("factor_valve_cv=1.2", Reach::NoSuperheat { tsh_ref }) => assert!(*tsh_ref < 0.0),
+            (
+                _,
+                Reach::PastSpeedLimit {
+                    above,
+                    tsh_range,
+                    tsh_ref,
+                    ..
+                },
+            ) => {
+                assert!(*above && tsh_range.1 < *tsh_ref, "{label}: {reach:?}")
+            }
+            _ => panic!("{label}: {reach:?}"),
+        }
+    }
+}
+
+/// The scan's steady state, reached instead by integrating the plant in time: on the smaller
+/// valve at 600 s, N on its lower limit and the valve that holds Tsec_evap_out on its
+/// reference leave TSH above the reference, as the steady-state solver says.
+#[test]
+fn the_out_of_reach_level_is_the_steady_state_the_plant_settles_to() {
+    let p = perturbed(&[("factor_valve_cv", 0.8)]);
+    let lv = standard();
+    let reach = scenario_reach(&p, &lv).unwrap();
+    let at = reach.iter().position(|r| r.level.time == 600.0).unwrap();
+    let r = &reach[at];
+    let Reach::Within { av, n } = reach[at - 1].reach else {
+        panic!("{:?}", reach[at - 1]);
+    };
+    // From the level before, in its steady state, to the disturbances of this one.
+    let mut u = Inputs::nominal();
+    (u.av, u.n) = (av, n);
+    u.tc_sec_in = reach[at - 1].level.tc_sec_in + fmu_plant::params::T_ZERO_CELSIUS;
+    u.te_sec_in = reach[at - 1].level.te_sec_in + fmu_plant::params::T_ZERO_CELSIUS;
+    let mut plant = Plant::new(p, u);
+    plant.initialize().unwrap();
+    u.tc_sec_in = r.level.tc_sec_in + fmu_plant::params::T_ZERO_CELSIUS;
+    u.te_sec_in = r.level.te_sec_in + fmu_plant::params::T_ZERO_CELSIUS;
+    u.n = N_RANGE.0;
+    let (us, _, tsh_static) = steady_valve_for(&p, &u, r.tsec_ref, &plant.state()).unwrap();
+    assert!(tsh_static > r.tsh_ref + 1.0, "{tsh_static} {}", r.tsh_ref);
+    plant.inputs = us;
+    for _ in 0..1200 {
+        plant.step(1.0).unwrap();
+    }
+    let o = plant.outputs().unwrap();
+    assert!(
+        (o.tsec_evap_out - r.tsec_ref).abs() < 0.01,
+        "{} {}",
+        o.tsec_evap_out,
+        r.tsec_ref
+    );
+    assert!((o.tsh - tsh_static).abs() < 0.05, "{} {tsh_static}", o.tsh);
 }
 
 /// The parameter table of the plant's documentation page is the one in the code.
