@@ -383,7 +383,10 @@ fn robustness(c: &Campaign, s: &mut String) -> anyhow::Result<()> {
          Tsec_evap_out's, so ||e|| is almost all TSH's) it passes on {stacked} of {n} (the \
          last column). C6's settings were chosen on the nominal plant and the standard scenario \
          only, by the rule in `campaign.rs` (`C6_ITERATIONS`), which also says what this study \
-         was run with before.\n",
+         was run with before. Whether each level of the scenario is within a plant's reach \
+         at steady state (inputs inside the limits meeting both references) is measured on \
+         the plant's side: `cargo run --release -p fmu-plant --example scenario_reach -- \
+         --robustness` (a test holds its verdicts on the standard scenario's plants).\n",
         r.iterations,
         (MAX_RISE - 1.0) * 100.0,
         n = r.outcomes.len()
