@@ -18,10 +18,18 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent / "crosscheck"))
 
 import crosstool as ct  # noqa: E402
+from fmpy import read_model_description  # noqa: E402
 from fmpy_loop import _Unit  # noqa: E402
 
-NOMINAL = (48.79, 36.45)
-STEP = (0.02 * NOMINAL[0], 1.0)
+
+def _controller_nominal():
+    # The experiment's step sizes come from the controller's declared start values, the ones a
+    # user of any tool sees, not from a copy of them here.
+    md = read_model_description(str(ct.fmu_path("PidLffcController")))
+    start = {v.name: float(v.start) for v in md.modelVariables if v.name in ("Av_nominal", "N_nominal")}
+    return start["Av_nominal"], start["N_nominal"]
+
+
 SAMPLES = 1200
 
 
@@ -61,11 +69,13 @@ def _response(j: int, du: float):
 def test_fmpy_gives_the_committed_closed_loop_model_bit_for_bit():
     committed = json.loads((ct.ROOT / "fmu-controller" / "resources" / "c1_closed_loop.json").read_text())
     assert committed["version"] == 2
+    av_nominal, _ = _controller_nominal()
+    step_size = (0.02 * av_nominal, 1.0)
     for j in range(2):
-        (yp, up), (ym, um) = _response(j, STEP[j]), _response(j, -STEP[j])
+        (yp, up), (ym, um) = _response(j, step_size[j]), _response(j, -step_size[j])
         for i in range(2):
-            step = [(a[i] - b[i]) / (2 * STEP[j]) for a, b in zip(yp, ym)]
-            input_step = [(a[i] - b[i]) / (2 * STEP[j]) for a, b in zip(up, um)]
+            step = [(a[i] - b[i]) / (2 * step_size[j]) for a, b in zip(yp, ym)]
+            input_step = [(a[i] - b[i]) / (2 * step_size[j]) for a, b in zip(up, um)]
             assert step == committed["step"][i][j], f"step[{i}][{j}]"
             assert input_step == committed["input_step"][i][j], f"input_step[{i}][{j}]"
         # physics of the shape: a step of a plant input moves that input by exactly 1 at t = 0
