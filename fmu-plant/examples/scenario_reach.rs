@@ -5,21 +5,17 @@
 //!     cargo run --release -p fmu-plant --example scenario_reach -- --robustness [--scenario FILE]
 //!
 //! NAME is an uncertainty factor by its FMU name (`factor_valve_cv=0.8`); `--robustness` takes
-//! the plants of `harness robust`: each factor at 0.8 and at 1.2 alone, then all at each.
-use fmu_plant::params::{Params, UNCERTAINTY_FACTOR_RANGE, UNCERTAINTY_FACTORS};
+//! the plants `harness robust` runs by default (`robust::perturbations(&LEVELS)`). The scenario
+//! is read by the harness's reader, as `harness learn` reads it.
+use fmu_plant::params::{Params, T_ZERO_CELSIUS};
 use fmu_plant::reach::{Reach, levels, scenario_reach};
+use harness::cosim::Scenario;
+use harness::pid2018::robust::{LEVELS, perturbations};
 
-fn plant(set: &[(String, f64)]) -> Result<Params, String> {
+fn plant<S: AsRef<str>>(set: &[(S, f64)]) -> Result<Params, String> {
     let mut p = Params::nominal();
     for (name, v) in set {
-        let (lo, hi) = UNCERTAINTY_FACTOR_RANGE;
-        if !(lo..=hi).contains(v) {
-            return Err(format!("{name}={v}: a factor is in [{lo}, {hi}]"));
-        }
-        *p.uncertainty_factor_mut(name).ok_or(format!(
-            "{name}: not an uncertainty factor (one of {})",
-            UNCERTAINTY_FACTORS.join(", ")
-        ))? = *v;
+        p.set_uncertainty_factor(name.as_ref(), *v)?;
     }
     Ok(p)
 }
@@ -41,43 +37,32 @@ fn run() -> Result<bool, String> {
             }
         }
     }
-    let text = std::fs::read_to_string(&scenario).map_err(|e| format!("{scenario}: {e}"))?;
-    let lv = levels(&text).map_err(|e| format!("{scenario}: {e}"))?;
-    let mut plants: Vec<(String, Vec<(String, f64)>)> = Vec::new();
-    if robustness {
-        plants.push(("nominal".into(), Vec::new()));
-        for name in UNCERTAINTY_FACTORS {
-            for k in [0.8, 1.2] {
-                plants.push((format!("{name}={k}"), vec![(name.to_string(), k)]));
-            }
-        }
-        for k in [0.8, 1.2] {
-            let all = UNCERTAINTY_FACTORS.iter().map(|n| (n.to_string(), k));
-            plants.push((format!("all={k}"), all.collect()));
-        }
+    let sc = Scenario::read(std::path::Path::new(&scenario)).map_err(|e| e.to_string())?;
+    let lv = levels(&sc.time, |n| sc.column(n).map(|j| &sc.columns[j][..]))
+        .map_err(|e| format!("{scenario}: {e}"))?;
+    let plants: Vec<(String, Params)> = if robustness {
+        perturbations(&LEVELS)
+            .into_iter()
+            .map(|q| Ok((q.label, plant(&q.factors)?)))
+            .collect::<Result<_, String>>()?
     } else {
-        let label = set
-            .iter()
-            .map(|(n, v)| format!("{n}={v}"))
-            .collect::<Vec<_>>();
-        plants.push((
-            if set.is_empty() {
-                "nominal".into()
-            } else {
-                label.join(" ")
-            },
-            set,
-        ));
-    }
+        let label: Vec<String> = set.iter().map(|(n, v)| format!("{n}={v}")).collect();
+        let label = if set.is_empty() {
+            "nominal".into()
+        } else {
+            label.join(" ")
+        };
+        vec![(label, plant(&set)?)]
+    };
     let mut all_within = true;
-    for (label, set) in plants {
+    for (label, p) in plants {
         println!("{label}");
-        for r in scenario_reach(&plant(&set)?, &lv)? {
+        for r in scenario_reach(&p, &lv)? {
             all_within &= matches!(r.reach, Reach::Within { .. });
             println!(
                 "  from {:6.0} s (Tsec_evap_out {:7.2} °C, TSH {:6.2} K): {}",
                 r.level.time,
-                r.tsec_ref - fmu_plant::params::T_ZERO_CELSIUS,
+                r.tsec_ref - T_ZERO_CELSIUS,
                 r.tsh_ref,
                 r.reach.describe()
             );

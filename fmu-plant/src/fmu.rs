@@ -10,7 +10,7 @@ use fmi2::export::{InstanceContext, Level, Log, Model, StepOutcome};
 use crate::compressor::CompressorError;
 use crate::cycle::{CycleError, Mode, NX, Outputs};
 use crate::fluid;
-use crate::params::{Inputs, Params, T_ZERO_CELSIUS, UNCERTAINTY_FACTOR_RANGE};
+use crate::params::{Inputs, Params, T_ZERO_CELSIUS, UNCERTAINTY_FACTORS};
 use crate::plant::Plant;
 
 /// Value references and GUID, generated at build time.
@@ -110,8 +110,22 @@ fn in_range(name: &str, v: f64, range: (f64, f64), unit: &str) -> Result<f64, St
     }
 }
 
-fn factor(name: &str, v: f64) -> Result<f64, String> {
-    in_range(name, v, UNCERTAINTY_FACTOR_RANGE, "")
+/// The uncertainty factors' value references, in the order of their names in
+/// [`UNCERTAINTY_FACTORS`] (a test holds the order to the modelDescription).
+const FACTOR_VRS: [u32; UNCERTAINTY_FACTORS.len()] = [
+    vr::FACTOR_EVAP_HEAT_TRANSFER,
+    vr::FACTOR_COND_HEAT_TRANSFER,
+    vr::FACTOR_VALVE_CV,
+    vr::FACTOR_ETA_V,
+    vr::FACTOR_ETA_IS,
+];
+
+/// The name of the uncertainty factor at value reference `r`, if it is one.
+fn factor_name(r: u32) -> Option<&'static str> {
+    FACTOR_VRS
+        .iter()
+        .position(|&f| f == r)
+        .map(|i| UNCERTAINTY_FACTORS[i])
 }
 
 /// A failure that means "the plant left the region its equations describe" ends the step with
@@ -183,6 +197,14 @@ impl Model for RefrigerationPlant {
     }
 
     fn get_real(&mut self, r: u32) -> Result<f64, String> {
+        if let Some(name) = factor_name(r) {
+            return self
+                .plant
+                .params
+                .uncertainty_factor_mut(name)
+                .map(|v| *v)
+                .ok_or_else(|| format!("{name}: not an uncertainty factor of the model"));
+        }
         let u = &self.plant.inputs;
         let p = &self.plant.params;
         let v = match r {
@@ -209,11 +231,6 @@ impl Model for RefrigerationPlant {
             vr::WALL_CAPACITY_EVAP => p.evap.wall_capacity,
             vr::WALL_CAPACITY_COND => p.cond.wall_capacity,
             vr::TOL => p.numerics.tol,
-            vr::FACTOR_EVAP_HEAT_TRANSFER => p.evap.heat_transfer_factor,
-            vr::FACTOR_COND_HEAT_TRANSFER => p.cond.heat_transfer_factor,
-            vr::FACTOR_VALVE_CV => p.valve.cv_factor,
-            vr::FACTOR_ETA_V => p.comp.eta_v_factor,
-            vr::FACTOR_ETA_IS => p.comp.eta_is_factor,
             _ => {
                 let o = self.outputs()?;
                 match r {
@@ -280,16 +297,10 @@ impl Model for RefrigerationPlant {
                 p.numerics.tol = in_range("tol", v, (1e-12, 1e-2), "")?;
                 self.tol_set = true;
             }
-            vr::FACTOR_EVAP_HEAT_TRANSFER => {
-                p.evap.heat_transfer_factor = factor("factor_evap_heat_transfer", v)?
-            }
-            vr::FACTOR_COND_HEAT_TRANSFER => {
-                p.cond.heat_transfer_factor = factor("factor_cond_heat_transfer", v)?
-            }
-            vr::FACTOR_VALVE_CV => p.valve.cv_factor = factor("factor_valve_cv", v)?,
-            vr::FACTOR_ETA_V => p.comp.eta_v_factor = factor("factor_eta_v", v)?,
-            vr::FACTOR_ETA_IS => p.comp.eta_is_factor = factor("factor_eta_is", v)?,
-            _ => return Err(format!("Real variable {r} cannot be set")),
+            r => match factor_name(r) {
+                Some(name) => p.set_uncertainty_factor(name, v)?,
+                None => return Err(format!("Real variable {r} cannot be set")),
+            },
         }
         // Until initialisation ends, any change moves the initial steady state; afterwards only
         // inputs can change (the runtime refuses the fixed parameters) and act from then on.
@@ -353,6 +364,24 @@ mod tests {
 
     fn md() -> ModelDescription {
         ModelDescription::parse(RefrigerationPlant::MODEL_DESCRIPTION).unwrap()
+    }
+
+    #[test]
+    fn each_uncertainty_factor_name_is_its_value_reference_in_the_model_description() {
+        let md = md();
+        for (name, r) in UNCERTAINTY_FACTORS.iter().zip(FACTOR_VRS) {
+            let v = md.variable(name).unwrap_or_else(|| panic!("{name}"));
+            assert_eq!(v.value_reference, r, "{name}");
+        }
+        // and each round-trips through the FMU's own get and set
+        let mut m = RefrigerationPlant::instantiate(&ctx()).unwrap();
+        for (i, r) in FACTOR_VRS.into_iter().enumerate() {
+            let k = 0.5 + 0.1 * i as f64;
+            m.set_real(r, k).unwrap();
+            assert_eq!(m.get_real(r).unwrap(), k);
+        }
+        assert!(m.set_real(FACTOR_VRS[0], 0.1).is_err());
+        assert!(m.set_real(FACTOR_VRS[0], f64::NAN).is_err());
     }
 
     fn ctx() -> InstanceContext {

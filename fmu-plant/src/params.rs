@@ -203,6 +203,25 @@ impl Params {
         })
     }
 
+    /// Sets the uncertainty factor of FMU name `name` to `v`, refused outside
+    /// [`UNCERTAINTY_FACTOR_RANGE`] (the FMU and the tools take the same rule).
+    pub fn set_uncertainty_factor(&mut self, name: &str, v: f64) -> Result<(), String> {
+        let (lo, hi) = UNCERTAINTY_FACTOR_RANGE;
+        if !(lo..=hi).contains(&v) {
+            return Err(format!(
+                "{name} = {v} outside the range the model covers [{lo}, {hi}]"
+            ));
+        }
+        let slot = self.uncertainty_factor_mut(name).ok_or_else(|| {
+            format!(
+                "{name}: not an uncertainty factor (one of {})",
+                UNCERTAINTY_FACTORS.join(", ")
+            )
+        })?;
+        *slot = v;
+        Ok(())
+    }
+
     /// The calibrated reconstruction.
     pub fn nominal() -> Self {
         let evap = Exchanger {

@@ -129,14 +129,15 @@ fn at_inputs(u: &Inputs, e: impl std::fmt::Display) -> String {
 
 /// Newton on the inputs `free` selects (Av, N) until the steady outputs `targets` picks meet
 /// their values, with finite-difference sensitivities; a step whose steady state cannot be
-/// solved (a zone vanishing on the way) is halved, up to four times, before giving up.
+/// solved (a zone vanishing on the way) is halved, up to four times, before giving up. Returns
+/// the inputs, the steady state and its outputs (Tsec_evap_out, TSH) in K.
 fn steady_newton(
     p: &Params,
     u: &Inputs,
     targets: &[(usize, f64)],
     free: &[usize],
     guess: &StateVector,
-) -> Result<(Inputs, StateVector), String> {
+) -> Result<(Inputs, StateVector, [f64; 2]), String> {
     // Input 0 is Av (%), 1 is N (Hz): perturbation, largest move per iteration.
     const DU: [f64; 2] = [0.05, 0.02];
     const MOVE: [f64; 2] = [5.0, 2.0];
@@ -146,14 +147,15 @@ fn steady_newton(
     let n = free.len();
     let (mut u, mut x) = (*u, *guess);
     let residual = |o: [f64; 2]| -> Vec<f64> { targets.iter().map(|&(k, v)| o[k] - v).collect() };
-    let mut r = residual(steady_outputs_at(p, &u, &mut x).map_err(|e| at_inputs(&u, e))?);
+    let mut o = steady_outputs_at(p, &u, &mut x).map_err(|e| at_inputs(&u, e))?;
+    let mut r = residual(o);
     for _ in 0..30 {
         if targets
             .iter()
             .zip(&r)
             .all(|(&(k, _), ri)| ri.abs() < TOL[k])
         {
-            return Ok((u, x));
+            return Ok((u, x, o));
         }
         let mut jac = nalgebra::DMatrix::zeros(n, n);
         for (c, &i) in free.iter().enumerate() {
@@ -180,8 +182,8 @@ fn steady_newton(
             }
             let mut xn = x;
             match steady_outputs_at(p, &un, &mut xn) {
-                Ok(o) => {
-                    (u, x, r) = (un, xn, residual(o));
+                Ok(on) => {
+                    (u, x, o, r) = (un, xn, on, residual(on));
                     break;
                 }
                 Err(_) if scale > 0.1 => scale *= 0.5,
@@ -211,7 +213,7 @@ pub fn steady_inputs_for(
     tsh: f64,
     guess: &StateVector,
 ) -> Result<(Inputs, StateVector), String> {
-    steady_newton(p, u, &[(0, tsec), (1, tsh)], &[0, 1], guess)
+    steady_newton(p, u, &[(0, tsec), (1, tsh)], &[0, 1], guess).map(|(u, x, _)| (u, x))
 }
 
 /// The valve opening whose steady state meets `tsec` (K) at the speed and disturbances of `u`,
@@ -223,9 +225,7 @@ pub fn steady_valve_for(
     tsec: f64,
     guess: &StateVector,
 ) -> Result<(Inputs, StateVector, f64), String> {
-    let (u, mut x) = steady_newton(p, u, &[(0, tsec)], &[0], guess)?;
-    let tsh = steady_outputs_at(p, &u, &mut x)?[1];
-    Ok((u, x, tsh))
+    steady_newton(p, u, &[(0, tsec)], &[0], guess).map(|(u, x, o)| (u, x, o[1]))
 }
 
 impl Plant {

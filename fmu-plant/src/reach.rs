@@ -23,57 +23,58 @@ pub struct Level {
     pub d_tsh: f64,
 }
 
-/// The levels of a scenario file with the columns of `scenarios/standard.csv` (any order):
-/// each row that differs from the one before.
-pub fn levels(csv: &str) -> Result<Vec<Level>, String> {
-    let mut lines = csv.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or("empty scenario")?
-        .split(',')
-        .map(|s| s.trim().trim_matches('"'))
-        .collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .ok_or(format!("scenario has no column {name}"))
-    };
-    let cols = [
-        col("time")?,
-        col("Tc_sec_in")?,
-        col("Te_sec_in")?,
-        col("Tsec_evap_out_ref")?,
-        col("TSH_ref")?,
-    ];
+/// The scenario's columns a level is made of, after `time`: disturbances in °C, reference
+/// offsets in K (the columns of `scenarios/standard.csv`).
+pub const COLUMNS: [&str; 4] = ["Tc_sec_in", "Te_sec_in", "Tsec_evap_out_ref", "TSH_ref"];
+
+/// The levels of a scenario read by the harness's reader (its `time` and the column of a name,
+/// which it has checked to be finite numbers in time order): each row that differs from the
+/// one before in any of [`COLUMNS`].
+pub fn levels<'a>(
+    time: &[f64],
+    column: impl Fn(&str) -> Option<&'a [f64]>,
+) -> Result<Vec<Level>, String> {
+    let mut cols = Vec::with_capacity(COLUMNS.len());
+    for name in COLUMNS {
+        let c = column(name).ok_or(format!("scenario has no column {name}"))?;
+        if c.len() != time.len() {
+            return Err(format!(
+                "column {name} has {} rows, time {}",
+                c.len(),
+                time.len()
+            ));
+        }
+        cols.push(c);
+    }
     let mut out: Vec<Level> = Vec::new();
-    for (i, l) in lines.enumerate() {
-        let v: Vec<&str> = l.split(',').map(str::trim).collect();
-        let get = |c: usize| -> Result<f64, String> {
-            let s = v.get(c).ok_or(format!("row {}: too few columns", i + 2))?;
-            let x: f64 = s.parse().map_err(|_| format!("row {}: {s:?}", i + 2))?;
-            if x.is_finite() {
-                Ok(x)
-            } else {
-                Err(format!("row {}: {s}", i + 2))
-            }
-        };
+    for (i, &t) in time.iter().enumerate() {
         let level = Level {
-            time: get(cols[0])?,
-            tc_sec_in: get(cols[1])?,
-            te_sec_in: get(cols[2])?,
-            d_tsec: get(cols[3])?,
-            d_tsh: get(cols[4])?,
+            time: t,
+            tc_sec_in: cols[0][i],
+            te_sec_in: cols[1][i],
+            d_tsec: cols[2][i],
+            d_tsh: cols[3][i],
         };
-        let same = |a: &Level| {
-            (a.tc_sec_in, a.te_sec_in, a.d_tsec, a.d_tsh)
-                == (level.tc_sec_in, level.te_sec_in, level.d_tsec, level.d_tsh)
-        };
-        if !out.last().is_some_and(same) {
+        if !out.last().is_some_and(|l| l.values() == level.values()) {
             out.push(level);
         }
     }
     Ok(out)
+}
+
+impl Level {
+    /// Everything but the time.
+    fn values(&self) -> [f64; 4] {
+        [self.tc_sec_in, self.te_sec_in, self.d_tsec, self.d_tsh]
+    }
+
+    /// (Tc_sec_in, Te_sec_in) in K.
+    pub fn disturbances(&self) -> (f64, f64) {
+        (
+            self.tc_sec_in + T_ZERO_CELSIUS,
+            self.te_sec_in + T_ZERO_CELSIUS,
+        )
+    }
 }
 
 /// Speeds of the scan along the curve that meets the `Tsec_evap_out` reference, Hz.
@@ -118,7 +119,7 @@ pub struct LevelReach {
 pub fn scenario_reach(p: &Params, levels: &[Level]) -> Result<Vec<LevelReach>, String> {
     let first = levels.first().ok_or("a scenario without levels")?;
     let mut u = Inputs::nominal();
-    (u.tc_sec_in, u.te_sec_in) = disturbances(first);
+    (u.tc_sec_in, u.te_sec_in) = first.disturbances();
     let mut plant = Plant::new(*p, u);
     plant.initialize()?;
     let o = plant.outputs().map_err(|e| e.to_string())?;
@@ -133,7 +134,7 @@ pub fn scenario_reach(p: &Params, levels: &[Level]) -> Result<Vec<LevelReach>, S
     for &level in levels {
         let refs = (r1 + level.d_tsec, r2 + level.d_tsh);
         let mut at = good.u;
-        (at.tc_sec_in, at.te_sec_in) = disturbances(&level);
+        (at.tc_sec_in, at.te_sec_in) = level.disturbances();
         let reach = if refs.1 <= 0.0 {
             Reach::NoSuperheat { tsh_ref: refs.1 }
         } else {
@@ -160,11 +161,6 @@ pub fn scenario_reach(p: &Params, levels: &[Level]) -> Result<Vec<LevelReach>, S
         });
     }
     Ok(out)
-}
-
-/// A level's (Tc_sec_in, Te_sec_in) in K.
-fn disturbances(l: &Level) -> (f64, f64) {
-    (l.tc_sec_in + T_ZERO_CELSIUS, l.te_sec_in + T_ZERO_CELSIUS)
 }
 
 fn within(u: &Inputs) -> bool {
@@ -316,10 +312,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn levels_are_the_rows_that_change_in_any_column_order() {
-        let csv = "TSH_ref,time,Te_sec_in,Tc_sec_in,Tsec_evap_out_ref\n\
-                   0,0,-20,30,0\n0,100,-20,30,0\n0,100,-20,30,-0.1\n\n-5,400,-18,27,-0.1\n";
-        let lv = levels(csv).unwrap();
+    fn levels_are_the_rows_that_change_in_any_column() {
+        let time = [0.0, 100.0, 100.0, 400.0];
+        let data: [(&str, [f64; 4]); 4] = [
+            ("Tc_sec_in", [30.0, 30.0, 30.0, 27.0]),
+            ("Te_sec_in", [-20.0, -20.0, -20.0, -18.0]),
+            ("Tsec_evap_out_ref", [0.0, 0.0, -0.1, -0.1]),
+            ("TSH_ref", [0.0, 0.0, 0.0, -5.0]),
+        ];
+        let col = |n: &str| data.iter().find(|d| d.0 == n).map(|d| &d.1[..]);
+        let lv = levels(&time, col).unwrap();
         assert_eq!(lv.len(), 3, "{lv:?}");
         assert_eq!(
             lv[1],
@@ -335,20 +337,19 @@ mod tests {
             (lv[2].time, lv[2].d_tsh, lv[2].tc_sec_in),
             (400.0, -5.0, 27.0)
         );
+        let (tc, te) = lv[2].disturbances();
+        assert!(
+            (tc - 300.15).abs() < 1e-9 && (te - 255.15).abs() < 1e-9,
+            "{tc} {te}"
+        );
     }
 
     #[test]
-    fn a_bad_scenario_is_an_error_that_names_its_row() {
-        let head = "time,Tc_sec_in,Te_sec_in,Tsec_evap_out_ref,TSH_ref\n";
-        assert!(levels("").unwrap_err().contains("empty"));
-        let e = levels("time,Tc_sec_in,Te_sec_in,TSH_ref\n0,30,-20,0\n").unwrap_err();
+    fn a_scenario_without_a_level_column_or_levels_is_an_error() {
+        let e = levels(&[0.0], |n| (n != "Tsec_evap_out_ref").then_some(&[0.0][..])).unwrap_err();
         assert!(e.contains("Tsec_evap_out_ref"), "{e}");
-        let e = levels(&format!("{head}0,30,-20,0,0\n100,30,x,0,0\n")).unwrap_err();
-        assert!(e.contains("row 3"), "{e}");
-        let e = levels(&format!("{head}0,30,-20,0,NaN\n")).unwrap_err();
-        assert!(e.contains("row 2"), "{e}");
-        let e = levels(&format!("{head}0,30,-20\n")).unwrap_err();
-        assert!(e.contains("too few"), "{e}");
+        let e = levels(&[0.0, 1.0], |_| Some(&[0.0][..])).unwrap_err();
+        assert!(e.contains("rows"), "{e}");
         assert!(scenario_reach(&Params::nominal(), &[]).is_err());
     }
 }

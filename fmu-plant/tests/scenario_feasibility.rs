@@ -6,9 +6,13 @@
 use fmu_plant::params::{AV_RANGE, Inputs, N_RANGE, Params, UNCERTAINTY_FACTORS};
 use fmu_plant::plant::{Plant, steady_valve_for};
 use fmu_plant::reach::{Level, Reach, levels, scenario_reach};
+use harness::cosim::Scenario;
+use harness::pid2018::robust::{FACTORS, LEVELS, perturbations};
 
+/// The standard scenario's levels, read as the harness reads the file.
 fn standard() -> Vec<Level> {
-    levels(include_str!("../../scenarios/standard.csv")).unwrap()
+    let sc = Scenario::parse(include_str!("../../scenarios/standard.csv")).unwrap();
+    levels(&sc.time, |n| sc.column(n).map(|j| &sc.columns[j][..])).unwrap()
 }
 
 #[test]
@@ -38,7 +42,7 @@ fn every_level_of_the_standard_scenario_is_reachable_well_inside_the_limits() {
 fn perturbed(set: &[(&str, f64)]) -> Params {
     let mut p = Params::nominal();
     for (name, v) in set {
-        *p.uncertainty_factor_mut(name).unwrap() = *v;
+        p.set_uncertainty_factor(name, *v).unwrap();
     }
     p
 }
@@ -49,20 +53,17 @@ fn perturbed(set: &[(&str, f64)]) -> Params {
 fn the_standard_scenario_has_levels_out_of_reach_on_four_perturbed_plants() {
     let lv = standard();
     let time_of = |r: &fmu_plant::reach::LevelReach| r.level.time;
+    // The plant's factors are the ones the study sets.
+    assert_eq!(FACTORS, UNCERTAINTY_FACTORS);
+    let plants = perturbations(&LEVELS);
+    assert_eq!(plants.len(), 13);
     let mut out_of_reach = Vec::new();
-    for name in UNCERTAINTY_FACTORS.iter().map(|n| Some(*n)).chain([None]) {
-        for k in [0.8, 1.2] {
-            let set: Vec<(&str, f64)> = match name {
-                Some(n) => vec![(n, k)],
-                None => UNCERTAINTY_FACTORS.iter().map(|n| (*n, k)).collect(),
-            };
-            let label = format!("{}={k}", name.unwrap_or("all"));
-            for r in scenario_reach(&perturbed(&set), &lv).unwrap() {
-                match &r.reach {
-                    Reach::Within { .. } => {}
-                    Reach::Unsettled { why } => panic!("{label} at {} s: {why}", time_of(&r)),
-                    other => out_of_reach.push((label.clone(), time_of(&r), other.clone())),
-                }
+    for q in plants {
+        for r in scenario_reach(&perturbed(&q.factors), &lv).unwrap() {
+            match &r.reach {
+                Reach::Within { .. } => {}
+                Reach::Unsettled { why } => panic!("{} at {} s: {why}", q.label, time_of(&r)),
+                other => out_of_reach.push((q.label.clone(), time_of(&r), other.clone())),
             }
         }
     }
@@ -129,12 +130,10 @@ fn the_out_of_reach_level_is_the_steady_state_the_plant_settles_to() {
     // From the level before, in its steady state, to the disturbances of this one.
     let mut u = Inputs::nominal();
     (u.av, u.n) = (av, n);
-    u.tc_sec_in = reach[at - 1].level.tc_sec_in + fmu_plant::params::T_ZERO_CELSIUS;
-    u.te_sec_in = reach[at - 1].level.te_sec_in + fmu_plant::params::T_ZERO_CELSIUS;
+    (u.tc_sec_in, u.te_sec_in) = reach[at - 1].level.disturbances();
     let mut plant = Plant::new(p, u);
     plant.initialize().unwrap();
-    u.tc_sec_in = r.level.tc_sec_in + fmu_plant::params::T_ZERO_CELSIUS;
-    u.te_sec_in = r.level.te_sec_in + fmu_plant::params::T_ZERO_CELSIUS;
+    (u.tc_sec_in, u.te_sec_in) = r.level.disturbances();
     u.n = N_RANGE.0;
     let (us, _, tsh_static) = steady_valve_for(&p, &u, r.tsec_ref, &plant.state()).unwrap();
     assert!(tsh_static > r.tsh_ref + 1.0, "{tsh_static} {}", r.tsh_ref);
