@@ -114,15 +114,14 @@ fn the_standard_scenario_has_levels_out_of_reach_on_four_perturbed_plants() {
     }
 }
 
-/// The scan's steady state, reached instead by integrating the plant in time: on the smaller
-/// valve at 600 s, N on its lower limit and the valve that holds Tsec_evap_out on its
-/// reference leave TSH above the reference, as the steady-state solver says.
-#[test]
-fn the_out_of_reach_level_is_the_steady_state_the_plant_settles_to() {
-    let p = perturbed(&[("factor_valve_cv", 0.8)]);
-    let lv = standard();
-    let reach = scenario_reach(&p, &lv).unwrap();
-    let at = reach.iter().position(|r| r.level.time == 600.0).unwrap();
+/// On plant `factors` at the level from `time` s: from the steady state of the level before,
+/// the speed on `speed` and the valve the steady-state solver says holds Tsec_evap_out on its
+/// reference, integrated in time for 1 200 s. Returns the reference TSH, the solver's static
+/// TSH and the integrated one; Tsec_evap_out must have settled on its reference.
+fn settle_at_speed(factors: &[(&str, f64)], time: f64, speed: f64) -> (f64, f64, f64) {
+    let p = perturbed(factors);
+    let reach = scenario_reach(&p, &standard()).unwrap();
+    let at = reach.iter().position(|r| r.level.time == time).unwrap();
     let r = &reach[at];
     let Reach::Within { av, n } = reach[at - 1].reach else {
         panic!("{:?}", reach[at - 1]);
@@ -134,9 +133,8 @@ fn the_out_of_reach_level_is_the_steady_state_the_plant_settles_to() {
     let mut plant = Plant::new(p, u);
     plant.initialize().unwrap();
     (u.tc_sec_in, u.te_sec_in) = r.level.disturbances();
-    u.n = N_RANGE.0;
+    u.n = speed;
     let (us, _, tsh_static) = steady_valve_for(&p, &u, r.tsec_ref, &plant.state()).unwrap();
-    assert!(tsh_static > r.tsh_ref + 1.0, "{tsh_static} {}", r.tsh_ref);
     plant.inputs = us;
     for _ in 0..1200 {
         plant.step(1.0).unwrap();
@@ -148,7 +146,28 @@ fn the_out_of_reach_level_is_the_steady_state_the_plant_settles_to() {
         o.tsec_evap_out,
         r.tsec_ref
     );
-    assert!((o.tsh - tsh_static).abs() < 0.05, "{} {tsh_static}", o.tsh);
+    (r.tsh_ref, tsh_static, o.tsh)
+}
+
+/// The scan's steady state, reached instead by integrating the plant in time: on the smaller
+/// valve at 600 s, N on its lower limit and the valve that holds Tsec_evap_out on its
+/// reference leave TSH above the reference, as the steady-state solver says.
+#[test]
+fn the_out_of_reach_level_is_the_steady_state_the_plant_settles_to() {
+    let (tsh_ref, tsh_static, tsh) = settle_at_speed(&[("factor_valve_cv", 0.8)], 600.0, N_RANGE.0);
+    assert!(tsh_static > tsh_ref + 1.0, "{tsh_static} {tsh_ref}");
+    assert!((tsh - tsh_static).abs() < 0.05, "{tsh} {tsh_static}");
+}
+
+/// The same on the other side: with the weaker evaporator at 900 s, N on its upper limit
+/// leaves TSH below the reference, in time as at steady state.
+#[test]
+fn a_level_that_needs_more_speed_settles_below_its_reference_at_the_upper_limit() {
+    let (tsh_ref, tsh_static, tsh) =
+        settle_at_speed(&[("factor_evap_heat_transfer", 0.8)], 900.0, N_RANGE.1);
+    assert!(tsh_static < tsh_ref, "{tsh_static} {tsh_ref}");
+    assert!((tsh - tsh_static).abs() < 0.05, "{tsh} {tsh_static}");
+    assert!(tsh < tsh_ref, "{tsh} {tsh_ref}");
 }
 
 /// The parameter table of the plant's documentation page is the one in the code.
