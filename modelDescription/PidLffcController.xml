@@ -6,7 +6,10 @@ q samples t_k, ..., t_k + (q-1) Ts with the inputs held at their values set befo
 afterwards the outputs are the command of the last of these samples. With h = Ts (stepSize) the
 outputs after fmi2DoStep(t_k, Ts) are u(t_k), computed from the inputs set at t_k: a controller-first
 Gauss-Seidel master sets y(t_k), steps the controller, reads u(t_k) and holds it on the plant over
-[t_k, t_k + Ts), which is sample-and-hold without extra delay. Steps that are not multiples of Ts are
+[t_k, t_k + Ts), which is sample-and-hold without extra delay. Steps need not be multiples of Ts
+(a halved step, a last partial step): a step takes every instant start + k Ts in [t, t + h) not yet
+taken, with the inputs held over the step, so an instant strictly inside a step is sampled with the
+inputs of t (a warning says so once); a step that would skip an instant, or cover more than 1e6, is
 refused with fmi2Error. In Initialization Mode the outputs are computed on demand from the current
 inputs: they are the command the first fmi2DoStep will output if the inputs do not change.
 
@@ -20,7 +23,7 @@ early leaves the file as it was (warning). -->
   fmiVersion="2.0"
   modelName="PidLffcController"
   guid="{8d5f3c2e-4b1a-4e8f-9c37-2a6d1f0b7e41}"
-  description="PID2018 benchmark controllers C1 (decentralized PID), C2 (multivariable PID), PI* with B-spline or low-pass learning feedforward (reconstruction). Timing: samples at t = startTime + k Ts; fmi2DoStep(t_k, Ts) computes u(t_k) from the inputs set at t_k, so read the outputs after the controller&apos;s step and hold them on the plant over [t_k, t_k + Ts) (controller-first Gauss-Seidel: sample-and-hold without extra delay); a step of q Ts takes q samples with held inputs and outputs the last; other steps are refused."
+  description="PID2018 benchmark controllers C1 (decentralized PID), C2 (multivariable PID), PI* with B-spline or low-pass learning feedforward (reconstruction). Timing: samples at t = startTime + k Ts; fmi2DoStep(t_k, Ts) computes u(t_k) from the inputs set at t_k, so read the outputs after the controller&apos;s step and hold them on the plant over [t_k, t_k + Ts) (controller-first Gauss-Seidel: sample-and-hold without extra delay); a step of q Ts takes q samples with held inputs and outputs the last; a step off the sample grid takes the instants it covers with the inputs at its start (warned once)."
   generationTool="pid2018-lffc fmu-controller 0.1.0"
   variableNamingConvention="flat"
   numberOfEventIndicators="0">

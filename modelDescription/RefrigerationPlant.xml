@@ -11,8 +11,7 @@ charge condition). Outputs read after fmi2DoStep are computed from the state and
 during that step; the dependencies below list the inputs an output depends on directly.
 
 Zone switching (McKinley & Alleyne 2008): when the evaporator's superheated zone vanishes the
-evaporator becomes all two-phase (TSH then reads the outlet temperature on the glide minus the dew
-temperature, a few hundredths of a kelvin below zero) and switches back when the outlet dries out;
+evaporator becomes all two-phase (TSH then reads 0) and switches back when the outlet dries out;
 the switches conserve refrigerant mass and energy. Outside the region of validity (a condenser
 zone vanishing, liquid reaching the compressor discharge as with Av = 100 and N = 30 held,
 properties out of range) fmi2DoStep returns fmi2Discard with terminated = true,
@@ -74,7 +73,7 @@ only fmi2SetupExperiment gives a tolerance. -->
     </ScalarVariable>
     <!-- 3 -->
     <ScalarVariable name="Tc_sec_in" valueReference="3" description="condenser secondary (air) inlet temperature" causality="input" variability="continuous">
-      <Real declaredType="Temperature" unit="degC" start="30.0"/>
+      <Real declaredType="Temperature" unit="degC" min="-30.0" max="90.0" start="30.0"/>
     </ScalarVariable>
     <!-- 4 -->
     <ScalarVariable name="mc_sec" valueReference="4" description="condenser secondary mass flow" causality="input" variability="continuous">
@@ -86,7 +85,7 @@ only fmi2SetupExperiment gives a tolerance. -->
     </ScalarVariable>
     <!-- 6 -->
     <ScalarVariable name="Te_sec_in" valueReference="6" description="evaporator secondary (propylene glycol 60 %) inlet temperature" causality="input" variability="continuous">
-      <Real declaredType="Temperature" unit="degC" start="-20.0"/>
+      <Real declaredType="Temperature" unit="degC" min="-50.0" max="30.0" start="-20.0"/>
     </ScalarVariable>
     <!-- 7 -->
     <ScalarVariable name="me_sec" valueReference="7" description="evaporator secondary mass flow" causality="input" variability="continuous">
@@ -98,7 +97,7 @@ only fmi2SetupExperiment gives a tolerance. -->
     </ScalarVariable>
     <!-- 9 -->
     <ScalarVariable name="Tsurr" valueReference="9" description="surroundings temperature of the compressor shell" causality="input" variability="continuous">
-      <Real declaredType="Temperature" unit="degC" start="25.0"/>
+      <Real declaredType="Temperature" unit="degC" min="-50.0" max="80.0" start="25.0"/>
     </ScalarVariable>
     <!-- 10 -->
     <ScalarVariable name="Tsec_evap_out" valueReference="101" description="outlet temperature of the evaporator secondary flux" causality="output" variability="continuous" initial="calculated">

@@ -142,6 +142,27 @@ def test_bad_memory_file_is_an_error_at_initialization_and_left_unchanged(fmu, t
     assert memory.read_bytes() == bytes(data)
 
 
+def test_a_trial_too_long_to_hold_and_an_unwritable_memory_file_fail_at_initialization(
+    fmu, tmp_path
+):
+    # 4e9 samples once aborted the host process (a 32 GB allocation); the unwritable memory file
+    # once failed only at fmi2Terminate, after the trial, losing its update.
+    for extra, expect in [
+        (("trial_length", "4e9", "memory_file", str(tmp_path / "m.bin")), "at most 1000000"),
+        (("memory_file", str(tmp_path / "no-dir" / "m.bin")), "lock file"),
+    ]:
+        r = fmpy_cli(
+            "simulate", fmu, "--input-file", str(INPUT), "--output-interval", "1",
+            "--start-values", "lffc", "2", "tau", "0", *extra,
+            "--output-file", str(tmp_path / "failed.csv"),
+        )
+        out = r.stdout + r.stderr
+        # fmpy reports the FMU's error (exit 1), not a signal (negative: the process died)
+        assert r.returncode == 1, out
+        assert "fmi2ExitInitializationMode" in out and expect in out, out
+    assert not (tmp_path / "no-dir").exists()
+
+
 def test_mismatched_memory_file_is_refused(fmu, tmp_path):
     memory = _first_trial(fmu, tmp_path)
     before = memory.read_bytes()

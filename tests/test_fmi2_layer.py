@@ -234,14 +234,15 @@ def test_nan_inputs_are_refused_with_error(unzipped):
             s.setReal([VR["u"]], [bad])
         assert e.value.status == FMI2_ERROR
         assert "refusing" in cap.texts()[-1] and '"u"' in cap.texts()[-1]
-        # fmi2Error puts the instance in the error state: stepping and reading are refused
-        # (FMI 2.0: only reset, free, set state, status and log calls), reset brings it back.
-        with pytest.raises(FMICallException):
-            s.doStep(0.0, 0.5)
+        # fmi2Error puts the instance in the error state: stepping and setting are refused,
+        # reading is allowed (FMI 2.0's state table: for debugging), reset brings it back.
         with pytest.raises(FMICallException) as e:
-            s.getReal([VR["u"]])
+            s.doStep(0.0, 0.5)
         assert e.value.status == FMI2_ERROR
         assert "Illegal call sequence" in cap.texts()[-1] and "fmi2Error" in cap.texts()[-1]
+        with pytest.raises(FMICallException):
+            s.setReal([VR["u"]], [1.0])
+        assert s.getReal([VR["y"]]) == [0.0]
         s.freeInstance()
     s, cap = started(unzipped, "nan-reset")
     with pytest.raises(FMICallException):

@@ -71,6 +71,7 @@ pub trait Model: Clone + Serialize + serde::de::DeserializeOwned + Send + 'stati
         _start: f64,
         _stop: Option<f64>,
         _tolerance: Option<f64>,
+        _log: &mut dyn Log,
     ) -> Result<(), String> {
         Ok(())
     }
@@ -102,6 +103,9 @@ pub trait Model: Clone + Serialize + serde::de::DeserializeOwned + Send + 'stati
     fn terminate(&mut self, _log: &mut dyn Log) -> Result<(), String> {
         Ok(())
     }
+    /// Called before fmi2Reset or fmi2FreeInstance drops the model, whether fmi2Terminate
+    /// ran or not (FMI 2.0.5 makes it optional), so that the model can say what is lost.
+    fn discard(&mut self, _log: &mut dyn Log) {}
 }
 
 /// States of the FMI 2.0 co-simulation calling sequence, as bits for the allowed-state masks.
@@ -154,37 +158,32 @@ mod mask {
     /// importers which free anyway do not leak.
     pub const FREE_INSTANCE: u16 = FREE | S::Fatal as u16;
     pub const RESET: u16 = FREE;
-    /// Without Error: after fmi2Error only Reset, FreeInstance, SetFMUstate, FreeFMUstate (it
-    /// only releases memory), the status and the log calls are accepted.
-    const LIVE: u16 = m(&[
-        S::Instantiated,
-        S::InitializationMode,
-        S::StepComplete,
-        S::StepFailed,
-        S::StepCanceled,
-        S::Terminated,
-    ]);
     pub const INSTANTIATED: u16 = S::Instantiated as u16;
     pub const INIT: u16 = S::InitializationMode as u16;
     pub const TERMINATE: u16 = m(&[S::StepComplete, S::StepFailed]);
+    /// In Error too: the standard allows reading values there for debugging.
     pub const GET: u16 = m(&[
         S::InitializationMode,
         S::StepComplete,
         S::StepFailed,
         S::StepCanceled,
         S::Terminated,
+        S::Error,
     ]);
     pub const SET: u16 = m(&[S::Instantiated, S::InitializationMode, S::StepComplete]);
-    pub const GET_FMU_STATE: u16 = LIVE;
+    /// The FMU-state calls in Error too: restoring a saved (or deserialized) state is the
+    /// standard's way out of fmi2Error.
+    pub const GET_FMU_STATE: u16 = FREE;
     pub const SET_FMU_STATE: u16 = FREE;
     pub const FREE_FMU_STATE: u16 = FREE;
-    pub const SERIALIZE: u16 = LIVE;
+    pub const SERIALIZE: u16 = FREE;
     pub const SET_INPUT_DERIVATIVES: u16 = SET;
     pub const GET_OUTPUT_DERIVATIVES: u16 = m(&[
         S::StepComplete,
         S::StepFailed,
         S::StepCanceled,
         S::Terminated,
+        S::Error,
     ]);
     pub const DO_STEP: u16 = S::StepComplete as u16;
     pub const CANCEL_STEP: u16 = S::StepInProgress as u16;
@@ -289,6 +288,7 @@ struct Logger {
     env: Fmi2ComponentEnvironment,
     instance_name: CString,
     categories: Vec<String>,
+    /// Per category; enabling logAll enables every category (so each flag alone decides).
     enabled: Vec<bool>,
     /// Positions of logAll and logFMICalls, looked up once (they are checked on every call).
     all_idx: Option<usize>,
@@ -327,9 +327,23 @@ impl Logger {
         self.categories.iter().position(|c| c == category)
     }
 
+    /// fmi2SetDebugLogging with a list of categories: `on` enables exactly those (the standard:
+    /// "only debug messages according to the categories"), off disables those and keeps the rest.
+    fn set_listed(&mut self, on: bool, listed: &[usize]) {
+        if on {
+            self.set_all(false);
+        }
+        for &i in listed {
+            if Some(i) == self.all_idx {
+                self.set_all(on);
+            } else {
+                self.enabled[i] = on;
+            }
+        }
+    }
+
     fn is_enabled(&self, category: &str) -> bool {
-        self.all_idx.is_some_and(|i| self.enabled[i])
-            || self.index(category).is_some_and(|i| self.enabled[i])
+        self.index(category).is_some_and(|i| self.enabled[i])
     }
 
     /// A declared category for the message: its own, else the status category, else logAll.
@@ -533,9 +547,7 @@ impl<M: Model> Instance<M> {
 
     fn trace(&self, what: &dyn Fn() -> String) {
         let l = &self.logger;
-        if l.calls_idx
-            .is_some_and(|i| l.enabled[i] || l.all_idx.is_some_and(|a| l.enabled[a]))
-        {
+        if l.calls_idx.is_some_and(|i| l.enabled[i]) {
             self.logger.send(Level::Info, CAT_CALLS, &what());
         }
     }
@@ -638,7 +650,7 @@ unsafe fn with_instance<M: Model>(
         if inst.state() as u16 & allowed == 0 {
             let why = match inst.state() {
                 FmuState::Error => {
-                    " (the instance returned fmi2Error: only fmi2Reset, fmi2FreeInstance, fmi2SetFMUstate and the status and log functions are allowed)"
+                    " (the instance returned fmi2Error: only fmi2Reset, fmi2FreeInstance, the get, status and log functions and the FMU-state functions, fmi2SetFMUstate to restore a saved state, are allowed)"
                 }
                 FmuState::Fatal => {
                     " (the instance returned fmi2Fatal: only fmi2FreeInstance is allowed)"
@@ -652,7 +664,10 @@ unsafe fn with_instance<M: Model>(
             );
             return Err(None::<String>);
         }
-        inst.trace(&|| func.to_string());
+        // DoStep traces itself, with its arguments.
+        if func != "fmi2DoStep" {
+            inst.trace(&|| func.to_string());
+        }
         let warned = inst.logger.warnings.get();
         let status = body(inst).map_err(Some)?;
         // The model warned during an otherwise successful call: the call says so (FMI: a
@@ -838,7 +853,11 @@ pub mod ffi {
         let mut ok = false;
         // SAFETY: as above.
         unsafe {
-            with_instance::<M>(c, "fmi2FreeInstance", mask::FREE_INSTANCE, |_| {
+            with_instance::<M>(c, "fmi2FreeInstance", mask::FREE_INSTANCE, |inst| {
+                // After fmi2Fatal nothing of the model may run.
+                if inst.state() != FmuState::Fatal {
+                    inst.model.discard(&mut inst.logger);
+                }
                 ok = true;
                 Ok(Status::Ok)
             })
@@ -878,9 +897,7 @@ pub mod ffi {
                         None => unknown.push(name),
                     }
                 }
-                for i in idx {
-                    inst.logger.enabled[i] = on;
-                }
+                inst.logger.set_listed(on, &idx);
                 // An unknown category is the importer's slip, not a reason to lose the instance.
                 if !unknown.is_empty() {
                     inst.logger.send(
@@ -928,7 +945,8 @@ pub mod ffi {
                 {
                     return Err(format!("tolerance {t} is not a positive finite number"));
                 }
-                inst.model.setup_experiment(start_time, stop, tol)?;
+                inst.model
+                    .setup_experiment(start_time, stop, tol, &mut inst.logger)?;
                 let c = &mut inst.clock;
                 c.start_time = start_time;
                 c.time = start_time;
@@ -957,7 +975,8 @@ pub mod ffi {
                         CAT_WARNING,
                         "fmi2EnterInitializationMode: fmi2SetupExperiment was not called; using startTime = 0",
                     );
-                        inst.model.setup_experiment(0.0, None, None)?;
+                        inst.model
+                            .setup_experiment(0.0, None, None, &mut inst.logger)?;
                         inst.clock.experiment_set_up = true;
                     }
                     inst.model.enter_initialization_mode(&mut inst.logger)?;
@@ -1002,6 +1021,7 @@ pub mod ffi {
     pub unsafe fn reset<M: Model>(c: Fmi2Component) -> Fmi2Status {
         unsafe {
             with_instance::<M>(c, "fmi2Reset", mask::RESET, |inst| {
+                inst.model.discard(&mut inst.logger);
                 inst.model = M::instantiate(&inst.ctx)?;
                 inst.clock = Clock::new();
                 inst.strings.clear();

@@ -297,8 +297,8 @@ fn non_finite_reals_unknown_references_and_forbidden_sets_are_refused() {
         let (f, s, msg) = call_error(&e);
         assert_eq!((f, s), ("fmi2SetReal", Some(Status::Error)));
         assert!(msg.contains("refusing") && msg.contains("\"u\""), "{msg}");
-        // fmi2Error: the instance accepts no further reads (only Reset, SetFMUstate, ...).
-        let e = i.get_real(&[VR_K, VR_U], &mut [0.0; 2]).unwrap_err();
+        // fmi2Error: the instance takes no further step (only Reset, SetFMUstate, ...).
+        let e = i.do_step(0.0, 0.1, true).unwrap_err();
         assert!(call_error(&e).2.contains("Illegal call sequence"), "{e}");
     }
     let e = inst.get_real(&[99], &mut [0.0]).unwrap_err();
@@ -325,7 +325,7 @@ fn refused(r: Result<impl std::fmt::Debug, Error>, func: &str) -> String {
 }
 
 #[test]
-fn after_fmi2_error_only_reset_free_set_state_status_and_logging_are_accepted() {
+fn after_fmi2_error_only_reset_free_get_fmu_state_status_and_logging_are_accepted() {
     let fmu = Fmu::open_strict(fmu_path()).unwrap();
     let mut inst = initialized(&fmu, "err", 1.0, None);
     inst.do_step(0.0, 0.1, true).unwrap();
@@ -338,20 +338,28 @@ fn after_fmi2_error_only_reset_free_set_state_status_and_logging_are_accepted() 
             "{m}"
         )
     };
-    illegal(refused(inst.get_real(&[VR_Y], &mut [0.0]), "fmi2GetReal"));
     illegal(refused(inst.set_real(&[VR_U], &[1.0]), "fmi2SetReal"));
     illegal(refused(inst.do_step(0.1, 0.1, true), "fmi2DoStep"));
     illegal(refused(inst.terminate(), "fmi2Terminate"));
-    illegal(refused(inst.get_fmu_state(), "fmi2GetFMUstate"));
     illegal(refused(
-        inst.serialize_fmu_state(&saved),
-        "fmi2SerializedFMUstateSize",
+        inst.enter_initialization_mode(),
+        "fmi2EnterInitializationMode",
     ));
-    illegal(refused(
-        inst.get_integer(&[VR_STEPS], &mut [0]),
-        "fmi2GetInteger",
-    ));
-    // Allowed: the status and log functions...
+    // Allowed by the standard's state table in Error: the get functions (for debugging; y is
+    // still the value after the step to 0.1)...
+    let mut yv = [0.0];
+    inst.get_real(&[VR_Y], &mut yv).unwrap();
+    assert!((yv[0] - analytic(2.0, 1.0, 0.5, 0.0, 0.1)).abs() < 1e-9);
+    let mut steps = [0];
+    inst.get_integer(&[VR_STEPS], &mut steps).unwrap();
+    assert_eq!(steps[0], 1);
+    // ...the FMU-state functions: the state saved in Error, serialized and deserialized, is
+    // a working checkpoint of the last good step...
+    let in_error = inst.get_fmu_state().unwrap();
+    let bytes = inst.serialize_fmu_state(&saved).unwrap();
+    let restored = inst.deserialize_fmu_state(&bytes).unwrap();
+    inst.free_fmu_state(in_error).unwrap();
+    // ...the status and log functions...
     assert_eq!(
         inst.get_real_status(StatusKind::LastSuccessfulTime)
             .unwrap(),
@@ -359,11 +367,13 @@ fn after_fmi2_error_only_reset_free_set_state_status_and_logging_are_accepted() 
     );
     assert!(!inst.get_boolean_status(StatusKind::Terminated).unwrap());
     inst.set_debug_logging(false, &[]).unwrap();
-    // ...and fmi2SetFMUstate, which brings the instance back to where it was saved.
-    inst.set_fmu_state(&saved).unwrap();
+    // ...and fmi2SetFMUstate, which brings the instance back to where it was saved, here
+    // from the deserialized copy.
+    inst.set_fmu_state(&restored).unwrap();
     inst.do_step(0.1, 0.1, true).unwrap();
     assert!((y(&mut inst) - analytic(2.0, 1.0, 0.5, 0.0, 0.2)).abs() < 1e-9);
     inst.free_fmu_state(saved).unwrap();
+    inst.free_fmu_state(restored).unwrap();
     // fmi2Reset after fmi2Error (FMI 2.0.5) gives a fresh instance.
     refused(inst.do_step(0.5, 0.1, true), "fmi2DoStep");
     inst.reset().unwrap();
@@ -552,6 +562,40 @@ fn logging_escapes_and_categories() {
     let log = quiet.take_log();
     assert_eq!(log.len(), 1, "{log:?}");
     assert_eq!(log[0].category, "logEvents");
+
+    // fmi2SetDebugLogging(true, list) prints only the listed categories (FMI 2.0), even after
+    // everything was on; (false, list) turns off the listed ones and keeps the rest.
+    let mut some = fmu.instantiate("log3", true).unwrap();
+    some.set_debug_logging(true, &["logEvents"]).unwrap();
+    some.take_log(); // the trace of that call, sent before it took effect
+    some.setup_experiment(None, 0.0, None).unwrap();
+    some.enter_initialization_mode().unwrap();
+    some.exit_initialization_mode().unwrap();
+    let log = some.take_log();
+    assert!(
+        !log.is_empty() && log.iter().all(|m| m.category == "logEvents"),
+        "{log:?}"
+    );
+    let mut most = fmu.instantiate("log4", true).unwrap();
+    most.set_debug_logging(false, &["logFMICalls"]).unwrap();
+    most.take_log(); // the trace of that call, sent before it took effect
+    most.setup_experiment(None, 0.0, None).unwrap();
+    most.enter_initialization_mode().unwrap();
+    most.exit_initialization_mode().unwrap();
+    let log = most.take_log();
+    assert!(log.iter().any(|m| m.category == "logEvents"), "{log:?}");
+    assert!(log.iter().all(|m| m.category != "logFMICalls"), "{log:?}");
+    // logAll named in a list stands for every category.
+    most.set_debug_logging(true, &["logAll"]).unwrap();
+    most.do_step(0.0, 0.1, true).unwrap();
+    let log = most.take_log();
+    // One trace line per DoStep, with its arguments.
+    let traced: Vec<_> = log
+        .iter()
+        .filter(|m| m.category == "logFMICalls" && m.message.starts_with("fmi2DoStep"))
+        .collect();
+    assert_eq!(traced.len(), 1, "{log:?}");
+    assert_eq!(traced[0].message, "fmi2DoStep(tc=0, h=0.1)");
 }
 
 #[test]

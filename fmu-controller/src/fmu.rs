@@ -51,6 +51,11 @@ pub mod vr {
 
 /// Relative tolerance on "h is a multiple of Ts" and on times (fmpy computes `t0 + n h`).
 const TIME_RTOL: f64 = 1e-9;
+/// Samples of one learning trial at most (11.6 days at Ts = 1 s; the benchmark's is 1 200).
+pub const MAX_TRIAL_SAMPLES: u64 = 1_000_000;
+/// What a trial keeps per sample: the memory's feedforward, last feedback and last error and
+/// the run's record (2 + 2 + 2 + 4 reals), before the learning law's own work space.
+const BYTES_PER_SAMPLE: u64 = 10 * 8;
 
 const CTL_C1: usize = 0;
 const CTL_C2: usize = 1;
@@ -280,10 +285,21 @@ impl Parameters {
     fn samples(&self) -> Result<u32, String> {
         let q = self.trial_length / self.ts;
         let n = q.round();
-        if !(q.is_finite() && n >= 1.0 && (q - n).abs() <= TIME_RTOL * n && n <= u32::MAX as f64) {
+        if !(q.is_finite() && n >= 1.0 && (q - n).abs() <= TIME_RTOL * n) {
             return Err(format!(
                 "trial_length {} s must be a positive multiple of Ts = {} s",
                 self.trial_length, self.ts
+            ));
+        }
+        // The trial is held in memory whole: an allocation that fails aborts the host process,
+        // which no error status could report.
+        if n > MAX_TRIAL_SAMPLES as f64 {
+            return Err(format!(
+                "trial_length {} s is {n} samples of Ts = {} s; a learning trial has at most \
+                 {MAX_TRIAL_SAMPLES} (about {} MB of learning memory)",
+                self.trial_length,
+                self.ts,
+                MAX_TRIAL_SAMPLES * BYTES_PER_SAMPLE / 1_000_000
             ));
         }
         Ok(n as u32)
@@ -514,6 +530,9 @@ impl PidLffcController {
                 law,
                 nominal: p.nominal,
             };
+            if let Some(path) = &path {
+                memory::check_storable(path)?;
+            }
             let mem = match &path {
                 Some(path) => match memory::load(path, &setup)? {
                     Some(m) => {
@@ -663,6 +682,7 @@ impl Model for PidLffcController {
         start: f64,
         stop: Option<f64>,
         _tolerance: Option<f64>,
+        _log: &mut dyn Log,
     ) -> Result<(), String> {
         self.start_time = start;
         self.stop_time = stop;
@@ -995,6 +1015,28 @@ impl Model for PidLffcController {
         run.learned = Some(Arc::new(next));
         Ok(())
     }
+
+    fn discard(&mut self, log: &mut dyn Log) {
+        let Some(run) = &self.run else { return };
+        if let (true, Some(mem), Some(path), None) = (
+            self.params.learn,
+            &run.memory,
+            &run.memory_path,
+            &run.learned,
+        ) && run.k >= mem.setup.samples as u64
+        {
+            log.log(
+                Level::Warning,
+                "logStatusWarning",
+                &format!(
+                    "the learning trial completed but fmi2Terminate was not called: its update \
+                     is not stored in {} (call fmi2Terminate before fmi2Reset or \
+                     fmi2FreeInstance)",
+                    path.display()
+                ),
+            );
+        }
+    }
 }
 
 fmi2::export_fmu!(PidLffcController);
@@ -1025,7 +1067,7 @@ mod tests {
         setup: impl FnOnce(&mut PidLffcController),
     ) -> Result<PidLffcController, String> {
         let mut m = PidLffcController::instantiate(&ctx())?;
-        m.setup_experiment(0.0, Some(stop), None)?;
+        m.setup_experiment(0.0, Some(stop), None, &mut Captured::default())?;
         setup(&mut m);
         m.enter_initialization_mode(&mut Captured::default())?;
         m.exit_initialization_mode(&mut Captured::default())?;
@@ -1322,6 +1364,81 @@ mod tests {
     }
 
     #[test]
+    fn a_memory_file_that_could_not_be_stored_fails_initialization_not_the_trial_end() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("no-such-dir").join("memory.bin");
+        let e = ready(200.0, learning(&missing, 2)).unwrap_err();
+        assert!(
+            e.contains("no-such-dir/memory.bin") && e.contains("lock file"),
+            "{e}"
+        );
+        assert!(!missing.parent().unwrap().exists(), "nothing created");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let ro = dir.path().join("ro");
+            std::fs::create_dir(&ro).unwrap();
+            // The lock file exists (an earlier run made it), the directory is read-only now.
+            let path = ro.join("memory.bin");
+            std::fs::write(memory::lock_path(&path), b"").unwrap();
+            std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+            // root writes anywhere: the check is only meaningful for other users.
+            if tempfile::tempfile_in(&ro).is_err() {
+                let e = ready(200.0, learning(&path, 2)).unwrap_err();
+                assert!(e.contains("takes no new file"), "{e}");
+            }
+            std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_trial_longer_than_the_memory_bound_is_refused_without_allocating_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("memory.bin");
+        // 4e9 samples would ask for 32 GB at once; 1e12 s is also a multiple of Ts.
+        for trial in [4e9, 1e12] {
+            let e = ready(trial, |m| {
+                learning(&path, 2)(m);
+                m.set_real(vr::TRIAL_LENGTH, trial).unwrap();
+            })
+            .unwrap_err();
+            assert!(
+                e.contains("at most 1000000") && e.contains("samples of Ts = 1 s"),
+                "{e}"
+            );
+        }
+        let at_bound = MAX_TRIAL_SAMPLES as f64;
+        assert!(
+            ready(at_bound, |m| {
+                learning(&path, 2)(m);
+                m.set_real(vr::TRIAL_LENGTH, at_bound).unwrap();
+            })
+            .is_ok()
+        );
+    }
+
+    #[test]
+    fn dropping_a_completed_trial_without_terminate_warns_that_its_update_is_not_stored() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("memory.bin");
+        let warned = |m: &mut PidLffcController| {
+            let mut log = Captured::default();
+            m.discard(&mut log);
+            log.0
+                .iter()
+                .any(|(l, s)| *l == Level::Warning && s.contains("fmi2Terminate was not called"))
+        };
+        let mut m = ready(200.0, learning(&path, 2)).unwrap();
+        drive(&mut m, 0, 199);
+        assert!(!warned(&mut m), "an unfinished trial stores nothing anyway");
+        drive(&mut m, 199, 200);
+        assert!(warned(&mut m));
+        m.terminate(&mut Captured::default()).unwrap();
+        assert!(path.is_file());
+        assert!(!warned(&mut m), "stored");
+    }
+
+    #[test]
     fn early_stop_leaves_the_memory_unchanged_with_a_warning() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("memory.bin");
@@ -1344,7 +1461,8 @@ mod tests {
         assert!(e.contains("beyond"), "{e}");
         // Without stopTime, a step past the end is refused before it takes any sample.
         let mut m = PidLffcController::instantiate(&ctx()).unwrap();
-        m.setup_experiment(0.0, None, None).unwrap();
+        m.setup_experiment(0.0, None, None, &mut Captured::default())
+            .unwrap();
         learning(&path, 2)(&mut m);
         m.exit_initialization_mode(&mut Captured::default())
             .unwrap();
@@ -1432,7 +1550,8 @@ mod tests {
         m.terminate(&mut Captured::default()).unwrap();
 
         let mut m = PidLffcController::instantiate(&ctx()).unwrap();
-        m.setup_experiment(0.0, Some(200.0), None).unwrap();
+        m.setup_experiment(0.0, Some(200.0), None, &mut Captured::default())
+            .unwrap();
         learning(&path, 2)(&mut m);
         m.enter_initialization_mode(&mut Captured::default())
             .unwrap();

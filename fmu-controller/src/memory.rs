@@ -399,22 +399,54 @@ pub fn lock_path(memory: &Path) -> PathBuf {
     PathBuf::from(name)
 }
 
+fn open_lock_file(memory: &Path) -> Result<(std::fs::File, PathBuf), String> {
+    let path = lock_path(memory);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| {
+            format!(
+                "memory file {}: cannot open its lock file {}: {e}",
+                memory.display(),
+                path.display()
+            )
+        })?;
+    Ok((file, path))
+}
+
+/// The directory a file at `path` is written in.
+fn parent_dir(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// Checks, when a run starts, that [`store_checked`] will be able to write `path` at its end
+/// (its lock file opens and its directory takes a new file), so that a trial's learning is not
+/// lost when it completes. Leaves the lock file, as a store does, and nothing else.
+pub fn check_storable(path: &Path) -> Result<(), String> {
+    open_lock_file(path)?;
+    tempfile::Builder::new()
+        .prefix(".lffc-memory-")
+        .suffix(".tmp")
+        .tempfile_in(parent_dir(path))
+        .map(drop)
+        .map_err(|e| {
+            format!(
+                "memory file {}: its directory takes no new file, so the trial's learning could \
+                 not be stored: {e}",
+                path.display()
+            )
+        })
+}
+
 impl MemoryLock {
     /// Waits for the lock: another process holds it only for the few milliseconds of a store.
     pub fn acquire(memory: &Path) -> Result<MemoryLock, String> {
-        let path = lock_path(memory);
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(&path)
-            .map_err(|e| {
-                format!(
-                    "memory file {}: cannot open its lock file {}: {e}",
-                    memory.display(),
-                    path.display()
-                )
-            })?;
+        let (file, path) = open_lock_file(memory)?;
         match file.lock() {
             Ok(()) => Ok(MemoryLock { _file: file, path }),
             Err(e) => Err(format!(
@@ -468,10 +500,7 @@ pub fn store_checked(path: &Path, mem: &LearningMemory, read_trial: u32) -> Resu
 /// Writes `mem` to `path` atomically (temp file in the same directory, fsync, rename).
 pub fn store(path: &Path, mem: &LearningMemory) -> Result<(), String> {
     let bytes = mem.to_bytes()?;
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
+    let dir = parent_dir(path);
     let ctx = |e: std::io::Error| format!("writing memory file {}: {e}", path.display());
     let mut tmp = tempfile::Builder::new()
         .prefix(".lffc-memory-")

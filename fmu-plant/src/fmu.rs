@@ -99,12 +99,27 @@ fn positive(name: &str, v: f64) -> Result<f64, String> {
     }
 }
 
+/// A table's range (K) in degC, rounded to 1e-9 K so that the declared bounds read as set
+/// (-50, not -49.99999999999997).
+fn celsius_range(t: (f64, f64)) -> (f64, f64) {
+    let c = |k: f64| ((k - T_ZERO_CELSIUS) * 1e9).round() / 1e9;
+    (c(t.0), c(t.1))
+}
+
+/// The solver tolerances the plant accepts (parameter `tol`, and the experiment's tolerance).
+const TOL_RANGE: (f64, f64) = (1e-12, 1e-2);
+
 fn in_range(name: &str, v: f64, range: (f64, f64), unit: &str) -> Result<f64, String> {
     if v >= range.0 && v <= range.1 {
         Ok(v)
     } else {
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
         Err(format!(
-            "{name} = {v} {unit} outside the range the model covers [{}, {}] {unit}",
+            "{name} = {v}{unit} outside the range the model covers [{}, {}]{unit}",
             range.0, range.1
         ))
     }
@@ -170,10 +185,24 @@ impl Model for RefrigerationPlant {
         start: f64,
         _stop: Option<f64>,
         tolerance: Option<f64>,
+        log: &mut dyn Log,
     ) -> Result<(), String> {
         self.plant.time = start;
+        // The experiment's tolerance is a hint (the tool's default may be 1e-1 or 1e-14): one
+        // the solver does not cover is moved onto its range, not a reason to refuse the run.
         if let Some(t) = tolerance {
-            self.setup_tolerance = Some(in_range("tolerance", t, (1e-12, 1e-2), "")?);
+            let used = t.clamp(TOL_RANGE.0, TOL_RANGE.1);
+            if used != t {
+                log.log(
+                    Level::Warning,
+                    "logStatusWarning",
+                    &format!(
+                        "tolerance {t} is outside the solver's range [{}, {}]; using {used}",
+                        TOL_RANGE.0, TOL_RANGE.1
+                    ),
+                );
+            }
+            self.setup_tolerance = Some(used);
         }
         Ok(())
     }
@@ -262,7 +291,7 @@ impl Model for RefrigerationPlant {
 
     fn set_real(&mut self, r: u32, v: f64) -> Result<(), String> {
         let (glycol, air) = fluid::secondary::ranges();
-        let c = |t: (f64, f64)| (t.0 - T_ZERO_CELSIUS, t.1 - T_ZERO_CELSIUS);
+        let c = celsius_range;
         let u = &mut self.plant.inputs;
         let p = &mut self.plant.params;
         match r {
@@ -294,7 +323,7 @@ impl Model for RefrigerationPlant {
             vr::WALL_CAPACITY_EVAP => p.evap.wall_capacity = positive("wall_capacity_evap", v)?,
             vr::WALL_CAPACITY_COND => p.cond.wall_capacity = positive("wall_capacity_cond", v)?,
             vr::TOL => {
-                p.numerics.tol = in_range("tol", v, (1e-12, 1e-2), "")?;
+                p.numerics.tol = in_range("tol", v, TOL_RANGE, "")?;
                 self.tol_set = true;
             }
             r => match factor_name(r) {
@@ -393,7 +422,8 @@ mod tests {
 
     fn initialised() -> RefrigerationPlant {
         let mut m = RefrigerationPlant::instantiate(&ctx()).unwrap();
-        m.setup_experiment(0.0, Some(1200.0), None).unwrap();
+        m.setup_experiment(0.0, Some(1200.0), None, &mut Messages::default())
+            .unwrap();
         m.exit_initialization_mode(&mut Messages::default())
             .unwrap();
         m
@@ -510,6 +540,63 @@ mod tests {
                     "output vr {out} vs input index {idx}: changed {changed}, declared {deps:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn declared_input_ranges_are_the_ones_enforced() {
+        // Tools offer what the modelDescription declares: each bound is accepted, a step past
+        // it refused, and the temperature inputs the model refuses outside a range declare it.
+        let md = md();
+        let mut m = initialised();
+        let mut n = 0;
+        for v in md
+            .variables()
+            .iter()
+            .filter(|v| v.causality() == Causality::Input)
+        {
+            let VariableType::Real(real) = &v.kind else {
+                continue;
+            };
+            let r = v.value_reference;
+            if let (Some(lo), Some(hi)) = (real.min, real.max) {
+                for ok in [lo, hi] {
+                    m.set_real(r, ok)
+                        .unwrap_or_else(|e| panic!("{}: {e}", v.name));
+                    assert_eq!(m.get_real(r).unwrap(), ok, "{}", v.name);
+                }
+                for bad in [lo - 1e-6, hi + 1e-6] {
+                    let e = m.set_real(r, bad).unwrap_err();
+                    assert!(e.contains(&format!("[{lo}, {hi}] degC")), "{e}");
+                }
+                n += 1;
+            } else {
+                assert!(!v.name.starts_with('T'), "{} declares no range", v.name);
+            }
+        }
+        assert_eq!(n, 3, "Tc_sec_in, Te_sec_in, Tsurr");
+    }
+
+    #[test]
+    fn an_experiment_tolerance_outside_the_solvers_range_is_used_at_its_bound_with_a_warning() {
+        for (t, used, warned) in [
+            (0.05, 1e-2, true),
+            (1e-15, 1e-12, true),
+            (1e-6, 1e-6, false),
+        ] {
+            let mut m = RefrigerationPlant::instantiate(&ctx()).unwrap();
+            let mut log = Messages::default();
+            m.setup_experiment(0.0, None, Some(t), &mut log).unwrap();
+            m.exit_initialization_mode(&mut Messages::default())
+                .unwrap();
+            assert_eq!(m.plant.params.numerics.tol, used);
+            assert_eq!(
+                log.0.iter().any(|(l, msg)| *l == Level::Warning
+                    && msg.contains(&format!("tolerance {t} is outside"))),
+                warned,
+                "{:?}",
+                log.0
+            );
         }
     }
 
