@@ -552,9 +552,6 @@ impl PidLffcController {
             };
             (Some(Arc::new(mem)), path.map(Arc::from))
         } else {
-            if path.is_some() {
-                messages.push("memory_file is ignored because lffc = 0 (no learning)".into());
-            }
             (None, None)
         };
         let n = memory.as_ref().map_or(0, |m| m.setup.samples as usize);
@@ -693,6 +690,14 @@ impl Model for PidLffcController {
     fn exit_initialization_mode(&mut self, log: &mut dyn Log) -> Result<(), String> {
         for m in std::mem::take(&mut self.prepare()?.pending_log) {
             log.log(Level::Info, "logEvents", &m);
+        }
+        // Set but never read nor written: most likely a forgotten lffc.
+        if self.params.lffc == 0 && !self.params.memory_file.is_empty() {
+            log.log(
+                Level::Warning,
+                "logStatusWarning",
+                "memory_file is set but lffc = 0 (no learning): it is neither read nor written",
+            );
         }
         self.initialized = true;
         Ok(())
@@ -1415,6 +1420,28 @@ mod tests {
             })
             .is_ok()
         );
+    }
+
+    #[test]
+    fn a_memory_file_without_learning_is_warned_of_and_left_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("memory.bin");
+        let mut m = PidLffcController::instantiate(&ctx()).unwrap();
+        m.setup_experiment(0.0, Some(200.0), None, &mut Captured::default())
+            .unwrap();
+        learning(&path, 0)(&mut m);
+        let mut log = Captured::default();
+        m.exit_initialization_mode(&mut log).unwrap();
+        assert!(
+            log.0
+                .iter()
+                .any(|(l, s)| *l == Level::Warning && s.contains("lffc = 0")),
+            "{:?}",
+            log.0
+        );
+        drive(&mut m, 0, 200);
+        m.terminate(&mut Captured::default()).unwrap();
+        assert!(!path.exists());
     }
 
     #[test]
