@@ -530,7 +530,8 @@ impl PidLffcController {
                 law,
                 nominal: p.nominal,
             };
-            if let Some(path) = &path {
+            // learn = false replays a memory and never stores it: a read-only one is fine.
+            if let (Some(path), true) = (&path, p.learn) {
                 memory::check_storable(path)?;
             }
             let mem = match &path {
@@ -1378,6 +1379,14 @@ mod tests {
             "{e}"
         );
         assert!(!missing.parent().unwrap().exists(), "nothing created");
+        // Replaying a memory (learn = false) stores nothing, so it is not checked.
+        assert!(
+            ready(200.0, |m| {
+                learning(&missing, 2)(m);
+                m.set_boolean(vr::LEARN, false).unwrap();
+            })
+            .is_ok()
+        );
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
