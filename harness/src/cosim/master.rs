@@ -170,7 +170,7 @@ pub enum MasterError {
         time: f64,
         why: String,
     },
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {source}")]
     Io {
         path: String,
         source: std::io::Error,

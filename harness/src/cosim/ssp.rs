@@ -714,13 +714,10 @@ pub fn write(path: &Path, system: &System, fmus: &[PathBuf]) -> Result<(), SspEr
         return Err(err("one FMU file per component is needed".into()));
     }
     let ssv_source = format!("resources/{}.ssv", system.name);
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let tmp = tempfile::NamedTempFile::new_in(&dir).map_err(|e| err(e.to_string()))?;
+    // built in memory (a zip needs to seek, a device does not), then written as every result
+    let mut buf = std::io::Cursor::new(Vec::new());
     {
-        let mut zip = zip::ZipWriter::new(tmp.as_file());
+        let mut zip = zip::ZipWriter::new(&mut buf);
         let opts = zip::write::SimpleFileOptions::default()
             .compression_method(zip::CompressionMethod::Deflated);
         let mut add = |name: &str, bytes: &[u8]| -> Result<(), SspError> {
@@ -757,9 +754,12 @@ pub fn write(path: &Path, system: &System, fmus: &[PathBuf]) -> Result<(), SspEr
         }
         zip.finish().map_err(|e| err(e.to_string()))?;
     }
-    crate::cosim::util::readable(tmp.as_file()).map_err(|e| err(e.to_string()))?;
-    tmp.persist(path).map_err(|e| err(e.error.to_string()))?;
-    Ok(())
+    crate::cosim::util::write_atomic(path, buf.get_ref()).map_err(|e| {
+        // the message names the path already
+        let m = e.to_string();
+        let prefix = format!("{}: ", path.display());
+        err(m.strip_prefix(&prefix).unwrap_or(&m).to_string())
+    })
 }
 
 #[cfg(test)]

@@ -68,41 +68,127 @@ pub fn remove_partial_output_on_interrupt() {
 pub fn remove_partial_output_on_interrupt() {}
 
 /// Write through a temporary file in the same directory and rename, so a failed or interrupted
-/// write never leaves a truncated file where a good one was.
+/// write never leaves a truncated file where a good one was (see [`AtomicFile`] for links and
+/// devices).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let mut f = AtomicFile::create(path)?;
     f.write_all(bytes)?;
     f.commit()
 }
 
+/// The file a write to `path` lands in: symbolic links followed, so that a link is written
+/// through rather than replaced by a file.
+fn resolve_links(path: &Path) -> PathBuf {
+    let mut p = path.to_path_buf();
+    // a bound, as the system's own: a loop of links is then written as the last one
+    for _ in 0..40 {
+        let Ok(t) = std::fs::read_link(&p) else {
+            break;
+        };
+        p = match p.parent() {
+            Some(d) if t.is_relative() => d.join(t),
+            _ => t,
+        };
+    }
+    p
+}
+
+/// `e` as a message naming `path` (the user's path): tempfile's errors name its temporary
+/// file, which the user never gave and which no longer exists.
+fn named(path: &Path, e: std::io::Error) -> std::io::Error {
+    let msg = e.to_string();
+    let msg = msg.split(" at path \"").next().unwrap_or(&msg);
+    std::io::Error::new(e.kind(), format!("{}: {msg}", path.display()))
+}
+
+/// Check before a long run that `path` can take a result file, so that the work is not lost at
+/// the end: not a folder, and its folder exists and is writable. The message names `option`.
+pub fn check_output_file(path: &Path, option: &str) -> anyhow::Result<()> {
+    let is_special =
+        std::fs::metadata(resolve_links(path)).is_ok_and(|m| !m.is_file() && !m.is_dir());
+    // a FIFO is not opened here: that would wait for its reader
+    if !is_special {
+        drop(AtomicFile::create(path).map_err(|e| anyhow::anyhow!("{option} {e}"))?);
+    }
+    Ok(())
+}
+
+/// Where an [`AtomicFile`] writes.
+enum Sink {
+    /// A temporary file beside the target, renamed over it on commit.
+    Temp(tempfile::NamedTempFile),
+    /// The target itself: a device or a FIFO (`/dev/stdout`), which a rename would replace by
+    /// a regular file.
+    Direct(std::fs::File),
+}
+
 /// A file written all-or-nothing, as it is produced: the bytes go to a temporary file beside
 /// `path`, which [`AtomicFile::commit`] renames into place. Dropped without a commit (a failed
-/// run) or interrupted, the temporary file is removed and `path` stays as it was.
+/// run) or interrupted, the temporary file is removed and `path` stays as it was. A symbolic
+/// link is followed (the file it names is replaced, in that file's folder); a path that is
+/// neither a file nor a folder (a device, a FIFO) is written directly. Errors name `path`.
 pub struct AtomicFile {
-    tmp: Option<tempfile::NamedTempFile>,
+    sink: Option<Sink>,
+    /// The user's path, for messages.
+    shown: PathBuf,
+    /// The file the rename replaces (links followed).
     target: PathBuf,
 }
 
 impl AtomicFile {
     pub fn create(path: &Path) -> std::io::Result<AtomicFile> {
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
+        let target = resolve_links(path);
+        let e = |e| named(path, e);
+        let sink = match std::fs::metadata(&target) {
+            Ok(m) if m.is_dir() => {
+                return Err(e(std::io::Error::new(
+                    std::io::ErrorKind::IsADirectory,
+                    "is a folder, not a file",
+                )));
+            }
+            Ok(m) if !m.is_file() => Sink::Direct(
+                std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&target)
+                    .map_err(e)?,
+            ),
+            _ => {
+                let dir = match target.parent() {
+                    Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+                    _ => PathBuf::from("."),
+                };
+                if !dir.is_dir() {
+                    return Err(e(std::io::Error::new(
+                        std::io::ErrorKind::NotFound,
+                        format!("the folder {} does not exist", dir.display()),
+                    )));
+                }
+                let tmp = tempfile::NamedTempFile::new_in(&dir).map_err(e)?;
+                register(tmp.path());
+                Sink::Temp(tmp)
+            }
         };
-        let tmp = tempfile::NamedTempFile::new_in(&dir)?;
-        register(tmp.path());
         Ok(AtomicFile {
-            tmp: Some(tmp),
-            target: path.to_path_buf(),
+            sink: Some(sink),
+            shown: path.to_path_buf(),
+            target,
         })
     }
 
-    fn file(&mut self) -> &mut tempfile::NamedTempFile {
-        self.tmp.as_mut().expect("not committed")
+    fn file(&mut self) -> &mut std::fs::File {
+        match self.sink.as_mut().expect("not committed") {
+            Sink::Temp(t) => t.as_file_mut(),
+            Sink::Direct(f) => f,
+        }
     }
 
     pub fn commit(mut self) -> std::io::Result<()> {
-        let tmp = self.tmp.take().expect("committed once");
+        let shown = self.shown.clone();
+        let tmp = match self.sink.take().expect("committed once") {
+            Sink::Temp(t) => t,
+            // written as it went; a device has nothing to sync (a pipe would refuse)
+            Sink::Direct(mut f) => return f.flush().map_err(|e| named(&shown, e)),
+        };
         let tmp_path = tmp.path().to_path_buf();
         let target = self.target.clone();
         let r = (move || {
@@ -113,23 +199,25 @@ impl AtomicFile {
         })();
         // after the rename: an interrupt before it still removes the temporary file
         unregister(&tmp_path);
-        r
+        r.map_err(|e| named(&shown, e))
     }
 }
 
 impl Write for AtomicFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.file().write(buf)
+        let r = self.file().write(buf);
+        r.map_err(|e| named(&self.shown, e))
     }
     fn flush(&mut self) -> std::io::Result<()> {
-        self.file().flush()
+        let r = self.file().flush();
+        r.map_err(|e| named(&self.shown, e))
     }
 }
 
 impl Drop for AtomicFile {
     fn drop(&mut self) {
         // the NamedTempFile removes itself
-        if let Some(t) = &self.tmp {
+        if let Some(Sink::Temp(t)) = &self.sink {
             unregister(t.path());
         }
     }
@@ -352,6 +440,81 @@ mod tests {
             std::fs::read_to_string(out.join("report.md")).unwrap(),
             "new"
         );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_link_is_written_through_and_a_device_or_fifo_written_directly() {
+        let d = tempfile::tempdir().unwrap();
+        let real = d.path().join("real.csv");
+        std::fs::write(&real, "old").unwrap();
+        let link = d.path().join("link.csv");
+        std::os::unix::fs::symlink("real.csv", &link).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(std::fs::read_to_string(&real).unwrap(), "new");
+        // a dangling link: the file it names is created
+        let dangling = d.path().join("dangling.csv");
+        std::os::unix::fs::symlink("made.csv", &dangling).unwrap();
+        write_atomic(&dangling, b"made").unwrap();
+        assert!(
+            std::fs::symlink_metadata(&dangling)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(
+            std::fs::read_to_string(d.path().join("made.csv")).unwrap(),
+            "made"
+        );
+        // a device: written, not replaced, and a full one is an error naming it
+        write_atomic(Path::new("/dev/null"), b"x").unwrap();
+        assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
+        let e = write_atomic(Path::new("/dev/full"), b"x").unwrap_err();
+        assert!(e.to_string().starts_with("/dev/full: "), "{e}");
+        assert!(!std::fs::metadata("/dev/full").unwrap().is_file());
+        // a FIFO: its reader gets the bytes, and it stays a FIFO
+        let fifo = d.path().join("fifo");
+        let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+        // SAFETY: a valid NUL-terminated path.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let f2 = fifo.clone();
+        let reader = std::thread::spawn(move || std::fs::read_to_string(f2).unwrap());
+        write_atomic(&fifo, b"piped").unwrap();
+        assert_eq!(reader.join().unwrap(), "piped");
+        assert!(!std::fs::metadata(&fifo).unwrap().is_file());
+        let mut names: Vec<String> = std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        names.sort();
+        assert_eq!(
+            names,
+            ["dangling.csv", "fifo", "link.csv", "made.csv", "real.csv"]
+        );
+    }
+
+    #[test]
+    fn write_errors_name_the_given_path_not_a_temporary_file() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("nodir").join("s.json");
+        let e = write_atomic(&p, b"x").unwrap_err().to_string();
+        assert!(e.starts_with(&format!("{}: ", p.display())), "{e}");
+        assert!(!e.contains("nodir/.tmp"), "{e}");
+        let e = check_output_file(d.path(), "--out")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(&format!("--out {}: ", d.path().display())) && e.contains("folder"),
+            "{e}"
+        );
+        check_output_file(&d.path().join("new.json"), "--out").unwrap();
+        assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
     }
 
     #[test]

@@ -659,6 +659,9 @@ pub struct Score {
 
 /// `harness score`: the indices of a recorded run against C1 or C2.
 pub fn score(inputs: &Inputs, req: &Score) -> Result<()> {
+    if let Some(j) = &req.json {
+        crate::cosim::util::check_output_file(j, "--json")?;
+    }
     let (f, _keep) = inputs.fmus()?;
     let source = match &req.reference_run {
         Some(path) => score::ReferenceRun::Recorded {
@@ -722,11 +725,11 @@ pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
 /// `harness absolute-scenario`: the scenario's reference offsets plus this plant's steady
 /// outputs, written to `output`.
 pub fn absolute_scenario(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
+    crate::cosim::util::check_output_file(output, "--output")?;
     let lp = Loop::open(fmus)?;
     let p = scenario.map_or_else(pid2018::standard_scenario_path, Path::to_path_buf);
     let (abs, y0) = lp.scenario_for(&Scenario::read(&p)?, &[])?;
-    abs.write(output)
-        .with_context(|| format!("cannot write {}", output.display()))?;
+    abs.write(output).map_err(|e| anyhow!("--output {e}"))?;
     eprintln!(
         "wrote {} (Tsec_evap_out(0) = {} degC, TSH(0) = {} K)",
         output.display(),

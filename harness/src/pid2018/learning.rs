@@ -186,8 +186,7 @@ pub fn run_arm_partial(
     // a resumed memory is copied in and written back only after the last trial, so a failed
     // or interrupted run leaves the user's file as it was
     if let Some(p) = arm.memory.as_ref().filter(|p| p.exists()) {
-        std::fs::copy(p, &memory)
-            .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
+        std::fs::copy(p, &memory).map_err(|e| MasterError::Config(format!("memory file {e}")))?;
     }
     let mut m = lp.trial_master(
         &format!("-{}", arm.label.replace(' ', "_")),
@@ -244,7 +243,7 @@ pub fn run_arm_partial(
         let bytes = std::fs::read(&memory)
             .map_err(|e| MasterError::Config(format!("learned memory: {e}")))?;
         crate::cosim::util::write_atomic(p, &bytes)
-            .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
+            .map_err(|e| MasterError::Config(format!("memory file {e}")))?;
     }
     Ok((out, None))
 }

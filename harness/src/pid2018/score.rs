@@ -567,7 +567,8 @@ pub fn cli_score(
         v["columns"] = serde_json::json!(used);
         v["weights"] = serde_json::json!(w.0);
         v["ts"] = serde_json::json!(ts);
-        crate::cosim::util::write_atomic(out, serde_json::to_string_pretty(&v)?.as_bytes())?;
+        crate::cosim::util::write_atomic(out, serde_json::to_string_pretty(&v)?.as_bytes())
+            .map_err(|e| anyhow::anyhow!("--json {e}"))?;
         eprintln!("wrote {}", out.display());
     }
     let t = &run.trial.time;

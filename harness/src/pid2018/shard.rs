@@ -359,7 +359,7 @@ fn part_target(out: &Path) -> Result<()> {
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).map_err(|e| anyhow!("--out {}: {e}", d.display()))?;
     }
-    Ok(())
+    crate::cosim::util::check_output_file(out, "--out")
 }
 
 /// `harness sweep --shard K/N --out FILE`: run the shard's arms and write the part file.
@@ -418,7 +418,7 @@ pub fn cli_shard(
         wall_seconds: t0.elapsed().as_secs_f64(),
     };
     let text = serde_json::to_string_pretty(&part)?;
-    write_atomic(out, text.as_bytes()).map_err(|e| anyhow!("--out {}: {e}", out.display()))?;
+    write_atomic(out, text.as_bytes()).map_err(|e| anyhow!("--out {e}"))?;
     eprintln!("wrote {}", out.display());
     println!(
         "shard {shard}: {ran} of {} arms, {done} of {trials} trials completed, {:.2} s wall",

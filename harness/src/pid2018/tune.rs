@@ -241,15 +241,18 @@ pub fn cli_tune(
     common: &[(String, String)],
     weights: Weights,
 ) -> anyhow::Result<()> {
+    // the output checked before the search, which it would otherwise be lost after
+    if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(d).map_err(|e| anyhow::anyhow!("--out {}: {e}", d.display()))?;
+    }
+    crate::cosim::util::check_output_file(out, "--out")?;
     let lp = Loop::open(fmus)?;
     let (sc, _) = lp.scenario_for(offsets, common)?;
     let start = default_gains(&lp)?;
     let r = tune(&lp, &sc, start, max_iters, common, weights)?;
     // the result first: a closed stdout ends the process at its first print
-    if let Some(d) = out.parent() {
-        std::fs::create_dir_all(d)?;
-    }
-    crate::cosim::util::write_atomic(out, serde_json::to_string_pretty(&r)?.as_bytes())?;
+    crate::cosim::util::write_atomic(out, serde_json::to_string_pretty(&r)?.as_bytes())
+        .map_err(|e| anyhow::anyhow!("--out {e}"))?;
     println!("{:<16} {:>14} {:>14}", "parameter", "start", "PI*");
     for (n, s) in GAINS.iter().zip(start) {
         println!("{n:<16} {s:>14.6} {:>14.6}", r.gains[*n]);
