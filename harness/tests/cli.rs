@@ -995,3 +995,57 @@ fn robust_refuses_what_it_sets_itself_and_levels_outside_the_plants_range() {
         assert!(out.is_empty(), "{args:?}: {out}");
     }
 }
+
+#[test]
+fn an_output_that_is_an_input_is_refused_and_a_link_or_device_is_written_through() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("lag.fmu");
+    std::fs::copy(lag_fmu(), &fmu).unwrap();
+    let fmu_bytes = std::fs::read(&fmu).unwrap();
+    let input = dir.path().join("in.csv");
+    let in_text = "time,u\n0,0\n1,1\n";
+    std::fs::write(&input, in_text).unwrap();
+    let sim = |out: &str| {
+        harness(&[
+            "simulate",
+            fmu.to_str().unwrap(),
+            "--input",
+            input.to_str().unwrap(),
+            "--stop",
+            "1",
+            "-o",
+            out,
+        ])
+    };
+    // the FMU and the input, also through `..`: refused, untouched
+    let via_dots = dir.path().join("sub/../lag.fmu");
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    for out in [fmu.clone(), via_dots, input.clone()] {
+        let (ok, _, err) = sim(out.to_str().unwrap());
+        assert!(!ok && err.contains("is the input"), "{err}");
+    }
+    assert_eq!(std::fs::read(&fmu).unwrap(), fmu_bytes);
+    assert_eq!(std::fs::read_to_string(&input).unwrap(), in_text);
+    // a link: its target gets the result, the link stays
+    let real = dir.path().join("real.csv");
+    std::fs::write(&real, "old").unwrap();
+    let link = dir.path().join("link.csv");
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    let (ok, _, err) = sim(link.to_str().unwrap());
+    assert!(ok, "{err}");
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&real)
+            .unwrap()
+            .starts_with("\"time\"")
+    );
+    // a full device: an error naming it, and it stays a device
+    let (ok, _, err) = sim("/dev/full");
+    assert!(!ok && err.contains("/dev/full"), "{err}");
+    assert!(!std::fs::metadata("/dev/full").unwrap().is_file());
+}

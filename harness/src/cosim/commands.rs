@@ -137,6 +137,9 @@ pub struct Simulate {
 pub const MAX_STEPS: u64 = 1_000_000;
 
 pub fn simulate(req: &Simulate) -> Result<()> {
+    let mut inputs = vec![req.file.as_path()];
+    inputs.extend(req.input.as_deref());
+    util::check_output_file(&req.output, "--output", &inputs)?;
     let scenario = req.input.as_deref().map(Scenario::read).transpose()?;
     let mut loaded = system::load(&req.file, scenario.clone())?;
     for s in &req.set {
@@ -306,6 +309,8 @@ pub fn ssp_pack(
         opened.push((n.to_string(), fmu.model_description().clone()));
         paths.push(PathBuf::from(p));
     }
+    let inputs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
+    util::check_output_file(output, "--output", &inputs)?;
     let mut links = Vec::new();
     let mut inputs = Vec::new();
     let mut outputs = Vec::new();

@@ -102,8 +102,22 @@ fn named(path: &Path, e: std::io::Error) -> std::io::Error {
 }
 
 /// Check before a long run that `path` can take a result file, so that the work is not lost at
-/// the end: not a folder, and its folder exists and is writable. The message names `option`.
-pub fn check_output_file(path: &Path, option: &str) -> anyhow::Result<()> {
+/// the end: not one of the command's `inputs` (which the write would destroy), not a folder,
+/// and its folder exists and is writable. The message names `option`.
+pub fn check_output_file(path: &Path, option: &str, inputs: &[&Path]) -> anyhow::Result<()> {
+    // a path that does not exist yet is no input; links and `..` are compared resolved
+    if let Ok(out) = std::fs::canonicalize(path) {
+        if let Some(i) = inputs
+            .iter()
+            .find(|i| std::fs::canonicalize(i).is_ok_and(|i| i == out))
+        {
+            anyhow::bail!(
+                "{option} {}: is the input {}; writing there would destroy it, give another path",
+                path.display(),
+                i.display()
+            );
+        }
+    }
     let is_special =
         std::fs::metadata(resolve_links(path)).is_ok_and(|m| !m.is_file() && !m.is_dir());
     // a FIFO is not opened here: that would wait for its reader
@@ -506,14 +520,14 @@ mod tests {
         let e = write_atomic(&p, b"x").unwrap_err().to_string();
         assert!(e.starts_with(&format!("{}: ", p.display())), "{e}");
         assert!(!e.contains("nodir/.tmp"), "{e}");
-        let e = check_output_file(d.path(), "--out")
+        let e = check_output_file(d.path(), "--out", &[])
             .unwrap_err()
             .to_string();
         assert!(
             e.starts_with(&format!("--out {}: ", d.path().display())) && e.contains("folder"),
             "{e}"
         );
-        check_output_file(&d.path().join("new.json"), "--out").unwrap();
+        check_output_file(&d.path().join("new.json"), "--out", &[]).unwrap();
         assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
     }
 

@@ -660,7 +660,9 @@ pub struct Score {
 /// `harness score`: the indices of a recorded run against C1 or C2.
 pub fn score(inputs: &Inputs, req: &Score) -> Result<()> {
     if let Some(j) = &req.json {
-        crate::cosim::util::check_output_file(j, "--json")?;
+        let mut inputs = vec![req.run.as_path()];
+        inputs.extend(req.reference_run.as_deref());
+        crate::cosim::util::check_output_file(j, "--json", &inputs)?;
     }
     let (f, _keep) = inputs.fmus()?;
     let source = match &req.reference_run {
@@ -725,9 +727,13 @@ pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
 /// `harness absolute-scenario`: the scenario's reference offsets plus this plant's steady
 /// outputs, written to `output`.
 pub fn absolute_scenario(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
-    crate::cosim::util::check_output_file(output, "--output")?;
-    let lp = Loop::open(fmus)?;
     let p = scenario.map_or_else(pid2018::standard_scenario_path, Path::to_path_buf);
+    crate::cosim::util::check_output_file(
+        output,
+        "--output",
+        &[&p, &fmus.plant, &fmus.controller],
+    )?;
+    let lp = Loop::open(fmus)?;
     let (abs, y0) = lp.scenario_for(&Scenario::read(&p)?, &[])?;
     abs.write(output).map_err(|e| anyhow!("--output {e}"))?;
     eprintln!(
@@ -742,6 +748,7 @@ pub fn absolute_scenario(fmus: &Fmus, scenario: Option<&Path>, output: &Path) ->
 /// `harness ssp-pack --pid2018`: the benchmark's system with its default parameters, `params`
 /// (`comp.var=VALUE`) added or replacing them.
 pub fn ssp_pack(output: &Path, plant: &Path, controller: &Path, params: &[String]) -> Result<()> {
+    crate::cosim::util::check_output_file(output, "--output", &[plant, controller])?;
     let p = system::open_fmu(plant)?;
     let c = system::open_fmu(controller)?;
     let mds = vec![

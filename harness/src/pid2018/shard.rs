@@ -359,7 +359,7 @@ fn part_target(out: &Path) -> Result<()> {
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).map_err(|e| anyhow!("--out {}: {e}", d.display()))?;
     }
-    crate::cosim::util::check_output_file(out, "--out")
+    crate::cosim::util::check_output_file(out, "--out", &[])
 }
 
 /// `harness sweep --shard K/N --out FILE`: run the shard's arms and write the part file.

@@ -245,7 +245,7 @@ pub fn cli_tune(
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).map_err(|e| anyhow::anyhow!("--out {}: {e}", d.display()))?;
     }
-    crate::cosim::util::check_output_file(out, "--out")?;
+    crate::cosim::util::check_output_file(out, "--out", &[&fmus.plant, &fmus.controller])?;
     let lp = Loop::open(fmus)?;
     let (sc, _) = lp.scenario_for(offsets, common)?;
     let start = default_gains(&lp)?;
