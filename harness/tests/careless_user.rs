@@ -430,3 +430,29 @@ fn a_missing_fmu_is_named_once() {
     assert!(!ok && last.contains("cannot open"), "{last}");
     assert_eq!(last.matches(m).count(), 1, "{last}");
 }
+
+#[test]
+fn robust_with_failing_runs_exits_non_zero_and_an_unsteady_plant_is_named() {
+    // every C6 run refused by the controller: the table is printed, the exit says it failed
+    let (ok, out, err) = run(
+        "robust",
+        &[
+            "--serial",
+            "-n",
+            "2",
+            "--levels",
+            "0.8",
+            "--set",
+            "ilc_prox=-1",
+        ],
+    );
+    assert!(!ok, "{out}");
+    assert!(
+        last_line(&err).contains("the runs failed on 7 of 7 plants"),
+        "{err}"
+    );
+    // a plant without a steady state at the nominal inputs: the error says which
+    let (ok, _, err) = run("robust", &["-n", "2", "--levels", "5"]);
+    assert!(!ok);
+    assert!(last_line(&err).contains("plant factor_valve_cv=5"), "{err}");
+}

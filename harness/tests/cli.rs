@@ -985,6 +985,10 @@ fn robust_refuses_what_it_sets_itself_and_levels_outside_the_plants_range() {
         ),
         (vec!["robust", "--levels", "nan"], "each level must lie in"),
         (
+            vec!["robust", "--levels", "0.8,1.2,0.8"],
+            "--levels 0.8: the level is given twice",
+        ),
+        (
             vec!["robust", "-n", "1"],
             "-n 1: convergence needs at least two iterations",
         ),

@@ -572,6 +572,12 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
     if req.levels.is_empty() {
         bail!("--levels: give at least one factor level, e.g. 0.8,1.2");
     }
+    // as sweep's --grid: a level twice would run every plant twice
+    for (i, k) in req.levels.iter().enumerate() {
+        if req.levels[..i].contains(k) {
+            bail!("--levels {k}: the level is given twice; each level once");
+        }
+    }
     let staged = req
         .out
         .as_deref()
@@ -635,6 +641,24 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
             .commit()
             .with_context(|| format!("--out {}", out.display()))?;
         println!("wrote {}", out.join("robust.md").display());
+    }
+    // a plant that misses the test is a result; a run that failed is not, and the exit says so
+    let failed: Vec<String> = study
+        .outcomes
+        .iter()
+        .filter_map(|o| {
+            o.failure
+                .as_ref()
+                .map(|f| format!("{}: {f}", o.perturbation.label))
+        })
+        .collect();
+    if !failed.is_empty() {
+        bail!(
+            "the runs failed on {} of {} plants (their rows are incomplete): {}",
+            failed.len(),
+            study.outcomes.len(),
+            failed.join("; ")
+        );
     }
     Ok(())
 }

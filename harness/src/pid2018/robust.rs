@@ -259,7 +259,11 @@ pub fn run(
         out.failure = failure;
         Ok(out)
     };
-    let outcomes = learning::map_items(plants, parallel, &one)?;
+    // an error (no steady state, a setting refused) names the plant it came from
+    let named = |p: &Perturbation| {
+        one(p).map_err(|e| MasterError::Config(format!("plant {}: {e}", p.label)))
+    };
+    let outcomes = learning::map_items(plants, parallel, &named)?;
     Ok(Study {
         iterations: c6.iterations,
         outcomes,
