@@ -191,3 +191,32 @@ fn bad_shards_are_refused_before_anything_runs() {
     assert_eq!(plan["arms"], 5);
     assert_eq!(plan["trials"], 9);
 }
+
+#[test]
+fn a_shard_whose_every_arm_failed_exits_non_zero_and_still_writes_its_part() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = fmus();
+    let base: Vec<String> = [
+        "sweep",
+        "--plant",
+        f.plant.to_str().unwrap(),
+        "--controller",
+        f.controller.to_str().unwrap(),
+        "--lffc",
+        "1",
+        "-n",
+        "1",
+        "--grid",
+        "bsn_dilation=5,7",
+    ]
+    .map(String::from)
+    .to_vec();
+    // arms 0 (the reference) and 2 in shard 0/2, arm 1 alone in shard 1/2: it fails
+    let p = dir.path().join("1.json");
+    let (ok, stdout, err) = run(&base, &["--shard", "1/2", "--out", p.to_str().unwrap()]);
+    assert!(!ok, "{stdout}");
+    assert!(stdout.contains("1 of 3 arms, 1 failed"), "{stdout}");
+    let last = err.trim().lines().last().unwrap_or_default();
+    assert!(last.contains("all 1 of its arms failed"), "{last}");
+    assert!(p.exists(), "the part with the failure is kept");
+}

@@ -408,6 +408,10 @@ pub fn cli_shard(
     }
     let done: usize = outcomes.iter().map(|(_, (t, _))| t.len()).sum();
     let ran = outcomes.len();
+    let failed: Vec<String> = outcomes
+        .iter()
+        .filter_map(|(i, (_, f))| f.as_ref().map(|f| format!("{}: {f}", arms[*i].label)))
+        .collect();
     let part = Part {
         format: FORMAT.into(),
         shard: shard.index,
@@ -421,10 +425,22 @@ pub fn cli_shard(
     write_atomic(out, text.as_bytes()).map_err(|e| anyhow!("--out {e}"))?;
     eprintln!("wrote {}", out.display());
     println!(
-        "shard {shard}: {ran} of {} arms, {done} of {trials} trials completed, {:.2} s wall",
+        "shard {shard}: {ran} of {} arms, {} failed, {done} of {trials} trials completed, {:.2} s \
+         wall",
         arms.len(),
+        failed.len(),
         part.wall_seconds
     );
+    // as the unsplit sweep fails when no combination completed: a shard none of whose arms
+    // completed fails (Slurm's afterok then holds the merge back); its part is still written
+    if ran > 0 && failed.len() == ran {
+        bail!(
+            "shard {shard}: all {ran} of its arms failed ({}); the part file {} is written, \
+             `harness merge` lists them",
+            failed.join("; "),
+            out.display()
+        );
+    }
     Ok(())
 }
 

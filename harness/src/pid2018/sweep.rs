@@ -880,8 +880,10 @@ impl Sweep {
         written?;
         if !complete {
             bail!(
-                "no combination completed its {} iterations",
-                self.setup.base.iterations
+                "no combination completed its {} iterations ({} of {n} failed, listed above); \
+                 nothing written",
+                self.setup.base.iterations,
+                self.failed().count()
             );
         }
         let failed = self.failed().count();
