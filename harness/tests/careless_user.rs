@@ -456,3 +456,37 @@ fn robust_with_failing_runs_exits_non_zero_and_an_unsteady_plant_is_named() {
     assert!(!ok);
     assert!(last_line(&err).contains("plant factor_valve_cv=5"), "{err}");
 }
+
+#[test]
+fn a_scenario_column_the_loop_does_not_take_is_refused_by_absolute_scenario_as_by_learn() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("abs.csv");
+    for extra in ["mc_sec", "foo"] {
+        let sc = dir.path().join(format!("{extra}.csv"));
+        std::fs::write(
+            &sc,
+            format!(
+                "time,Tc_sec_in,Te_sec_in,Tsec_evap_out_ref,TSH_ref,{extra}\n0,30,-20,0,0,120\n\
+                 1200,30,-20,0,0,120\n"
+            ),
+        )
+        .unwrap();
+        let f = fmus();
+        let (ok, _, err) = common::harness(&[
+            "absolute-scenario".as_ref(),
+            "--plant".as_ref(),
+            f.plant.as_os_str(),
+            "--controller".as_ref(),
+            f.controller.as_os_str(),
+            sc.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ]);
+        assert!(!ok);
+        let needle = format!("unknown column(s) `{extra}`");
+        assert!(last_line(&err).contains(&needle), "{err}");
+        assert!(!out.exists());
+        let (ok, _, err) = run("learn", &["-n", "1", "--scenario", sc.to_str().unwrap()]);
+        assert!(!ok && last_line(&err).contains(&needle), "{err}");
+    }
+}

@@ -365,12 +365,17 @@ pub fn absolute_scenario(offsets: &Scenario, y0: (f64, f64)) -> Result<Scenario,
             }
         }
     }
-    offsets
+    let abs = offsets
         .with_offsets(&[
             (REFERENCE_OFFSETS[0].0, y0.0),
             (REFERENCE_OFFSETS[1].0, y0.1),
         ])
-        .map_err(|e| MasterError::Config(e.to_string()))
+        .map_err(|e| MasterError::Config(e.to_string()))?;
+    // a column the loop does not take (a disturbance such as `mc_sec`) would be ignored by the
+    // steady state above: refused here, for every command alike
+    abs.check_columns(&SYSTEM_INPUTS.map(|(c, _)| c))
+        .map_err(|e| MasterError::Config(e.to_string()))?;
+    Ok(abs)
 }
 
 /// The standard scenario shipped with the repository.
