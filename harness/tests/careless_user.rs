@@ -490,3 +490,33 @@ fn a_scenario_column_the_loop_does_not_take_is_refused_by_absolute_scenario_as_b
         assert!(!ok && last_line(&err).contains(&needle), "{err}");
     }
 }
+
+#[test]
+fn a_bad_or_foreign_memory_file_is_named_as_the_user_gave_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let garbage = dir.path().join("garbage.bin");
+    std::fs::write(&garbage, b"not a memory at all").unwrap();
+    let g = garbage.to_str().unwrap();
+    let (ok, _, err) = run("learn", &["-n", "1", "--memory", g]);
+    assert!(!ok);
+    let last = last_line(&err);
+    assert!(
+        last.contains(&format!("memory file {g}: not a learning memory file")),
+        "{last}"
+    );
+    assert!(!last.contains("harness-arm-"), "{last}");
+    assert_eq!(std::fs::read(&garbage).unwrap(), b"not a memory at all");
+    // learned under LPF, resumed under BSN: the setup mismatch names the user's file
+    let mem = dir.path().join("mem.bin");
+    let m = mem.to_str().unwrap();
+    let (ok, _, err) = run("learn", &["-n", "1", "--memory", m]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = run("learn", &["-n", "1", "--lffc", "1", "--memory", m]);
+    assert!(!ok);
+    let last = last_line(&err);
+    assert!(
+        last.contains(&format!("memory file {m} was learned under another setup")),
+        "{last}"
+    );
+    assert!(!last.contains("harness-arm-"), "{last}");
+}

@@ -232,10 +232,27 @@ pub fn run_arm_partial(
         &mut warned,
         &mut progress,
     );
+    // the controller names the private copy of the memory file; the user knows their own
+    let theirs = |m: String| match &arm.memory {
+        Some(p) => m.replace(&*memory.to_string_lossy(), &p.to_string_lossy()),
+        None => m,
+    };
     for line in warned.lines(&arm.label) {
-        eprintln!("{line}");
+        eprintln!("{}", theirs(line));
     }
-    let failure = result?;
+    let failure = match result {
+        Ok(f) => f.map(theirs),
+        Err(e) if arm.memory.is_some() => {
+            let m = e.to_string();
+            let named = theirs(m.clone());
+            return Err(if named == m {
+                e
+            } else {
+                MasterError::Config(named)
+            });
+        }
+        Err(e) => return Err(e),
+    };
     if failure.is_some() {
         return Ok((out, failure));
     }
