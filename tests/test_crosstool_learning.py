@@ -102,14 +102,19 @@ def work(tmp_path_factory, arm):
     return tmp_path_factory.mktemp(f"crosstool_learning_lffc{arm['lffc']}")
 
 
+def _learning_options(arm: dict) -> list:
+    """The arm's --gamma/--tau/--bsn-m that its LFFC uses (`harness learn` refuses the others)."""
+    acts = {"gamma": arm["lffc"] in (1, 2), "tau": arm["lffc"] == 2, "bsn_m": arm["lffc"] == 1}
+    return [x for n, on in acts.items() if on for x in (f"--{n.replace('_', '-')}", arm[n])]
+
+
 @pytest.fixture(scope="module")
 def harness_learn(work, arm):
     out = work / "harness_learn"
     ct.run_harness(["learn", "--plant", ct.fmu_path(ct.PLANT), "--controller",
                     ct.fmu_path(ct.CONTROLLER), "--scenario", ct.standard_scenario_path(),
-                    "--base", arm["base"], "--lffc", arm["lffc"], "--gamma", arm["gamma"],
-                    "--tau", arm["tau"], "--bsn-m", arm["bsn_m"], "-n", ITERATIONS,
-                    "--reference", 1, "--out", out], timeout=600)
+                    "--base", arm["base"], "--lffc", arm["lffc"], *_learning_options(arm),
+                    "-n", ITERATIONS, "--reference", 1, "--out", out], timeout=600)
     summary = json.loads((out / "learn.json").read_text())
     runs = [ct.read_csv(out / f"iteration_{i:02d}.csv") for i in range(1, ITERATIONS + 1)]
     return summary, runs

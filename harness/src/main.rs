@@ -128,15 +128,16 @@ enum Cmd {
         fmus: FmuArgs,
         #[command(flatten)]
         arm: ArmArgs,
-        /// Learning gain of the LFFC (dimensionless, 0 < gamma <= 1).
-        #[arg(long, default_value_t = 0.1)]
-        gamma: f64,
-        /// Time shift of the LPF's learning update, s (--lffc 2 only).
-        #[arg(long, default_value_t = 0.0)]
-        tau: f64,
-        /// Number of B-spline basis functions of the BSN (--lffc 1 only).
-        #[arg(long, default_value_t = 9)]
-        bsn_m: i32,
+        /// Learning gain of the LFFC (dimensionless, 0 < gamma <= 1; --lffc 1 or 2 only)
+        /// [default: 0.1].
+        #[arg(long)]
+        gamma: Option<f64>,
+        /// Time shift of the LPF's learning update, s (--lffc 2 only) [default: 0].
+        #[arg(long)]
+        tau: Option<f64>,
+        /// Number of B-spline basis functions of the BSN (--lffc 1 only) [default: 9].
+        #[arg(long)]
+        bsn_m: Option<i32>,
         /// Extra controller parameters NAME=VALUE; repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
@@ -341,8 +342,8 @@ struct FmuArgs {
     #[arg(long, default_value = CONTROLLER_FMU)]
     controller: PathBuf,
     /// Take the plant and controller FMUs from this SSP (components `plant`, `controller`;
-    /// default: --plant and --controller).
-    #[arg(long)]
+    /// default: --plant and --controller, which it excludes).
+    #[arg(long, conflicts_with_all = ["plant", "controller"])]
     system: Option<PathBuf>,
     /// Scenario with reference offsets (default scenarios/standard.csv).
     #[arg(long)]

@@ -520,3 +520,63 @@ fn a_bad_or_foreign_memory_file_is_named_as_the_user_gave_it() {
     );
     assert!(!last.contains("harness-arm-"), "{last}");
 }
+
+#[test]
+fn learning_options_out_of_range_or_ignored_by_the_lffc_and_plant_with_system_are_refused() {
+    for (cmd, args, needle) in [
+        (
+            "learn",
+            &["--gamma", "0"][..],
+            "--gamma 0: the learning gain must lie in 0 < gamma <= 1",
+        ),
+        ("learn", &["--gamma", "2"], "must lie in 0 < gamma <= 1"),
+        ("learn", &["--gamma", "nan"], "must lie in 0 < gamma <= 1"),
+        ("learn", &["--tau=-1"], "--tau -1: the time shift must be"),
+        (
+            "learn",
+            &["--lffc", "1", "--tau", "5"],
+            "--tau: `tau` only acts with --lffc 2",
+        ),
+        (
+            "learn",
+            &["--lffc", "2", "--bsn-m", "5"],
+            "--bsn-m: `bsn_m` only acts with --lffc 1",
+        ),
+        (
+            "learn",
+            &["--lffc", "0", "--gamma", "0.2"],
+            "--gamma: `gamma` only acts with --lffc 1 or 2",
+        ),
+        (
+            "learn",
+            &["--lffc", "4", "--gamma", "0.2"],
+            "only acts with --lffc 1 or 2",
+        ),
+        (
+            "sweep",
+            &[
+                "--lffc",
+                "1",
+                "--grid",
+                "gamma=0.1,0.2",
+                "--set",
+                "tau=5",
+                "--dry-run",
+            ],
+            "--set tau: `tau` only acts with --lffc 2",
+        ),
+        (
+            "tune",
+            &["--set", "gamma=0.2"],
+            "--set gamma: `gamma` only acts with",
+        ),
+    ] {
+        let (ok, out, err) = run(cmd, args);
+        assert!(!ok, "{cmd} {args:?}: {out}");
+        assert!(last_line(&err).contains(needle), "{cmd} {args:?}: {err}");
+    }
+    // --system replaces both FMUs: one given beside it is refused, not dropped
+    let (ok, _, err) = run("learn", &["--system", "x.ssp"]);
+    assert!(!ok);
+    assert!(err.contains("cannot be used with"), "{err}");
+}

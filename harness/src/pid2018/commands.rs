@@ -194,9 +194,10 @@ pub struct ArmChoice {
 #[derive(Debug, Clone)]
 pub struct Learn {
     pub arm: ArmChoice,
-    pub gamma: f64,
-    pub tau: f64,
-    pub bsn_m: i32,
+    /// The LFFC's gain, time shift and basis size; `None` is the default (0.1, 0 s, 9).
+    pub gamma: Option<f64>,
+    pub tau: Option<f64>,
+    pub bsn_m: Option<i32>,
     /// Extra controller parameters NAME=VALUE.
     pub set: Vec<String>,
     /// Learning memory to resume from (if it exists) and to update at the end.
@@ -219,6 +220,32 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
     if req.memory.is_some() && lffc == 0 {
         bail!("--memory: only an arm that learns (--lffc 1 to 4) has a memory");
     }
+    // as sweep's --grid: an option the chosen LFFC ignores would label a run it did not make
+    let given = [
+        ("gamma", req.gamma.is_some()),
+        ("tau", req.tau.is_some()),
+        ("bsn_m", req.bsn_m.is_some()),
+    ];
+    for (name, _) in given.iter().filter(|(_, g)| *g) {
+        if let Some(needs) = crate::pid2018::sweep::needs_other_lffc(name, lffc) {
+            bail!(
+                "--{}: `{name}` only acts with {needs}; with --lffc {lffc} it would change nothing",
+                name.replace('_', "-")
+            );
+        }
+    }
+    let gamma = req.gamma.unwrap_or(0.1);
+    if !(gamma > 0.0 && gamma <= 1.0) {
+        bail!("--gamma {gamma}: the learning gain must lie in 0 < gamma <= 1");
+    }
+    let tau = req.tau.unwrap_or(0.0);
+    if !(tau.is_finite() && tau >= 0.0) {
+        bail!("--tau {tau}: the time shift must be a finite number of seconds >= 0");
+    }
+    let bsn_m = req.bsn_m.unwrap_or(9);
+    if bsn_m < 1 {
+        bail!("--bsn-m {bsn_m}: the BSN needs at least one basis function");
+    }
     if controller == 3 {
         // the same PI* as the campaign's C5; --set values still win
         extra.splice(0..0, tune::pistar_settings()?);
@@ -227,9 +254,9 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         label: format!("controller {controller} lffc {lffc}"),
         controller,
         lffc,
-        gamma: req.gamma,
-        tau: req.tau,
-        bsn_m: req.bsn_m,
+        gamma,
+        tau,
+        bsn_m,
         iterations,
         extra,
         memory: req.memory.clone(),
@@ -422,6 +449,7 @@ pub fn merge(parts: &[PathBuf], out: Option<&Path>) -> Result<()> {
 /// `harness tune`: PI*'s gains into `out`.
 pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
     let common = refuse_reserved("tune", set, &TUNE_SETS)?;
+    crate::pid2018::sweep::refuse_ignored_sets(&common, 0, "in `harness tune` (no LFFC)")?;
     let (f, _keep) = inputs.fmus()?;
     tune::cli_tune(
         &f,

@@ -166,6 +166,32 @@ pub fn check_base(grid: &Grid, base: i32, lffc: i32, iterations: usize) -> Resul
     Ok(())
 }
 
+/// For a learning parameter that `lffc` ignores, the `--lffc` it acts with: a sweep axis or a
+/// `learn` option of it would change nothing.
+pub fn needs_other_lffc(name: &str, lffc: i32) -> Option<&'static str> {
+    match name {
+        // the ILCs (3, 4) have no gain: the controller ignores gamma there
+        "gamma" => (!(1..=2).contains(&lffc)).then_some("--lffc 1 or 2"),
+        "tau" => (lffc != 2).then_some("--lffc 2 (LPF)"),
+        "bsn_m" => (lffc != 1).then_some("--lffc 1 (BSN)"),
+        _ => None,
+    }
+}
+
+/// Refuse a `--set` of a learning parameter that `lffc` (that of `who`) ignores: it would be
+/// reported as set while nothing it controls ran.
+pub fn refuse_ignored_sets(set: &[(String, String)], lffc: i32, who: &str) -> Result<()> {
+    for (n, _) in set {
+        let bare = n
+            .strip_prefix(&format!("{}.", pid2018::CONTROLLER))
+            .unwrap_or(n);
+        if let Some(needs) = needs_other_lffc(bare, lffc) {
+            bail!("--set {n}: `{bare}` only acts with {needs}; {who} it would change nothing");
+        }
+    }
+    Ok(())
+}
+
 impl Grid {
     /// Check parsed axes against the controller's modelDescription: known tunable parameters
     /// not set by the sweep itself, each axis once, values of the parameter's type within its
@@ -179,13 +205,7 @@ impl Grid {
             if out.iter().any(|a| a.name == name) {
                 bail!("--grid {name}: the axis is given twice (one --grid per parameter)");
             }
-            let ignored = match name.as_str() {
-                "gamma" => (lffc == 0).then_some("--lffc 1 or 2"),
-                "tau" => (lffc != 2).then_some("--lffc 2 (LPF)"),
-                "bsn_m" => (lffc != 1).then_some("--lffc 1 (BSN)"),
-                _ => None,
-            };
-            if let Some(needs) = ignored {
+            if let Some(needs) = needs_other_lffc(&name, lffc) {
                 bail!(
                     "--grid {name}: `{name}` only acts with {needs}; with --lffc {lffc} every \
                      combination would be the same"
@@ -804,7 +824,7 @@ pub fn check_request(req: &Request) -> Result<()> {
     for s in req.grid {
         parse_axis(s)?;
     }
-    Ok(())
+    refuse_ignored_sets(req.set, req.lffc, &format!("with --lffc {}", req.lffc))
 }
 
 /// `harness sweep`: check the grid, run it, print the table and write the files.
