@@ -409,7 +409,7 @@ fn info_of_an_ssp_says_it_takes_an_fmu() {
 fn a_scenario_without_a_reference_column_is_named_as_missing_not_unknown() {
     let dir = tempfile::tempdir().unwrap();
     let sc = dir.path().join("bogus.csv");
-    std::fs::write(&sc, "time,Tc_sec_in,Bogus,TSH_ref\n0,30,1,0\n10,30,1,0\n").unwrap();
+    std::fs::write(&sc, "time,Tc_sec_in,Bogus,TSH_ref\n0,30,1,0\n1200,30,1,0\n").unwrap();
     let (ok, _, err) = run("learn", &["-n", "1", "--scenario", sc.to_str().unwrap()]);
     assert!(!ok);
     let last = last_line(&err);
@@ -579,4 +579,34 @@ fn learning_options_out_of_range_or_ignored_by_the_lffc_and_plant_with_system_ar
     let (ok, _, err) = run("learn", &["--system", "x.ssp"]);
     assert!(!ok);
     assert!(err.contains("cannot be used with"), "{err}");
+}
+
+#[test]
+fn a_scenario_shorter_than_the_index_windows_is_refused_before_any_trial() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("sc50.csv");
+    std::fs::write(
+        &sc,
+        "time,Tc_sec_in,Te_sec_in,Tsec_evap_out_ref,TSH_ref\n0,30,-20,0,0\n50,30,-20,0,0\n",
+    )
+    .unwrap();
+    let s = sc.to_str().unwrap();
+    let needle = "the scenario ends at 50 s, and the indices need it to run to 1200 s";
+    for (cmd, args) in [
+        ("learn", &["-n", "1"][..]),
+        ("sweep", &["--grid", "gamma=0.1,0.2", "--dry-run"]),
+        ("tune", &["--max-iters", "1"]),
+        ("robust", &["-n", "2"]),
+        (
+            "benchmark",
+            &["--quick", "--out", dir.path().join("b").to_str().unwrap()],
+        ),
+    ] {
+        let mut a = args.to_vec();
+        a.extend(["--scenario", s]);
+        let (ok, out, err) = run(cmd, &a);
+        assert!(!ok, "{cmd}: {out}");
+        assert!(last_line(&err).contains(needle), "{cmd}: {err}");
+        assert!(out.is_empty(), "{cmd} ran: {out}");
+    }
 }

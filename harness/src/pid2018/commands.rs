@@ -94,6 +94,22 @@ impl Inputs {
     pub fn scenario(&self) -> Result<Scenario> {
         Ok(Scenario::read(&self.scenario_path())?)
     }
+
+    /// [`Inputs::scenario`] for a command that scores its trials: refused up front when it ends
+    /// before the indices' windows do, which the trials would only find out at their end.
+    pub fn scored_scenario(&self) -> Result<Scenario> {
+        let sc = self.scenario()?;
+        let end = *sc.time.last().expect("a scenario has rows");
+        let (need, (output, tc, tw)) = crate::pid2018::indices::windows_end();
+        if end < need - 1e-9 {
+            bail!(
+                "--scenario {}: the scenario ends at {end} s, and the indices need it to run to \
+                 {need} s at least (ITAE{output}({tc}, {tw}) ends there)",
+                self.scenario_path().display()
+            );
+        }
+        Ok(sc)
+    }
 }
 
 /// Controller parameters that every benchmark command sets itself, and what sets them.
@@ -264,7 +280,7 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
     let (f, _keep) = inputs.fmus()?;
     run_learn(
         &f,
-        &inputs.scenario()?,
+        &inputs.scored_scenario()?,
         &arm,
         reference,
         req.out.as_deref(),
@@ -413,7 +429,7 @@ pub fn sweep(
     let shard = mode.shard.as_deref().map(shard::Shard::parse).transpose()?;
     let set = name_values(set)?;
     let weights = inputs.weights()?;
-    let offsets = inputs.scenario()?;
+    let offsets = inputs.scored_scenario()?;
     let scenario = inputs.scenario_path();
     let (f, _keep) = inputs.fmus()?;
     let req = sweep::Request {
@@ -453,7 +469,7 @@ pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Resu
     let (f, _keep) = inputs.fmus()?;
     tune::cli_tune(
         &f,
-        &inputs.scenario()?,
+        &inputs.scored_scenario()?,
         max_iters,
         out,
         &common,
@@ -473,7 +489,7 @@ pub fn benchmark(
     let (f, _keep) = inputs.fmus()?;
     run_benchmark(
         &f,
-        &inputs.scenario()?,
+        &inputs.scored_scenario()?,
         out,
         &Run { parallel, extended },
         &common,
@@ -612,7 +628,7 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
         .map(|d| crate::cosim::util::Staged::new(d, "--out", "robust.json"))
         .transpose()?;
     let (f, _keep) = inputs.fmus()?;
-    let offsets = inputs.scenario()?;
+    let offsets = inputs.scored_scenario()?;
     let weights = inputs.weights()?;
     let lp = Loop::open(&f)?;
     // every level within each factor's declared range, as the plant FMU states it

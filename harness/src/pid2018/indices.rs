@@ -44,6 +44,16 @@ pub const STANDARD_WINDOWS: [(usize, f64, f64); 4] = [
     (2, 900.0, 300.0),
 ];
 
+/// The time a trial must reach for every ITAE window to lie in it, s (1200 s: TSH's from
+/// 900 s for 300 s), and the window that ends last.
+pub fn windows_end() -> (f64, (usize, f64, f64)) {
+    let last = STANDARD_WINDOWS
+        .into_iter()
+        .max_by(|a, b| (a.1 + a.2).total_cmp(&(b.1 + b.2)))
+        .expect("four windows");
+    (last.1 + last.2, last)
+}
+
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum IndexError {
     #[error("signals have different lengths ({0})")]
