@@ -1053,3 +1053,34 @@ fn an_output_that_is_an_input_is_refused_and_a_link_or_device_is_written_through
     assert!(!ok && err.contains("/dev/full"), "{err}");
     assert!(!std::fs::metadata("/dev/full").unwrap().is_file());
 }
+
+#[test]
+fn a_failed_simulate_says_the_previous_file_is_not_its_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let stale = dir.path().join("stale.csv");
+    std::fs::write(&stale, "previous\n").unwrap();
+    let lag = lag_fmu();
+    let sim = |out: &Path| {
+        harness(&[
+            "simulate",
+            lag.to_str().unwrap(),
+            "--set",
+            "T=0",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+    };
+    let (ok, _, err) = sim(&stale);
+    assert!(!ok);
+    let note = format!(
+        "(nothing written: {} is as it was before this run)",
+        stale.display()
+    );
+    assert!(err.trim_end().ends_with(&note), "{err}");
+    assert_eq!(std::fs::read_to_string(&stale).unwrap(), "previous\n");
+    // no file there: nothing to warn about, nothing written
+    let fresh = dir.path().join("fresh.csv");
+    let (ok, _, err) = sim(&fresh);
+    assert!(!ok && !err.contains("nothing written"), "{err}");
+    assert!(!fresh.exists());
+}

@@ -137,6 +137,15 @@ pub struct Simulate {
 pub const MAX_STEPS: u64 = 1_000_000;
 
 pub fn simulate(req: &Simulate) -> Result<()> {
+    // the previous file is kept on a failure (as on an interrupt): say so, lest it be read as
+    // this run's result
+    let existed = util::is_file(&req.output);
+    let mut wrote = false;
+    simulate_into(req, &mut wrote)
+        .map_err(|e| util::previous_kept(e, &req.output, existed && !wrote))
+}
+
+fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
     let mut inputs = vec![req.file.as_path()];
     inputs.extend(req.input.as_deref());
     util::check_output_file(&req.output, "--output", &inputs)?;
@@ -194,6 +203,7 @@ pub fn simulate(req: &Simulate) -> Result<()> {
             let rows = csv.rows();
             if rows > 0 {
                 csv.commit()?;
+                *wrote = true;
                 eprintln!(
                     "wrote {} ({rows} points up to the failure)",
                     output.display()
@@ -208,6 +218,7 @@ pub fn simulate(req: &Simulate) -> Result<()> {
         _ => None,
     };
     csv.commit()?;
+    *wrote = true;
     if let Some((unit, t)) = r.terminated_early {
         // the rows up to the end are kept (they show what went wrong); the run still failed
         let why = r.end_messages.join(" | ");

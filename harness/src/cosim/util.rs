@@ -127,6 +127,24 @@ pub fn check_output_file(path: &Path, option: &str, inputs: &[&Path]) -> anyhow:
     Ok(())
 }
 
+/// Whether `path` is a regular file (links followed): the result file a failed run keeps.
+pub fn is_file(path: &Path) -> bool {
+    std::fs::metadata(path).is_ok_and(|m| m.is_file())
+}
+
+/// `e` of a run that wrote nothing to `path`, saying that the file already there (`existed`,
+/// see [`is_file`]) is not this run's: a failure keeps it, as an interrupt does.
+pub fn previous_kept(e: anyhow::Error, path: &Path, existed: bool) -> anyhow::Error {
+    if existed {
+        anyhow::anyhow!(
+            "{e:#} (nothing written: {} is as it was before this run)",
+            path.display()
+        )
+    } else {
+        e
+    }
+}
+
 /// Where an [`AtomicFile`] writes.
 enum Sink {
     /// A temporary file beside the target, renamed over it on commit.

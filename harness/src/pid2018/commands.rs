@@ -464,6 +464,13 @@ pub fn merge(parts: &[PathBuf], out: Option<&Path>) -> Result<()> {
 
 /// `harness tune`: PI*'s gains into `out`.
 pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
+    // the file is written last: a failure wrote nothing
+    let existed = crate::cosim::util::is_file(out);
+    tune_into(inputs, max_iters, out, set)
+        .map_err(|e| crate::cosim::util::previous_kept(e, out, existed))
+}
+
+fn tune_into(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
     let common = refuse_reserved("tune", set, &TUNE_SETS)?;
     crate::pid2018::sweep::refuse_ignored_sets(&common, 0, "in `harness tune` (no LFFC)")?;
     let (f, _keep) = inputs.fmus()?;
@@ -727,6 +734,15 @@ pub struct Score {
 
 /// `harness score`: the indices of a recorded run against C1 or C2.
 pub fn score(inputs: &Inputs, req: &Score) -> Result<()> {
+    // the file is written after the scores: a failure wrote nothing
+    let existed = req.json.as_ref().filter(|j| crate::cosim::util::is_file(j));
+    score_into(inputs, req).map_err(|e| match existed {
+        Some(j) => crate::cosim::util::previous_kept(e, j, true),
+        None => e,
+    })
+}
+
+fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
     if let Some(j) = &req.json {
         let mut inputs = vec![req.run.as_path()];
         inputs.extend(req.reference_run.as_deref());
@@ -795,6 +811,13 @@ pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
 /// `harness absolute-scenario`: the scenario's reference offsets plus this plant's steady
 /// outputs, written to `output`.
 pub fn absolute_scenario(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
+    // the file is written last: a failure wrote nothing
+    let existed = crate::cosim::util::is_file(output);
+    absolute_scenario_into(fmus, scenario, output)
+        .map_err(|e| crate::cosim::util::previous_kept(e, output, existed))
+}
+
+fn absolute_scenario_into(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
     let p = scenario.map_or_else(pid2018::standard_scenario_path, Path::to_path_buf);
     crate::cosim::util::check_output_file(
         output,
