@@ -610,3 +610,35 @@ fn a_scenario_shorter_than_the_index_windows_is_refused_before_any_trial() {
         assert!(out.is_empty(), "{cmd} ran: {out}");
     }
 }
+
+#[test]
+fn soak_refuses_bad_numbers_and_says_when_its_checks_did_not_run() {
+    for (args, needle) in [
+        (
+            &["--length=-5"][..],
+            "--length -5: the trial length must be",
+        ),
+        (
+            &["--length", "nan"],
+            "--length NaN: the trial length must be",
+        ),
+        (
+            &["--max-rss-growth-mb", "nan"],
+            "--max-rss-growth-mb NaN: the limit",
+        ),
+        (
+            &["--max-rss-growth-mb=-1"],
+            "--max-rss-growth-mb -1: the limit",
+        ),
+        (&["--trials", "0"], "--trials 0"),
+    ] {
+        let (ok, _, err) = run("soak", args);
+        assert!(!ok && last_line(&err).contains(needle), "{args:?}: {err}");
+    }
+    let (ok, _, err) = run("soak", &["--trials", "3", "--length", "30"]);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("no check ran") && err.contains("--trials 3"),
+        "{err}"
+    );
+}

@@ -29,6 +29,9 @@ impl Recorder for Count {
     }
 }
 
+/// Trials after which the resident size and the descriptors are the checks' baseline.
+const WARM_UP: usize = 100;
+
 /// `trials` trials of `length` s (the scenario's end by default) with LFFC `lffc` (learning
 /// into one memory file unless 0); prints the resident size and the open descriptors, and fails
 /// when the resident size grows by more than `max_growth_mb` after the first 100 trials or a
@@ -41,6 +44,15 @@ pub fn cli_soak(
     lffc: i32,
     max_growth_mb: f64,
 ) -> Result<()> {
+    if trials == 0 {
+        bail!("--trials 0: give at least one trial");
+    }
+    if let Some(l) = length.filter(|l| !(l.is_finite() && *l > 0.0)) {
+        bail!("--length {l}: the trial length must be a finite number of seconds > 0");
+    }
+    if !(max_growth_mb.is_finite() && max_growth_mb >= 0.0) {
+        bail!("--max-rss-growth-mb {max_growth_mb}: the limit must be a finite number of MB >= 0");
+    }
     let lp = Loop::open(f)?;
     let (sc, _) = lp.scenario_for(offsets, &[])?;
     let dir = tempfile::tempdir()?;
@@ -84,7 +96,7 @@ pub fn cli_soak(
         }
         let (rss, fds) = rss_kb_and_fds()?;
         peak = peak.max(rss);
-        if k == 100.min(trials) {
+        if k == WARM_UP.min(trials) {
             base = Some((rss, fds));
         }
         if k % 1000 == 0 || k == trials {
@@ -103,17 +115,29 @@ pub fn cli_soak(
         t0.elapsed().as_secs_f64(),
         rss_start as f64 / 1024.0,
         rss_100 as f64 / 1024.0,
-        100.min(trials),
+        WARM_UP.min(trials),
         rss_end as f64 / 1024.0,
         peak as f64 / 1024.0,
-        100.min(trials),
+        WARM_UP.min(trials),
     );
+    // both checks compare the end with trial 100, after the warm-up: fewer trials check nothing
+    if trials <= WARM_UP {
+        eprintln!(
+            "soak: no check ran: the resident-size and descriptor checks compare the end with \
+             trial {WARM_UP}, and --trials {trials} does not run past it (give more than \
+             {WARM_UP})"
+        );
+        return Ok(());
+    }
     if growth_mb > max_growth_mb {
-        bail!("resident size grew by {growth_mb:.2} MB after trial 100 (limit {max_growth_mb} MB)");
+        bail!(
+            "resident size grew by {growth_mb:.2} MB after trial {WARM_UP} (limit {max_growth_mb} \
+             MB)"
+        );
     }
     if fds_end > fds_100 {
         bail!(
-            "{} file descriptors leaked after trial 100",
+            "{} file descriptors leaked after trial {WARM_UP}",
             fds_end - fds_100
         );
     }
