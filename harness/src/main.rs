@@ -82,8 +82,9 @@ enum Cmd {
         /// The .ssp file to write.
         #[arg(long, short)]
         output: PathBuf,
-        /// The PID2018 loop: components `plant` and `controller` with the benchmark's wiring.
-        #[arg(long)]
+        /// The PID2018 loop: components `plant` and `controller` with the benchmark's wiring
+        /// and its 1200 s stop time (the generic mode's options do not apply).
+        #[arg(long, conflicts_with_all = ["name", "fmus", "connect", "stop"])]
         pid2018: bool,
         /// Plant FMU (--pid2018 mode).
         #[arg(long, default_value = PLANT_FMU)]

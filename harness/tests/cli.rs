@@ -1084,3 +1084,51 @@ fn a_failed_simulate_says_the_previous_file_is_not_its_result() {
     assert!(!ok && !err.contains("nothing written"), "{err}");
     assert!(!fresh.exists());
 }
+
+#[test]
+fn ssp_pack_refuses_what_it_would_write_wrong_or_drop() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.ssp");
+    let o = out.to_str().unwrap();
+    let lag = format!("a={}", lag_fmu().display());
+    let bare = format!("={}", lag_fmu().display());
+    let dotted = format!("a.b={}", lag_fmu().display());
+    for (args, needle) in [
+        (
+            vec!["--pid2018", "--stop", "600"],
+            "cannot be used with '--stop",
+        ),
+        (
+            vec!["--pid2018", "--fmu", &lag],
+            "cannot be used with '--fmu",
+        ),
+        (
+            vec!["--pid2018", "--name", "X"],
+            "cannot be used with '--name",
+        ),
+        (
+            vec!["--fmu", &lag, "--stop", "nan"],
+            "--stop NaN: the stop time must be",
+        ),
+        (
+            vec!["--fmu", &lag, "--stop=-3"],
+            "--stop -3: the stop time must be",
+        ),
+        (vec!["--fmu", &bare], "the component name must be non-empty"),
+        (vec!["--fmu", &dotted], "without `.`"),
+        (
+            vec!["--fmu", &lag, "--fmu", &lag],
+            "the component `a` is given twice",
+        ),
+        (
+            vec!["--fmu", &lag, "--param", "a.y=3"],
+            "--param a.y: `y` (Output",
+        ),
+    ] {
+        let mut a = vec!["ssp-pack", "-o", o];
+        a.extend(args.iter().copied());
+        let (ok, _, err) = harness(&a);
+        assert!(!ok && err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} wrote {o}");
+    }
+}

@@ -292,6 +292,15 @@ pub fn parse_parameters(
             let var = md.variable(&e.connector).ok_or_else(|| {
                 anyhow!("--param {n}: `{comp}` has no variable `{}`", e.connector)
             })?;
+            // as `simulate --set`: a value an importer may not set would be refused at load
+            if !crate::cosim::master::settable(var) {
+                bail!(
+                    "--param {n}: `{}` ({:?}, {:?}) cannot be set",
+                    e.connector,
+                    var.causality(),
+                    var.variability()
+                );
+            }
             let ty = describe::ssp_type(var.base_type());
             let value = Value::parse_as(ty, v).map_err(|m| anyhow!("--param {n}: {m}"))?;
             Ok(ssp::Parameter { target: e, value })
@@ -312,10 +321,20 @@ pub fn ssp_pack(
     if fmus.is_empty() {
         bail!("a system needs at least one FMU");
     }
-    let mut opened = Vec::new();
+    if let Some(t) = stop.filter(|t| !(t.is_finite() && *t > 0.0)) {
+        bail!("--stop {t}: the stop time must be a finite number of seconds > 0");
+    }
+    let mut opened: Vec<(String, ModelDescription)> = Vec::new();
     let mut paths = Vec::new();
     for f in fmus {
         let (n, p) = split_eq(f)?;
+        // `comp.var` in --connect and --param splits at the first dot
+        if n.is_empty() || n.contains('.') {
+            bail!("--fmu {f}: the component name must be non-empty and without `.`");
+        }
+        if opened.iter().any(|(o, _)| o == n) {
+            bail!("--fmu {f}: the component `{n}` is given twice");
+        }
         let fmu = system::open_fmu(Path::new(p))?;
         opened.push((n.to_string(), fmu.model_description().clone()));
         paths.push(PathBuf::from(p));

@@ -177,6 +177,23 @@ pub enum MasterError {
     },
 }
 
+/// Whether FMI 2 lets an importer set `v` before initialization (a parameter that is not
+/// constant, an input, or another variable with an exact or approximate start, not an output).
+pub fn settable(v: &fmi2::model_description::ScalarVariable) -> bool {
+    match v.causality() {
+        Causality::Parameter => v.variability() != Variability::Constant,
+        Causality::Input => true,
+        _ => {
+            matches!(
+                v.initial(),
+                Some(fmi2::model_description::Initial::Exact)
+                    | Some(fmi2::model_description::Initial::Approx)
+            ) && v.causality() != Causality::Output
+                && v.variability() != Variability::Constant
+        }
+    }
+}
+
 /// Recorded results: `time` and one column per recorded variable.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Table {
@@ -791,19 +808,7 @@ impl Master {
                 self.units[ui].name, e.connector
             ))
         })?;
-        let settable = match v.causality() {
-            Causality::Parameter => v.variability() != Variability::Constant,
-            Causality::Input => true,
-            _ => {
-                matches!(
-                    v.initial(),
-                    Some(fmi2::model_description::Initial::Exact)
-                        | Some(fmi2::model_description::Initial::Approx)
-                ) && v.causality() != Causality::Output
-                    && v.variability() != Variability::Constant
-            }
-        };
-        if !settable {
+        if !settable(v) {
             return Err(MasterError::Config(format!(
                 "`{e}` ({:?}, {:?}) cannot be set",
                 v.causality(),
