@@ -642,3 +642,28 @@ fn soak_refuses_bad_numbers_and_says_when_its_checks_did_not_run() {
         "{err}"
     );
 }
+
+#[test]
+fn bench_takes_a_plant_setting_times_the_scenario_given_and_refuses_no_runs() {
+    let (ok, _, err) = run("bench", &["--repeat", "0"]);
+    assert!(!ok && last_line(&err).contains("--repeat 0"), "{err}");
+    let (ok, out, err) = run(
+        "bench",
+        &["--repeat", "1", "--set", "plant.factor_eta_v=1.1"],
+    );
+    assert!(ok, "{err}");
+    assert!(out.contains("1200 steps of h = 1 s to 1200 s"), "{out}");
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("sc50.csv");
+    std::fs::write(
+        &sc,
+        "time,Tc_sec_in,Te_sec_in,Tsec_evap_out_ref,TSH_ref\n0,30,-20,0,0\n50,30,-20,0,0\n",
+    )
+    .unwrap();
+    let (ok, out, err) = run(
+        "bench",
+        &["--repeat", "1", "--scenario", sc.to_str().unwrap()],
+    );
+    assert!(ok, "{err}");
+    assert!(out.contains("50 steps of h = 1 s to 50 s"), "{out}");
+}

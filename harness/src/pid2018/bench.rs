@@ -15,23 +15,30 @@ use crate::pid2018::{self, Loop};
 pub fn cli_bench(
     fmus: &pid2018::Fmus,
     offsets: &Scenario,
+    scenario: &Path,
     with_campaign: bool,
     repeat: usize,
     common: &[(String, String)],
 ) -> anyhow::Result<()> {
+    if repeat == 0 {
+        anyhow::bail!("--repeat 0: give at least one run to time");
+    }
     let lp = Loop::open(fmus)?;
     let (sc, _) = lp.scenario_for(offsets, common)?;
+    // a trial runs to the scenario's end, as in `learn` (1200 s for the standard one)
+    let stop = *sc.time.last().expect("a scenario has rows");
     // timings mean nothing without the machine they were taken on
     println!("machine: {}", machine());
     // one C1 trial, profiled: time inside FMU calls vs the whole trial
     let mut m = lp.trial_master("-bench", sc.clone(), common)?;
     m.set_text("controller.learn", "false")?;
+    m.set_text("controller.trial_length", &format!("{stop:?}"))?;
     for (n, v) in common {
-        m.set_text(&format!("{}.{n}", pid2018::CONTROLLER), v)?;
+        m.set_text(&pid2018::setting_name(n), v)?;
     }
     let opts = Options {
         start: 0.0,
-        stop: pid2018::DURATION,
+        stop,
         step: pid2018::TS,
         profile: true,
         ..Default::default()
@@ -60,7 +67,7 @@ pub fn cli_bench(
         .sum::<f64>()
         / walls.len() as f64;
     println!(
-        "harness, one closed-loop trial (C1, {steps} of 1200 steps, h = 1 s, {} runs): best {:.4} s, mean {:.4} s, {:.1} us per step",
+        "harness, one closed-loop trial (C1, {steps} steps of h = 1 s to {stop} s, {} runs): best {:.4} s, mean {:.4} s, {:.1} us per step",
         walls.len(),
         best,
         mean,
@@ -85,8 +92,9 @@ pub fn cli_bench(
     );
     // a learning trial (LPF, C4's law) carries the memory and the record in the controller state
     let mut m = lp.trial_master("-bench-lpf", sc.clone(), common)?;
+    m.set_text("controller.trial_length", &format!("{stop:?}"))?;
     for (n, v) in common {
-        m.set_text(&format!("{}.{n}", pid2018::CONTROLLER), v)?;
+        m.set_text(&pid2018::setting_name(n), v)?;
     }
     m.set_text("controller.lffc", "2")?;
     m.set_text("controller.learn", "false")?;
@@ -171,13 +179,19 @@ pub fn cli_bench(
     }
     let script = Path::new("scripts/bench-fmpy.py");
     let py = Path::new(".venv/bin/python");
-    if script.exists() && py.exists() {
+    // the fmpy loop sets controller parameters only: with a plant's it would time another loop
+    let plant_set = common.iter().find(|(n, _)| n.contains('.'));
+    if let (Some((n, _)), true) = (plant_set, script.exists() && py.exists()) {
+        println!("(the fmpy loop is not timed: it takes no `--set {n}`)");
+    } else if script.exists() && py.exists() {
         let mut cmd = std::process::Command::new(py);
         cmd.arg(script)
             .arg("--plant")
             .arg(&fmus.plant)
             .arg("--controller")
-            .arg(&fmus.controller);
+            .arg(&fmus.controller)
+            .arg("--scenario")
+            .arg(scenario);
         for (n, v) in common {
             cmd.arg("--set").arg(format!("{n}={v}"));
         }

@@ -779,7 +779,14 @@ fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
 pub fn bench(inputs: &Inputs, with_campaign: bool, repeat: usize, set: &[String]) -> Result<()> {
     let common = refuse_reserved("bench", set, &BENCH_SETS)?;
     let (f, _keep) = inputs.fmus()?;
-    bench::cli_bench(&f, &inputs.scenario()?, with_campaign, repeat, &common)
+    bench::cli_bench(
+        &f,
+        &inputs.scenario()?,
+        &inputs.scenario_path(),
+        with_campaign,
+        repeat,
+        &common,
+    )
 }
 
 /// `harness soak`.

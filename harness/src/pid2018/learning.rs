@@ -210,8 +210,7 @@ pub fn run_arm_partial(
         m.set_text(&c("learn"), "false")?;
     }
     for (n, v) in &arm.extra {
-        let name = if n.contains('.') { n.clone() } else { c(n) };
-        m.set_text(&name, v)?;
+        m.set_text(&pid2018::setting_name(n), v)?;
     }
     // the FMUs' warnings are shown once per arm (a trial repeats the last one's), see below
     let opts = Options {

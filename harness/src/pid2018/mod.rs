@@ -131,6 +131,16 @@ pub fn system_description(
     )
 }
 
+/// The master's name of a `--set NAME`: `plant.X` (or another `unit.X`) as given, a bare name
+/// the controller's.
+pub fn setting_name(n: &str) -> String {
+    if n.contains('.') {
+        n.to_string()
+    } else {
+        format!("{CONTROLLER}.{n}")
+    }
+}
+
 /// Paths of the two FMUs.
 #[derive(Debug, Clone)]
 pub struct Fmus {
