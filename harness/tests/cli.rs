@@ -1132,3 +1132,46 @@ fn ssp_pack_refuses_what_it_would_write_wrong_or_drop() {
         assert!(!out.exists(), "{args:?} wrote {o}");
     }
 }
+
+#[test]
+fn simulate_times_that_are_not_finite_unrepresentable_or_inconsistent_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.csv");
+    let lag = lag_fmu();
+    for (args, needle) in [
+        (
+            &["--stop", "nan"][..],
+            "--stop NaN: not a finite number of seconds",
+        ),
+        (&["--start", "inf"], "--start inf: not a finite number"),
+        (&["--step", "0"], "--step 0.0: the step must be > 0 s"),
+        (
+            &["--stop=-1"],
+            "--stop -1.0: the stop time is before the start time 0.0 s",
+        ),
+        (
+            &["--stop", "1e308"],
+            "--stop 1e308: times near 1e308 s cannot advance",
+        ),
+        (
+            &["--stop", "1e308", "--step", "1", "--long-run"],
+            "cannot advance by a step of 1.0 s",
+        ),
+        (
+            &["--min-step", "0"],
+            "--min-step 0.0: the smallest retry step must be",
+        ),
+        (&["--min-step", "nan"], "--min-step NaN"),
+        (
+            &["--min-step", "10"],
+            "--min-step 10.0: the smallest retry step is larger than the step",
+        ),
+    ] {
+        let mut a = vec!["simulate", lag.to_str().unwrap()];
+        a.extend(args);
+        a.extend(["-o", out.to_str().unwrap()]);
+        let (ok, _, err) = harness(&a);
+        assert!(!ok && err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists());
+    }
+}

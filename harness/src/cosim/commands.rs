@@ -145,7 +145,31 @@ pub fn simulate(req: &Simulate) -> Result<()> {
         .map_err(|e| util::previous_kept(e, &req.output, existed && !wrote))
 }
 
+/// `simulate`'s times as given, before anything is opened: each a finite number, the steps > 0.
+fn check_times(req: &Simulate) -> Result<()> {
+    for (opt, v) in [
+        ("--start", req.start),
+        ("--stop", req.stop),
+        ("--step", req.step),
+    ] {
+        if let Some(t) = v.filter(|t| !t.is_finite()) {
+            bail!("{opt} {t:?}: not a finite number of seconds");
+        }
+    }
+    if let Some(h) = req.step.filter(|h| *h <= 0.0) {
+        bail!("{opt} {h:?}: the step must be > 0 s", opt = "--step");
+    }
+    if !(req.min_step.is_finite() && req.min_step > 0.0) {
+        bail!(
+            "--min-step {:?}: the smallest retry step must be a finite number of seconds > 0",
+            req.min_step
+        );
+    }
+    Ok(())
+}
+
 fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
+    check_times(req)?;
     let mut inputs = vec![req.file.as_path()];
     inputs.extend(req.input.as_deref());
     util::check_output_file(&req.output, "--output", &inputs)?;
@@ -171,12 +195,39 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
         progress: true,
         ..Default::default()
     };
+    // a time the user did not give is the file's: say which
+    let given = |opt: &str, v: Option<f64>, t: f64| match v {
+        Some(_) => format!("{opt} {t:?}"),
+        None => format!("the {} {t:?} s (the file's default experiment)", &opt[2..]),
+    };
+    if stop < start {
+        bail!(
+            "{}: the stop time is before the start time {start:?} s",
+            given("--stop", req.stop, stop)
+        );
+    }
+    if req.min_step > step {
+        bail!(
+            "--min-step {:?}: the smallest retry step is larger than the step of {step:?} s",
+            req.min_step
+        );
+    }
+    // steps below the resolution of the times would not advance them (1e308 + 1 == 1e308)
+    let far = start.abs().max(stop.abs());
+    if far + step == far || !(stop - start).is_finite() {
+        bail!(
+            "{}: times near {far:?} s cannot advance by a step of {step:?} s (beyond f64's \
+             resolution); take a larger step or a shorter run",
+            given("--stop", req.stop, stop)
+        );
+    }
     // the steps as the master counts them; huge counts are refused before anything runs
     let steps = ((stop - start) / step).ceil();
-    if steps.is_finite() && steps > MAX_STEPS as f64 && !req.long_run {
+    if steps > MAX_STEPS as f64 && !req.long_run {
         bail!(
-            "--stop {stop}: {start} to {stop} s in steps of {step} s is {steps:.0} steps, more \
-             than {MAX_STEPS}; give --long-run to run it anyway"
+            "{}: {start:?} to {stop:?} s in steps of {step:?} s is {steps:.0} steps, more than \
+             {MAX_STEPS}; give --long-run to run it anyway",
+            given("--stop", req.stop, stop)
         );
     }
     let output = &req.output;
@@ -187,8 +238,9 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
     let least = points as f64 * (names.len() + 1) as f64 * 4.0;
     if let Some(free) = util::free_space(output).filter(|f| least > *f as f64) {
         bail!(
-            "--stop {stop}: {points} points of {} variables need at least {:.1} GB for {}, more \
-             than the {:.1} GB free there: shorten the run or take a larger step",
+            "{}: {points} points of {} variables need at least {:.1} GB for {}, more than the \
+             {:.1} GB free there: shorten the run or take a larger step",
+            given("--stop", req.stop, stop),
             names.len(),
             least / 1e9,
             output.display(),
