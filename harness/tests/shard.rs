@@ -109,7 +109,21 @@ fn merged_shards_are_the_unsplit_sweep_and_bad_sets_of_parts_are_refused() {
     }
     let out = d.join("refused");
     let other = shard(d, "tau=0,10", 1, 2);
-    refused(merge(&[&two[0], &other], &out), "they differ in `grid`");
+    refused(
+        merge(&[&two[0], &other], &out),
+        "they differ in `grid[1].texts[1]`: \"5\" against \"10\"",
+    );
+    // another -n: named as the setting it is, not as all of `base`
+    let mut n3 = args("tau=0,5");
+    let i = n3.iter().position(|a| a == "-n").unwrap();
+    n3[i + 1] = "3".into();
+    let longer = d.join("n3.json");
+    let (ok, _, err) = run(&n3, &["--shard", "1/2", "--out", longer.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    refused(
+        merge(&[&two[0], &longer], &out),
+        "they differ in `base.iterations`: 2 against 3",
+    );
     refused(merge(&[&two[0]], &out), "shard 1/2 missing");
     refused(
         merge(&[&five[0], &five[1], &five[3]], &out),
@@ -146,7 +160,7 @@ fn merged_shards_are_the_unsplit_sweep_and_bad_sets_of_parts_are_refused() {
         .collect();
     refused(
         merge(&[&parts[0], &parts[1]], &out),
-        "they differ in `inputs`",
+        "they differ in `inputs.",
     );
     assert!(!out.exists());
 }

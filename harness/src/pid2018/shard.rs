@@ -461,15 +461,32 @@ fn read_part(p: &Path) -> Result<Part> {
 
 /// The first field of the identities that differs.
 fn differing(a: &Identity, b: &Identity) -> String {
-    let (a, b) = (serde_json::to_value(a), serde_json::to_value(b));
-    if let (Ok(serde_json::Value::Object(a)), Ok(serde_json::Value::Object(b))) = (a, b) {
-        for (k, v) in &a {
-            if b.get(k) != Some(v) {
-                return k.clone();
-            }
+    use serde_json::Value;
+    /// Down to the first differing leaf: `base` alone would hide which setting (`-n` is
+    /// `base.iterations`).
+    fn first(path: String, a: &Value, b: &Value) -> Option<String> {
+        match (a, b) {
+            _ if a == b => None,
+            (Value::Object(x), Value::Object(y)) => x.iter().find_map(|(k, v)| {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                first(p, v, y.get(k).unwrap_or(&Value::Null))
+            }),
+            (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+                .iter()
+                .zip(y)
+                .enumerate()
+                .find_map(|(i, (v, w))| first(format!("{path}[{i}]"), v, w)),
+            _ => Some(format!("`{path}`: {a} against {b}")),
         }
     }
-    "settings".into()
+    match (serde_json::to_value(a), serde_json::to_value(b)) {
+        (Ok(x), Ok(y)) => first(String::new(), &x, &y).unwrap_or_else(|| "settings".into()),
+        _ => "settings".into(),
+    }
 }
 
 /// The sweep the parts make together, after checking that they are of one sweep and hold
@@ -480,7 +497,7 @@ fn merge(paths: &[PathBuf]) -> Result<(Sweep, String, f64)> {
     for (p, path) in parts.iter().zip(paths).skip(1) {
         if p.sweep != first.sweep {
             bail!(
-                "{}: a part of another sweep than {name} (they differ in `{}`)",
+                "{}: a part of another sweep than {name} (they differ in {})",
                 path.display(),
                 differing(&first.sweep, &p.sweep)
             );
