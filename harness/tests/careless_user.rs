@@ -74,7 +74,15 @@ fn names(dir: &Path) -> Vec<String> {
 fn previous_result(parent: &Path, marker: &str) -> PathBuf {
     let out = parent.join("out");
     std::fs::create_dir(&out).unwrap();
-    std::fs::write(out.join(marker), "previous run\n").unwrap();
+    // as the command wrote it: the key or title by which it knows its own folder
+    let text = match marker {
+        "learn.json" => "{\"steady_outputs\": [0, 0], \"previous\": \"run\"}\n",
+        "report.md" => "# PID2018 campaign: a previous run\n",
+        "sweep.json" => "{\"combinations\": [], \"previous\": \"run\"}\n",
+        "robust.json" => "{\"plants\": [], \"previous\": \"run\"}\n",
+        m => panic!("no previous result with marker {m}"),
+    };
+    std::fs::write(out.join(marker), text).unwrap();
     std::fs::write(out.join("C1.csv"), "time,x\n0,1\n").unwrap();
     std::fs::create_dir(out.join("sub")).unwrap();
     std::fs::write(out.join("sub/kept.txt"), "kept\n").unwrap();
@@ -666,4 +674,42 @@ fn bench_takes_a_plant_setting_times_the_scenario_given_and_refuses_no_runs() {
     );
     assert!(ok, "{err}");
     assert!(out.contains("50 steps of h = 1 s to 50 s"), "{out}");
+}
+
+#[test]
+fn an_out_folder_whose_marker_is_not_the_commands_own_is_refused_and_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("learn.json"), "{}").unwrap();
+    std::fs::write(out.join("precious.txt"), "mine\n").unwrap();
+    let before = snapshot(&out);
+    let (ok, stdout, err) = run("learn", &["-n", "1", "--out", out.to_str().unwrap()]);
+    assert!(!ok && stdout.is_empty(), "{stdout}");
+    assert!(
+        last_line(&err).contains("holds other files (no learn.json of a previous run)"),
+        "{err}"
+    );
+    assert_unchanged(&out, &before);
+    // a real previous result is replaced
+    let (ok, _, err) = run(
+        "learn",
+        &[
+            "-n",
+            "1",
+            "--out",
+            dir.path().join("real").to_str().unwrap(),
+        ],
+    );
+    assert!(ok, "{err}");
+    let (ok, _, err) = run(
+        "learn",
+        &[
+            "-n",
+            "1",
+            "--out",
+            dir.path().join("real").to_str().unwrap(),
+        ],
+    );
+    assert!(ok, "{err}");
 }

@@ -300,11 +300,26 @@ pub struct Staged {
     target: PathBuf,
 }
 
+/// The file that makes a folder a previous result of one command: named `file`, holding the
+/// text `holds` (a key only that command writes), so that neither a stray file of that name nor
+/// an empty one passes.
+#[derive(Debug, Clone, Copy)]
+pub struct Marker {
+    pub file: &'static str,
+    pub holds: &'static str,
+}
+
+impl Marker {
+    fn found_in(&self, dir: &Path) -> bool {
+        std::fs::read_to_string(dir.join(self.file)).is_ok_and(|t| t.contains(self.holds))
+    }
+}
+
 impl Staged {
     /// `option` names the command-line option in messages; an existing `target` is replaced
     /// only if it is empty or holds `marker` (a previous result of the same command), so that
     /// `--out .` cannot swap away a folder of other files.
-    pub fn new(target: &Path, option: &str, marker: &str) -> anyhow::Result<Staged> {
+    pub fn new(target: &Path, option: &str, marker: Marker) -> anyhow::Result<Staged> {
         let shown = target.display();
         if target.exists() {
             if !target.is_dir() {
@@ -314,10 +329,11 @@ impl Staged {
                 .map_err(|e| anyhow::anyhow!("{option} {shown}: {e}"))?
                 .next()
                 .is_none();
-            if !empty && !target.join(marker).exists() {
+            if !empty && !marker.found_in(target) {
                 anyhow::bail!(
-                    "{option} {shown}: the folder holds other files (no {marker} of a previous \
-                     run); give a new or empty folder"
+                    "{option} {shown}: the folder holds other files (no {} of a previous run); \
+                     give a new or empty folder",
+                    marker.file
                 );
             }
         }
@@ -437,6 +453,11 @@ fn swap_into_place(from: &Path, to: &Path) -> std::io::Result<()> {
 mod tests {
     use super::*;
 
+    const REPORT: Marker = Marker {
+        file: "report.md",
+        holds: "old",
+    };
+
     #[test]
     fn a_staged_folder_replaces_the_previous_result_only_on_commit() {
         let d = tempfile::tempdir().unwrap();
@@ -445,7 +466,7 @@ mod tests {
         std::fs::write(out.join("report.md"), "old").unwrap();
         std::fs::write(out.join("stale.csv"), "old").unwrap();
         // dropped without commit: the old folder stays, nothing beside it
-        let s = Staged::new(&out, "--out", "report.md").unwrap();
+        let s = Staged::new(&out, "--out", REPORT).unwrap();
         std::fs::write(s.path().join("report.md"), "new").unwrap();
         drop(s);
         let names = |p: &Path| {
@@ -463,7 +484,7 @@ mod tests {
             "old"
         );
         // committed: only the new files, nothing beside the folder
-        let s = Staged::new(&out, "--out", "report.md").unwrap();
+        let s = Staged::new(&out, "--out", REPORT).unwrap();
         std::fs::write(s.path().join("report.md"), "new").unwrap();
         s.commit().unwrap();
         assert_eq!(names(d.path()), ["out"]);
@@ -553,7 +574,7 @@ mod tests {
     fn a_folder_of_other_files_or_a_file_is_refused() {
         let d = tempfile::tempdir().unwrap();
         std::fs::write(d.path().join("notes.txt"), "mine").unwrap();
-        let e = Staged::new(d.path(), "--out", "report.md")
+        let e = Staged::new(d.path(), "--out", REPORT)
             .err()
             .unwrap()
             .to_string();
@@ -561,13 +582,21 @@ mod tests {
             e.contains("holds other files") && e.contains("report.md"),
             "{e}"
         );
-        let f = d.path().join("notes.txt");
-        let e = Staged::new(&f, "--out", "report.md")
+        // a marker of that name that is not the command's own (`{}`): still other files
+        std::fs::write(d.path().join("report.md"), "{}").unwrap();
+        let e = Staged::new(d.path(), "--out", REPORT)
             .err()
             .unwrap()
             .to_string();
+        assert!(e.contains("holds other files"), "{e}");
+        assert_eq!(
+            std::fs::read_to_string(d.path().join("notes.txt")).unwrap(),
+            "mine"
+        );
+        let f = d.path().join("notes.txt");
+        let e = Staged::new(&f, "--out", REPORT).err().unwrap().to_string();
         assert!(e.contains("is not a folder"), "{e}");
-        let e = Staged::new(Path::new("."), "--out", "report.md")
+        let e = Staged::new(Path::new("."), "--out", REPORT)
             .err()
             .unwrap()
             .to_string();

@@ -194,6 +194,21 @@ const BENCH_SETS: [(&str, &str); 4] = [
     ("memory_file", "bench (each arm has its own)"),
 ];
 
+/// What makes a folder a previous `--out` of `learn`, `benchmark` and `robust`: the file each
+/// writes, holding a key (or title) only it writes.
+const LEARN_MARKER: crate::cosim::util::Marker = crate::cosim::util::Marker {
+    file: "learn.json",
+    holds: "\"steady_outputs\"",
+};
+const REPORT_MARKER: crate::cosim::util::Marker = crate::cosim::util::Marker {
+    file: "report.md",
+    holds: "# PID2018 campaign",
+};
+const ROBUST_MARKER: crate::cosim::util::Marker = crate::cosim::util::Marker {
+    file: "robust.json",
+    holds: "\"plants\"",
+};
+
 /// The learning arm of `harness learn` and `harness sweep`.
 #[derive(Debug, Clone, Copy)]
 pub struct ArmChoice {
@@ -310,7 +325,7 @@ pub fn run_learn(
 ) -> anyhow::Result<()> {
     // checked before the trials run, written all-or-nothing after them
     let staged = out
-        .map(|d| crate::cosim::util::Staged::new(d, "--out", "learn.json"))
+        .map(|d| crate::cosim::util::Staged::new(d, "--out", LEARN_MARKER))
         .transpose()?;
     let lp = Loop::open(fmus)?;
     let (sc, y0) = lp.scenario_for(offsets, &arm.extra)?;
@@ -521,7 +536,7 @@ pub fn run_benchmark(
     common: &[(String, String)],
     weights: Weights,
 ) -> anyhow::Result<()> {
-    let staged = crate::cosim::util::Staged::new(out, "--out", "report.md")?;
+    let staged = crate::cosim::util::Staged::new(out, "--out", REPORT_MARKER)?;
     let lp = Loop::open(fmus)?;
     let (pistar, src) = load_pistar()?;
     let total = campaign::trial_count(&campaign::arms(pistar.as_ref(), common), how.extended);
@@ -632,7 +647,7 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
     let staged = req
         .out
         .as_deref()
-        .map(|d| crate::cosim::util::Staged::new(d, "--out", "robust.json"))
+        .map(|d| crate::cosim::util::Staged::new(d, "--out", ROBUST_MARKER))
         .transpose()?;
     let (f, _keep) = inputs.fmus()?;
     let offsets = inputs.scored_scenario()?;

@@ -322,7 +322,7 @@ pub fn cli_plan(fmus: &Fmus, req: Request, shard: Option<Shard>) -> Result<()> {
             check_count(s, arms, grid.count())?;
             out.map(part_target).transpose()?;
         }
-        (None, Some(dir)) => drop(Staged::new(dir, "--out", "sweep.json")?),
+        (None, Some(dir)) => drop(Staged::new(dir, "--out", sweep::MARKER)?),
         (None, None) => {}
     }
     let n = grid.count();
@@ -592,7 +592,7 @@ pub fn cli_merge(parts: &[PathBuf], out: Option<&Path>) -> Result<()> {
         bail!("give the part files (harness sweep --shard K/N --out FILE writes them)");
     }
     let staged = out
-        .map(|dir| Staged::new(dir, "--out", "sweep.json"))
+        .map(|dir| Staged::new(dir, "--out", sweep::MARKER))
         .transpose()?;
     let (s, scenario, wall) = merge(parts)?;
     let how = format!(

@@ -166,6 +166,12 @@ pub fn check_base(grid: &Grid, base: i32, lffc: i32, iterations: usize) -> Resul
     Ok(())
 }
 
+/// What makes a folder a previous `--out` of a sweep (or a merge): its `sweep.json`.
+pub const MARKER: crate::cosim::util::Marker = crate::cosim::util::Marker {
+    file: "sweep.json",
+    holds: "\"combinations\"",
+};
+
 /// For a learning parameter that `lffc` ignores, the `--lffc` it acts with: a sweep axis or a
 /// `learn` option of it would change nothing.
 pub fn needs_other_lffc(name: &str, lffc: i32) -> Option<&'static str> {
@@ -840,7 +846,7 @@ pub fn cli_sweep(
     // the folder is checked before the trials run, and written all-or-nothing after them
     let staged = req
         .out
-        .map(|dir| crate::cosim::util::Staged::new(dir, "--out", "sweep.json"))
+        .map(|dir| crate::cosim::util::Staged::new(dir, "--out", MARKER))
         .transpose()?;
     let pb = crate::pid2018::learning::progress_bar((grid.count() * req.iterations + 1) as u64);
     let tick = |label: &str, i: usize| {
