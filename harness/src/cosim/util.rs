@@ -106,17 +106,16 @@ fn named(path: &Path, e: std::io::Error) -> std::io::Error {
 /// and its folder exists and is writable. The message names `option`.
 pub fn check_output_file(path: &Path, option: &str, inputs: &[&Path]) -> anyhow::Result<()> {
     // a path that does not exist yet is no input; links and `..` are compared resolved
-    if let Ok(out) = std::fs::canonicalize(path) {
-        if let Some(i) = inputs
+    if let Ok(out) = std::fs::canonicalize(path)
+        && let Some(i) = inputs
             .iter()
             .find(|i| std::fs::canonicalize(i).is_ok_and(|i| i == out))
-        {
-            anyhow::bail!(
-                "{option} {}: is the input {}; writing there would destroy it, give another path",
-                path.display(),
-                i.display()
-            );
-        }
+    {
+        anyhow::bail!(
+            "{option} {}: is the input {}; writing there would destroy it, give another path",
+            path.display(),
+            i.display()
+        );
     }
     let is_special =
         std::fs::metadata(resolve_links(path)).is_ok_and(|m| !m.is_file() && !m.is_dir());
