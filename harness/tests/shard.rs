@@ -231,6 +231,20 @@ fn a_shard_whose_every_arm_failed_exits_non_zero_and_still_writes_its_part() {
     assert!(!ok, "{stdout}");
     assert!(stdout.contains("1 of 3 arms, 1 failed"), "{stdout}");
     let last = err.trim().lines().last().unwrap_or_default();
-    assert!(last.contains("all 1 of its arms failed"), "{last}");
+    assert!(
+        last.contains("all 1 of its combinations' arms failed"),
+        "{last}"
+    );
     assert!(p.exists(), "the part with the failure is kept");
+    // the reference completing beside a failed combination (shard 0/2: arms 0 and 2) is no
+    // combination completing either
+    let p = dir.path().join("0.json");
+    let (ok, stdout, err) = run(&base, &["--shard", "0/2", "--out", p.to_str().unwrap()]);
+    assert!(!ok, "{stdout}");
+    assert!(stdout.contains("2 of 3 arms, 1 failed"), "{stdout}");
+    let last = err.trim().lines().last().unwrap_or_default();
+    assert!(
+        last.contains("all 1 of its combinations' arms failed"),
+        "{last}"
+    );
 }

@@ -431,12 +431,14 @@ pub fn cli_shard(
         failed.len(),
         part.wall_seconds
     );
-    // as the unsplit sweep fails when no combination completed: a shard none of whose arms
-    // completed fails (Slurm's afterok then holds the merge back); its part is still written
-    if ran > 0 && failed.len() == ran {
+    // as the unsplit sweep fails when no combination completed: a shard none of whose
+    // combinations' arms completed fails (Slurm's afterok then holds the merge back); its part
+    // is still written. The reference arm (0) failing has failed the shard above.
+    let combos = ran - usize::from(shard.holds(0));
+    if combos > 0 && failed.len() == combos {
         bail!(
-            "shard {shard}: all {ran} of its arms failed ({}); the part file {} is written, \
-             `harness merge` lists them",
+            "shard {shard}: all {combos} of its combinations' arms failed ({}); the part file {} \
+             is written, `harness merge` lists them",
             failed.join("; "),
             out.display()
         );
