@@ -713,3 +713,31 @@ fn an_out_folder_whose_marker_is_not_the_commands_own_is_refused_and_kept() {
     );
     assert!(ok, "{err}");
 }
+
+#[test]
+fn an_output_file_that_is_an_input_is_refused_before_the_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("sc.csv");
+    let standard = std::fs::read(harness::pid2018::standard_scenario_path()).unwrap();
+    std::fs::write(&sc, &standard).unwrap();
+    let s = sc.to_str().unwrap();
+    for (cmd, args) in [
+        ("tune", vec!["--scenario", s, "--out", s]),
+        ("absolute-scenario", vec![s, "-o", s]),
+    ] {
+        let (ok, out, err) = if cmd == "tune" {
+            run(cmd, &args)
+        } else {
+            let mut a = vec![cmd];
+            a.extend(args);
+            common::harness(&a)
+        };
+        assert!(!ok, "{cmd}: {out}");
+        assert!(last_line(&err).contains("is the input"), "{cmd}: {err}");
+        assert_eq!(
+            std::fs::read(&sc).unwrap(),
+            standard,
+            "{cmd} destroyed its input"
+        );
+    }
+}

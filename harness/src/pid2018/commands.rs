@@ -492,6 +492,7 @@ fn tune_into(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Res
     tune::cli_tune(
         &f,
         &inputs.scored_scenario()?,
+        &inputs.scenario_path(),
         max_iters,
         out,
         &common,

@@ -236,6 +236,7 @@ pub fn load_pistar_from(p: &Path) -> anyhow::Result<(Option<TuneResult>, String)
 pub fn cli_tune(
     fmus: &pid2018::Fmus,
     offsets: &Scenario,
+    scenario: &Path,
     max_iters: u64,
     out: &Path,
     common: &[(String, String)],
@@ -245,7 +246,11 @@ pub fn cli_tune(
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).map_err(|e| anyhow::anyhow!("--out {}: {e}", d.display()))?;
     }
-    crate::cosim::util::check_output_file(out, "--out", &[&fmus.plant, &fmus.controller])?;
+    crate::cosim::util::check_output_file(
+        out,
+        "--out",
+        &[&fmus.plant, &fmus.controller, scenario],
+    )?;
     let lp = Loop::open(fmus)?;
     let (sc, _) = lp.scenario_for(offsets, common)?;
     let start = default_gains(&lp)?;
