@@ -74,7 +74,15 @@ fn names(dir: &Path) -> Vec<String> {
 fn previous_result(parent: &Path, marker: &str) -> PathBuf {
     let out = parent.join("out");
     std::fs::create_dir(&out).unwrap();
-    std::fs::write(out.join(marker), "previous run\n").unwrap();
+    // as the command wrote it: the key or title by which it knows its own folder
+    let text = match marker {
+        "learn.json" => "{\"steady_outputs\": [0, 0], \"previous\": \"run\"}\n",
+        "report.md" => "# PID2018 campaign: a previous run\n",
+        "sweep.json" => "{\"combinations\": [], \"previous\": \"run\"}\n",
+        "robust.json" => "{\"plants\": [], \"previous\": \"run\"}\n",
+        m => panic!("no previous result with marker {m}"),
+    };
+    std::fs::write(out.join(marker), text).unwrap();
     std::fs::write(out.join("C1.csv"), "time,x\n0,1\n").unwrap();
     std::fs::create_dir(out.join("sub")).unwrap();
     std::fs::write(out.join("sub/kept.txt"), "kept\n").unwrap();
@@ -409,7 +417,7 @@ fn info_of_an_ssp_says_it_takes_an_fmu() {
 fn a_scenario_without_a_reference_column_is_named_as_missing_not_unknown() {
     let dir = tempfile::tempdir().unwrap();
     let sc = dir.path().join("bogus.csv");
-    std::fs::write(&sc, "time,Tc_sec_in,Bogus,TSH_ref\n0,30,1,0\n10,30,1,0\n").unwrap();
+    std::fs::write(&sc, "time,Tc_sec_in,Bogus,TSH_ref\n0,30,1,0\n1200,30,1,0\n").unwrap();
     let (ok, _, err) = run("learn", &["-n", "1", "--scenario", sc.to_str().unwrap()]);
     assert!(!ok);
     let last = last_line(&err);
@@ -429,4 +437,307 @@ fn a_missing_fmu_is_named_once() {
     let last = last_line(&err);
     assert!(!ok && last.contains("cannot open"), "{last}");
     assert_eq!(last.matches(m).count(), 1, "{last}");
+}
+
+#[test]
+fn robust_with_failing_runs_exits_non_zero_and_an_unsteady_plant_is_named() {
+    // every C6 run refused by the controller: the table is printed, the exit says it failed
+    let (ok, out, err) = run(
+        "robust",
+        &[
+            "--serial",
+            "-n",
+            "2",
+            "--levels",
+            "0.8",
+            "--set",
+            "ilc_prox=-1",
+        ],
+    );
+    assert!(!ok, "{out}");
+    assert!(
+        last_line(&err).contains("the runs failed on 7 of 7 plants"),
+        "{err}"
+    );
+    // a plant without a steady state at the nominal inputs: the error says which
+    let (ok, _, err) = run("robust", &["-n", "2", "--levels", "5"]);
+    assert!(!ok);
+    assert!(last_line(&err).contains("plant factor_valve_cv=5"), "{err}");
+}
+
+#[test]
+fn a_scenario_column_the_loop_does_not_take_is_refused_by_absolute_scenario_as_by_learn() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("abs.csv");
+    for extra in ["mc_sec", "foo"] {
+        let sc = dir.path().join(format!("{extra}.csv"));
+        std::fs::write(
+            &sc,
+            format!(
+                "time,Tc_sec_in,Te_sec_in,Tsec_evap_out_ref,TSH_ref,{extra}\n0,30,-20,0,0,120\n\
+                 1200,30,-20,0,0,120\n"
+            ),
+        )
+        .unwrap();
+        let f = fmus();
+        let (ok, _, err) = common::harness(&[
+            "absolute-scenario".as_ref(),
+            "--plant".as_ref(),
+            f.plant.as_os_str(),
+            "--controller".as_ref(),
+            f.controller.as_os_str(),
+            sc.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ]);
+        assert!(!ok);
+        let needle = format!("unknown column(s) `{extra}`");
+        assert!(last_line(&err).contains(&needle), "{err}");
+        assert!(!out.exists());
+        let (ok, _, err) = run("learn", &["-n", "1", "--scenario", sc.to_str().unwrap()]);
+        assert!(!ok && last_line(&err).contains(&needle), "{err}");
+    }
+}
+
+#[test]
+fn a_bad_or_foreign_memory_file_is_named_as_the_user_gave_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let garbage = dir.path().join("garbage.bin");
+    std::fs::write(&garbage, b"not a memory at all").unwrap();
+    let g = garbage.to_str().unwrap();
+    let (ok, _, err) = run("learn", &["-n", "1", "--memory", g]);
+    assert!(!ok);
+    let last = last_line(&err);
+    assert!(
+        last.contains(&format!("memory file {g}: not a learning memory file")),
+        "{last}"
+    );
+    assert!(!last.contains("harness-arm-"), "{last}");
+    assert_eq!(std::fs::read(&garbage).unwrap(), b"not a memory at all");
+    // learned under LPF, resumed under BSN: the setup mismatch names the user's file
+    let mem = dir.path().join("mem.bin");
+    let m = mem.to_str().unwrap();
+    let (ok, _, err) = run("learn", &["-n", "1", "--memory", m]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = run("learn", &["-n", "1", "--lffc", "1", "--memory", m]);
+    assert!(!ok);
+    let last = last_line(&err);
+    assert!(
+        last.contains(&format!("memory file {m} was learned under another setup")),
+        "{last}"
+    );
+    assert!(!last.contains("harness-arm-"), "{last}");
+}
+
+#[test]
+fn learning_options_out_of_range_or_ignored_by_the_lffc_and_plant_with_system_are_refused() {
+    for (cmd, args, needle) in [
+        (
+            "learn",
+            &["--gamma", "0"][..],
+            "--gamma 0: the learning gain must lie in 0 < gamma <= 1",
+        ),
+        ("learn", &["--gamma", "2"], "must lie in 0 < gamma <= 1"),
+        ("learn", &["--gamma", "nan"], "must lie in 0 < gamma <= 1"),
+        ("learn", &["--tau=-1"], "--tau -1: the time shift must be"),
+        (
+            "learn",
+            &["--lffc", "1", "--tau", "5"],
+            "--tau: `tau` only acts with --lffc 2",
+        ),
+        (
+            "learn",
+            &["--lffc", "2", "--bsn-m", "5"],
+            "--bsn-m: `bsn_m` only acts with --lffc 1",
+        ),
+        (
+            "learn",
+            &["--lffc", "0", "--gamma", "0.2"],
+            "--gamma: `gamma` only acts with --lffc 1 or 2",
+        ),
+        (
+            "learn",
+            &["--lffc", "4", "--gamma", "0.2"],
+            "only acts with --lffc 1 or 2",
+        ),
+        (
+            "sweep",
+            &[
+                "--lffc",
+                "1",
+                "--grid",
+                "gamma=0.1,0.2",
+                "--set",
+                "tau=5",
+                "--dry-run",
+            ],
+            "--set tau: `tau` only acts with --lffc 2",
+        ),
+        (
+            "tune",
+            &["--set", "gamma=0.2"],
+            "--set gamma: `gamma` only acts with",
+        ),
+    ] {
+        let (ok, out, err) = run(cmd, args);
+        assert!(!ok, "{cmd} {args:?}: {out}");
+        assert!(last_line(&err).contains(needle), "{cmd} {args:?}: {err}");
+    }
+    // --system replaces both FMUs: one given beside it is refused, not dropped
+    let (ok, _, err) = run("learn", &["--system", "x.ssp"]);
+    assert!(!ok);
+    assert!(err.contains("cannot be used with"), "{err}");
+}
+
+#[test]
+fn a_scenario_shorter_than_the_index_windows_is_refused_before_any_trial() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("sc50.csv");
+    std::fs::write(
+        &sc,
+        "time,Tc_sec_in,Te_sec_in,Tsec_evap_out_ref,TSH_ref\n0,30,-20,0,0\n50,30,-20,0,0\n",
+    )
+    .unwrap();
+    let s = sc.to_str().unwrap();
+    let needle = "the scenario ends at 50 s, and the indices need it to run to 1200 s";
+    for (cmd, args) in [
+        ("learn", &["-n", "1"][..]),
+        ("sweep", &["--grid", "gamma=0.1,0.2", "--dry-run"]),
+        ("tune", &["--max-iters", "1"]),
+        ("robust", &["-n", "2"]),
+        (
+            "benchmark",
+            &["--quick", "--out", dir.path().join("b").to_str().unwrap()],
+        ),
+    ] {
+        let mut a = args.to_vec();
+        a.extend(["--scenario", s]);
+        let (ok, out, err) = run(cmd, &a);
+        assert!(!ok, "{cmd}: {out}");
+        assert!(last_line(&err).contains(needle), "{cmd}: {err}");
+        assert!(out.is_empty(), "{cmd} ran: {out}");
+    }
+}
+
+#[test]
+fn soak_refuses_bad_numbers_and_says_when_its_checks_did_not_run() {
+    for (args, needle) in [
+        (
+            &["--length=-5"][..],
+            "--length -5: the trial length must be",
+        ),
+        (
+            &["--length", "nan"],
+            "--length NaN: the trial length must be",
+        ),
+        (
+            &["--max-rss-growth-mb", "nan"],
+            "--max-rss-growth-mb NaN: the limit",
+        ),
+        (
+            &["--max-rss-growth-mb=-1"],
+            "--max-rss-growth-mb -1: the limit",
+        ),
+        (&["--trials", "0"], "--trials 0"),
+    ] {
+        let (ok, _, err) = run("soak", args);
+        assert!(!ok && last_line(&err).contains(needle), "{args:?}: {err}");
+    }
+    let (ok, _, err) = run("soak", &["--trials", "3", "--length", "30"]);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("no check ran") && err.contains("--trials 3"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bench_takes_a_plant_setting_times_the_scenario_given_and_refuses_no_runs() {
+    let (ok, _, err) = run("bench", &["--repeat", "0"]);
+    assert!(!ok && last_line(&err).contains("--repeat 0"), "{err}");
+    let (ok, out, err) = run(
+        "bench",
+        &["--repeat", "1", "--set", "plant.factor_eta_v=1.1"],
+    );
+    assert!(ok, "{err}");
+    assert!(out.contains("1200 steps of h = 1 s to 1200 s"), "{out}");
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("sc50.csv");
+    std::fs::write(
+        &sc,
+        "time,Tc_sec_in,Te_sec_in,Tsec_evap_out_ref,TSH_ref\n0,30,-20,0,0\n50,30,-20,0,0\n",
+    )
+    .unwrap();
+    let (ok, out, err) = run(
+        "bench",
+        &["--repeat", "1", "--scenario", sc.to_str().unwrap()],
+    );
+    assert!(ok, "{err}");
+    assert!(out.contains("50 steps of h = 1 s to 50 s"), "{out}");
+}
+
+#[test]
+fn an_out_folder_whose_marker_is_not_the_commands_own_is_refused_and_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("learn.json"), "{}").unwrap();
+    std::fs::write(out.join("precious.txt"), "mine\n").unwrap();
+    let before = snapshot(&out);
+    let (ok, stdout, err) = run("learn", &["-n", "1", "--out", out.to_str().unwrap()]);
+    assert!(!ok && stdout.is_empty(), "{stdout}");
+    assert!(
+        last_line(&err).contains("holds other files (no learn.json of a previous run)"),
+        "{err}"
+    );
+    assert_unchanged(&out, &before);
+    // a real previous result is replaced
+    let (ok, _, err) = run(
+        "learn",
+        &[
+            "-n",
+            "1",
+            "--out",
+            dir.path().join("real").to_str().unwrap(),
+        ],
+    );
+    assert!(ok, "{err}");
+    let (ok, _, err) = run(
+        "learn",
+        &[
+            "-n",
+            "1",
+            "--out",
+            dir.path().join("real").to_str().unwrap(),
+        ],
+    );
+    assert!(ok, "{err}");
+}
+
+#[test]
+fn an_output_file_that_is_an_input_is_refused_before_the_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("sc.csv");
+    let standard = std::fs::read(harness::pid2018::standard_scenario_path()).unwrap();
+    std::fs::write(&sc, &standard).unwrap();
+    let s = sc.to_str().unwrap();
+    for (cmd, args) in [
+        ("tune", vec!["--scenario", s, "--out", s]),
+        ("absolute-scenario", vec![s, "-o", s]),
+    ] {
+        let (ok, out, err) = if cmd == "tune" {
+            run(cmd, &args)
+        } else {
+            let mut a = vec![cmd];
+            a.extend(args);
+            common::harness(&a)
+        };
+        assert!(!ok, "{cmd}: {out}");
+        assert!(last_line(&err).contains("is the input"), "{cmd}: {err}");
+        assert_eq!(
+            std::fs::read(&sc).unwrap(),
+            standard,
+            "{cmd} destroyed its input"
+        );
+    }
 }

@@ -985,6 +985,10 @@ fn robust_refuses_what_it_sets_itself_and_levels_outside_the_plants_range() {
         ),
         (vec!["robust", "--levels", "nan"], "each level must lie in"),
         (
+            vec!["robust", "--levels", "0.8,1.2,0.8"],
+            "--levels 0.8: the level is given twice",
+        ),
+        (
             vec!["robust", "-n", "1"],
             "-n 1: convergence needs at least two iterations",
         ),
@@ -993,5 +997,181 @@ fn robust_refuses_what_it_sets_itself_and_levels_outside_the_plants_range() {
         assert!(!ok && err.contains(needle), "{args:?}: {err}");
         // refused before any trial: nothing printed but the error
         assert!(out.is_empty(), "{args:?}: {out}");
+    }
+}
+
+#[test]
+fn an_output_that_is_an_input_is_refused_and_a_link_or_device_is_written_through() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("lag.fmu");
+    std::fs::copy(lag_fmu(), &fmu).unwrap();
+    let fmu_bytes = std::fs::read(&fmu).unwrap();
+    let input = dir.path().join("in.csv");
+    let in_text = "time,u\n0,0\n1,1\n";
+    std::fs::write(&input, in_text).unwrap();
+    let sim = |out: &str| {
+        harness(&[
+            "simulate",
+            fmu.to_str().unwrap(),
+            "--input",
+            input.to_str().unwrap(),
+            "--stop",
+            "1",
+            "-o",
+            out,
+        ])
+    };
+    // the FMU and the input, also through `..`: refused, untouched
+    let via_dots = dir.path().join("sub/../lag.fmu");
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    for out in [fmu.clone(), via_dots, input.clone()] {
+        let (ok, _, err) = sim(out.to_str().unwrap());
+        assert!(!ok && err.contains("is the input"), "{err}");
+    }
+    assert_eq!(std::fs::read(&fmu).unwrap(), fmu_bytes);
+    assert_eq!(std::fs::read_to_string(&input).unwrap(), in_text);
+    // a link: its target gets the result, the link stays
+    let real = dir.path().join("real.csv");
+    std::fs::write(&real, "old").unwrap();
+    let link = dir.path().join("link.csv");
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    let (ok, _, err) = sim(link.to_str().unwrap());
+    assert!(ok, "{err}");
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&real)
+            .unwrap()
+            .starts_with("\"time\"")
+    );
+    // a full device: an error naming it, and it stays a device
+    let (ok, _, err) = sim("/dev/full");
+    assert!(!ok && err.contains("/dev/full"), "{err}");
+    assert!(!std::fs::metadata("/dev/full").unwrap().is_file());
+}
+
+#[test]
+fn a_failed_simulate_says_the_previous_file_is_not_its_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let stale = dir.path().join("stale.csv");
+    std::fs::write(&stale, "previous\n").unwrap();
+    let lag = lag_fmu();
+    let sim = |out: &Path| {
+        harness(&[
+            "simulate",
+            lag.to_str().unwrap(),
+            "--set",
+            "T=0",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+    };
+    let (ok, _, err) = sim(&stale);
+    assert!(!ok);
+    let note = format!(
+        "(nothing written: {} is as it was before this run)",
+        stale.display()
+    );
+    assert!(err.trim_end().ends_with(&note), "{err}");
+    assert_eq!(std::fs::read_to_string(&stale).unwrap(), "previous\n");
+    // no file there: nothing to warn about, nothing written
+    let fresh = dir.path().join("fresh.csv");
+    let (ok, _, err) = sim(&fresh);
+    assert!(!ok && !err.contains("nothing written"), "{err}");
+    assert!(!fresh.exists());
+}
+
+#[test]
+fn ssp_pack_refuses_what_it_would_write_wrong_or_drop() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.ssp");
+    let o = out.to_str().unwrap();
+    let lag = format!("a={}", lag_fmu().display());
+    let bare = format!("={}", lag_fmu().display());
+    let dotted = format!("a.b={}", lag_fmu().display());
+    for (args, needle) in [
+        (
+            vec!["--pid2018", "--stop", "600"],
+            "cannot be used with '--stop",
+        ),
+        (
+            vec!["--pid2018", "--fmu", &lag],
+            "cannot be used with '--fmu",
+        ),
+        (
+            vec!["--pid2018", "--name", "X"],
+            "cannot be used with '--name",
+        ),
+        (
+            vec!["--fmu", &lag, "--stop", "nan"],
+            "--stop NaN: the stop time must be",
+        ),
+        (
+            vec!["--fmu", &lag, "--stop=-3"],
+            "--stop -3: the stop time must be",
+        ),
+        (vec!["--fmu", &bare], "the component name must be non-empty"),
+        (vec!["--fmu", &dotted], "without `.`"),
+        (
+            vec!["--fmu", &lag, "--fmu", &lag],
+            "the component `a` is given twice",
+        ),
+        (
+            vec!["--fmu", &lag, "--param", "a.y=3"],
+            "--param a.y: `y` (Output",
+        ),
+    ] {
+        let mut a = vec!["ssp-pack", "-o", o];
+        a.extend(args.iter().copied());
+        let (ok, _, err) = harness(&a);
+        assert!(!ok && err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} wrote {o}");
+    }
+}
+
+#[test]
+fn simulate_times_that_are_not_finite_unrepresentable_or_inconsistent_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.csv");
+    let lag = lag_fmu();
+    for (args, needle) in [
+        (
+            &["--stop", "nan"][..],
+            "--stop NaN: not a finite number of seconds",
+        ),
+        (&["--start", "inf"], "--start inf: not a finite number"),
+        (&["--step", "0"], "--step 0.0: the step must be > 0 s"),
+        (
+            &["--stop=-1"],
+            "--stop -1.0: the stop time is before the start time 0.0 s",
+        ),
+        (
+            &["--stop", "1e308"],
+            "--stop 1e308: times near 1e308 s cannot advance",
+        ),
+        (
+            &["--stop", "1e308", "--step", "1", "--long-run"],
+            "cannot advance by a step of 1.0 s",
+        ),
+        (
+            &["--min-step", "0"],
+            "--min-step 0.0: the smallest retry step must be",
+        ),
+        (&["--min-step", "nan"], "--min-step NaN"),
+        (
+            &["--min-step", "10"],
+            "--min-step 10.0: the smallest retry step is larger than the step",
+        ),
+    ] {
+        let mut a = vec!["simulate", lag.to_str().unwrap()];
+        a.extend(args);
+        a.extend(["-o", out.to_str().unwrap()]);
+        let (ok, _, err) = harness(&a);
+        assert!(!ok && err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists());
     }
 }

@@ -109,7 +109,21 @@ fn merged_shards_are_the_unsplit_sweep_and_bad_sets_of_parts_are_refused() {
     }
     let out = d.join("refused");
     let other = shard(d, "tau=0,10", 1, 2);
-    refused(merge(&[&two[0], &other], &out), "they differ in `grid`");
+    refused(
+        merge(&[&two[0], &other], &out),
+        "they differ in `grid[1].texts[1]`: \"5\" against \"10\"",
+    );
+    // another -n: named as the setting it is, not as all of `base`
+    let mut n3 = args("tau=0,5");
+    let i = n3.iter().position(|a| a == "-n").unwrap();
+    n3[i + 1] = "3".into();
+    let longer = d.join("n3.json");
+    let (ok, _, err) = run(&n3, &["--shard", "1/2", "--out", longer.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    refused(
+        merge(&[&two[0], &longer], &out),
+        "they differ in `base.iterations`: 2 against 3",
+    );
     refused(merge(&[&two[0]], &out), "shard 1/2 missing");
     refused(
         merge(&[&five[0], &five[1], &five[3]], &out),
@@ -146,7 +160,7 @@ fn merged_shards_are_the_unsplit_sweep_and_bad_sets_of_parts_are_refused() {
         .collect();
     refused(
         merge(&[&parts[0], &parts[1]], &out),
-        "they differ in `inputs`",
+        "they differ in `inputs.",
     );
     assert!(!out.exists());
 }
@@ -190,4 +204,47 @@ fn bad_shards_are_refused_before_anything_runs() {
     let plan: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
     assert_eq!(plan["arms"], 5);
     assert_eq!(plan["trials"], 9);
+}
+
+#[test]
+fn a_shard_whose_every_arm_failed_exits_non_zero_and_still_writes_its_part() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = fmus();
+    let base: Vec<String> = [
+        "sweep",
+        "--plant",
+        f.plant.to_str().unwrap(),
+        "--controller",
+        f.controller.to_str().unwrap(),
+        "--lffc",
+        "1",
+        "-n",
+        "1",
+        "--grid",
+        "bsn_dilation=5,7",
+    ]
+    .map(String::from)
+    .to_vec();
+    // arms 0 (the reference) and 2 in shard 0/2, arm 1 alone in shard 1/2: it fails
+    let p = dir.path().join("1.json");
+    let (ok, stdout, err) = run(&base, &["--shard", "1/2", "--out", p.to_str().unwrap()]);
+    assert!(!ok, "{stdout}");
+    assert!(stdout.contains("1 of 3 arms, 1 failed"), "{stdout}");
+    let last = err.trim().lines().last().unwrap_or_default();
+    assert!(
+        last.contains("all 1 of its combinations' arms failed"),
+        "{last}"
+    );
+    assert!(p.exists(), "the part with the failure is kept");
+    // the reference completing beside a failed combination (shard 0/2: arms 0 and 2) is no
+    // combination completing either
+    let p = dir.path().join("0.json");
+    let (ok, stdout, err) = run(&base, &["--shard", "0/2", "--out", p.to_str().unwrap()]);
+    assert!(!ok, "{stdout}");
+    assert!(stdout.contains("2 of 3 arms, 1 failed"), "{stdout}");
+    let last = err.trim().lines().last().unwrap_or_default();
+    assert!(
+        last.contains("all 1 of its combinations' arms failed"),
+        "{last}"
+    );
 }

@@ -137,6 +137,42 @@ pub struct Simulate {
 pub const MAX_STEPS: u64 = 1_000_000;
 
 pub fn simulate(req: &Simulate) -> Result<()> {
+    // the previous file is kept on a failure (as on an interrupt): say so, lest it be read as
+    // this run's result
+    let existed = util::is_file(&req.output);
+    let mut wrote = false;
+    simulate_into(req, &mut wrote)
+        .map_err(|e| util::previous_kept(e, &req.output, existed && !wrote))
+}
+
+/// `simulate`'s times as given, before anything is opened: each a finite number, the steps > 0.
+fn check_times(req: &Simulate) -> Result<()> {
+    for (opt, v) in [
+        ("--start", req.start),
+        ("--stop", req.stop),
+        ("--step", req.step),
+    ] {
+        if let Some(t) = v.filter(|t| !t.is_finite()) {
+            bail!("{opt} {t:?}: not a finite number of seconds");
+        }
+    }
+    if let Some(h) = req.step.filter(|h| *h <= 0.0) {
+        bail!("{opt} {h:?}: the step must be > 0 s", opt = "--step");
+    }
+    if !(req.min_step.is_finite() && req.min_step > 0.0) {
+        bail!(
+            "--min-step {:?}: the smallest retry step must be a finite number of seconds > 0",
+            req.min_step
+        );
+    }
+    Ok(())
+}
+
+fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
+    check_times(req)?;
+    let mut inputs = vec![req.file.as_path()];
+    inputs.extend(req.input.as_deref());
+    util::check_output_file(&req.output, "--output", &inputs)?;
     let scenario = req.input.as_deref().map(Scenario::read).transpose()?;
     let mut loaded = system::load(&req.file, scenario.clone())?;
     for s in &req.set {
@@ -159,12 +195,39 @@ pub fn simulate(req: &Simulate) -> Result<()> {
         progress: true,
         ..Default::default()
     };
+    // a time the user did not give is the file's: say which
+    let given = |opt: &str, v: Option<f64>, t: f64| match v {
+        Some(_) => format!("{opt} {t:?}"),
+        None => format!("the {} {t:?} s (the file's default experiment)", &opt[2..]),
+    };
+    if stop < start {
+        bail!(
+            "{}: the stop time is before the start time {start:?} s",
+            given("--stop", req.stop, stop)
+        );
+    }
+    if req.min_step > step {
+        bail!(
+            "--min-step {:?}: the smallest retry step is larger than the step of {step:?} s",
+            req.min_step
+        );
+    }
+    // steps below the resolution of the times would not advance them (1e308 + 1 == 1e308)
+    let far = start.abs().max(stop.abs());
+    if far + step == far || !(stop - start).is_finite() {
+        bail!(
+            "{}: times near {far:?} s cannot advance by a step of {step:?} s (beyond f64's \
+             resolution); take a larger step or a shorter run",
+            given("--stop", req.stop, stop)
+        );
+    }
     // the steps as the master counts them; huge counts are refused before anything runs
     let steps = ((stop - start) / step).ceil();
-    if steps.is_finite() && steps > MAX_STEPS as f64 && !req.long_run {
+    if steps > MAX_STEPS as f64 && !req.long_run {
         bail!(
-            "--stop {stop}: {start} to {stop} s in steps of {step} s is {steps:.0} steps, more \
-             than {MAX_STEPS}; give --long-run to run it anyway"
+            "{}: {start:?} to {stop:?} s in steps of {step:?} s is {steps:.0} steps, more than \
+             {MAX_STEPS}; give --long-run to run it anyway",
+            given("--stop", req.stop, stop)
         );
     }
     let output = &req.output;
@@ -175,8 +238,9 @@ pub fn simulate(req: &Simulate) -> Result<()> {
     let least = points as f64 * (names.len() + 1) as f64 * 4.0;
     if let Some(free) = util::free_space(output).filter(|f| least > *f as f64) {
         bail!(
-            "--stop {stop}: {points} points of {} variables need at least {:.1} GB for {}, more \
-             than the {:.1} GB free there: shorten the run or take a larger step",
+            "{}: {points} points of {} variables need at least {:.1} GB for {}, more than the \
+             {:.1} GB free there: shorten the run or take a larger step",
+            given("--stop", req.stop, stop),
             names.len(),
             least / 1e9,
             output.display(),
@@ -191,6 +255,7 @@ pub fn simulate(req: &Simulate) -> Result<()> {
             let rows = csv.rows();
             if rows > 0 {
                 csv.commit()?;
+                *wrote = true;
                 eprintln!(
                     "wrote {} ({rows} points up to the failure)",
                     output.display()
@@ -205,6 +270,7 @@ pub fn simulate(req: &Simulate) -> Result<()> {
         _ => None,
     };
     csv.commit()?;
+    *wrote = true;
     if let Some((unit, t)) = r.terminated_early {
         // the rows up to the end are kept (they show what went wrong); the run still failed
         let why = r.end_messages.join(" | ");
@@ -278,6 +344,15 @@ pub fn parse_parameters(
             let var = md.variable(&e.connector).ok_or_else(|| {
                 anyhow!("--param {n}: `{comp}` has no variable `{}`", e.connector)
             })?;
+            // as `simulate --set`: a value an importer may not set would be refused at load
+            if !crate::cosim::master::settable(var) {
+                bail!(
+                    "--param {n}: `{}` ({:?}, {:?}) cannot be set",
+                    e.connector,
+                    var.causality(),
+                    var.variability()
+                );
+            }
             let ty = describe::ssp_type(var.base_type());
             let value = Value::parse_as(ty, v).map_err(|m| anyhow!("--param {n}: {m}"))?;
             Ok(ssp::Parameter { target: e, value })
@@ -298,14 +373,26 @@ pub fn ssp_pack(
     if fmus.is_empty() {
         bail!("a system needs at least one FMU");
     }
-    let mut opened = Vec::new();
+    if let Some(t) = stop.filter(|t| !(t.is_finite() && *t > 0.0)) {
+        bail!("--stop {t}: the stop time must be a finite number of seconds > 0");
+    }
+    let mut opened: Vec<(String, ModelDescription)> = Vec::new();
     let mut paths = Vec::new();
     for f in fmus {
         let (n, p) = split_eq(f)?;
+        // `comp.var` in --connect and --param splits at the first dot
+        if n.is_empty() || n.contains('.') {
+            bail!("--fmu {f}: the component name must be non-empty and without `.`");
+        }
+        if opened.iter().any(|(o, _)| o == n) {
+            bail!("--fmu {f}: the component `{n}` is given twice");
+        }
         let fmu = system::open_fmu(Path::new(p))?;
         opened.push((n.to_string(), fmu.model_description().clone()));
         paths.push(PathBuf::from(p));
     }
+    let inputs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
+    util::check_output_file(output, "--output", &inputs)?;
     let mut links = Vec::new();
     let mut inputs = Vec::new();
     let mut outputs = Vec::new();

@@ -94,6 +94,22 @@ impl Inputs {
     pub fn scenario(&self) -> Result<Scenario> {
         Ok(Scenario::read(&self.scenario_path())?)
     }
+
+    /// [`Inputs::scenario`] for a command that scores its trials: refused up front when it ends
+    /// before the indices' windows do, which the trials would only find out at their end.
+    pub fn scored_scenario(&self) -> Result<Scenario> {
+        let sc = self.scenario()?;
+        let end = *sc.time.last().expect("a scenario has rows");
+        let (need, (output, tc, tw)) = crate::pid2018::indices::windows_end();
+        if end < need - 1e-9 {
+            bail!(
+                "--scenario {}: the scenario ends at {end} s, and the indices need it to run to \
+                 {need} s at least (ITAE{output}({tc}, {tw}) ends there)",
+                self.scenario_path().display()
+            );
+        }
+        Ok(sc)
+    }
 }
 
 /// Controller parameters that every benchmark command sets itself, and what sets them.
@@ -178,6 +194,21 @@ const BENCH_SETS: [(&str, &str); 4] = [
     ("memory_file", "bench (each arm has its own)"),
 ];
 
+/// What makes a folder a previous `--out` of `learn`, `benchmark` and `robust`: the file each
+/// writes, holding a key (or title) only it writes.
+const LEARN_MARKER: crate::cosim::util::Marker = crate::cosim::util::Marker {
+    file: "learn.json",
+    holds: "\"steady_outputs\"",
+};
+const REPORT_MARKER: crate::cosim::util::Marker = crate::cosim::util::Marker {
+    file: "report.md",
+    holds: "# PID2018 campaign",
+};
+const ROBUST_MARKER: crate::cosim::util::Marker = crate::cosim::util::Marker {
+    file: "robust.json",
+    holds: "\"plants\"",
+};
+
 /// The learning arm of `harness learn` and `harness sweep`.
 #[derive(Debug, Clone, Copy)]
 pub struct ArmChoice {
@@ -194,9 +225,10 @@ pub struct ArmChoice {
 #[derive(Debug, Clone)]
 pub struct Learn {
     pub arm: ArmChoice,
-    pub gamma: f64,
-    pub tau: f64,
-    pub bsn_m: i32,
+    /// The LFFC's gain, time shift and basis size; `None` is the default (0.1, 0 s, 9).
+    pub gamma: Option<f64>,
+    pub tau: Option<f64>,
+    pub bsn_m: Option<i32>,
     /// Extra controller parameters NAME=VALUE.
     pub set: Vec<String>,
     /// Learning memory to resume from (if it exists) and to update at the end.
@@ -219,6 +251,32 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
     if req.memory.is_some() && lffc == 0 {
         bail!("--memory: only an arm that learns (--lffc 1 to 4) has a memory");
     }
+    // as sweep's --grid: an option the chosen LFFC ignores would label a run it did not make
+    let given = [
+        ("gamma", req.gamma.is_some()),
+        ("tau", req.tau.is_some()),
+        ("bsn_m", req.bsn_m.is_some()),
+    ];
+    for (name, _) in given.iter().filter(|(_, g)| *g) {
+        if let Some(needs) = crate::pid2018::sweep::needs_other_lffc(name, lffc) {
+            bail!(
+                "--{}: `{name}` only acts with {needs}; with --lffc {lffc} it would change nothing",
+                name.replace('_', "-")
+            );
+        }
+    }
+    let gamma = req.gamma.unwrap_or(0.1);
+    if !(gamma > 0.0 && gamma <= 1.0) {
+        bail!("--gamma {gamma}: the learning gain must lie in 0 < gamma <= 1");
+    }
+    let tau = req.tau.unwrap_or(0.0);
+    if !(tau.is_finite() && tau >= 0.0) {
+        bail!("--tau {tau}: the time shift must be a finite number of seconds >= 0");
+    }
+    let bsn_m = req.bsn_m.unwrap_or(9);
+    if bsn_m < 1 {
+        bail!("--bsn-m {bsn_m}: the BSN needs at least one basis function");
+    }
     if controller == 3 {
         // the same PI* as the campaign's C5; --set values still win
         extra.splice(0..0, tune::pistar_settings()?);
@@ -227,9 +285,9 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         label: format!("controller {controller} lffc {lffc}"),
         controller,
         lffc,
-        gamma: req.gamma,
-        tau: req.tau,
-        bsn_m: req.bsn_m,
+        gamma,
+        tau,
+        bsn_m,
         iterations,
         extra,
         memory: req.memory.clone(),
@@ -237,7 +295,7 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
     let (f, _keep) = inputs.fmus()?;
     run_learn(
         &f,
-        &inputs.scenario()?,
+        &inputs.scored_scenario()?,
         &arm,
         reference,
         req.out.as_deref(),
@@ -267,7 +325,7 @@ pub fn run_learn(
 ) -> anyhow::Result<()> {
     // checked before the trials run, written all-or-nothing after them
     let staged = out
-        .map(|d| crate::cosim::util::Staged::new(d, "--out", "learn.json"))
+        .map(|d| crate::cosim::util::Staged::new(d, "--out", LEARN_MARKER))
         .transpose()?;
     let lp = Loop::open(fmus)?;
     let (sc, y0) = lp.scenario_for(offsets, &arm.extra)?;
@@ -386,7 +444,7 @@ pub fn sweep(
     let shard = mode.shard.as_deref().map(shard::Shard::parse).transpose()?;
     let set = name_values(set)?;
     let weights = inputs.weights()?;
-    let offsets = inputs.scenario()?;
+    let offsets = inputs.scored_scenario()?;
     let scenario = inputs.scenario_path();
     let (f, _keep) = inputs.fmus()?;
     let req = sweep::Request {
@@ -421,11 +479,20 @@ pub fn merge(parts: &[PathBuf], out: Option<&Path>) -> Result<()> {
 
 /// `harness tune`: PI*'s gains into `out`.
 pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
+    // the file is written last: a failure wrote nothing
+    let existed = crate::cosim::util::is_file(out);
+    tune_into(inputs, max_iters, out, set)
+        .map_err(|e| crate::cosim::util::previous_kept(e, out, existed))
+}
+
+fn tune_into(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
     let common = refuse_reserved("tune", set, &TUNE_SETS)?;
+    crate::pid2018::sweep::refuse_ignored_sets(&common, 0, "in `harness tune` (no LFFC)")?;
     let (f, _keep) = inputs.fmus()?;
     tune::cli_tune(
         &f,
-        &inputs.scenario()?,
+        &inputs.scored_scenario()?,
+        &inputs.scenario_path(),
         max_iters,
         out,
         &common,
@@ -445,7 +512,7 @@ pub fn benchmark(
     let (f, _keep) = inputs.fmus()?;
     run_benchmark(
         &f,
-        &inputs.scenario()?,
+        &inputs.scored_scenario()?,
         out,
         &Run { parallel, extended },
         &common,
@@ -470,7 +537,7 @@ pub fn run_benchmark(
     common: &[(String, String)],
     weights: Weights,
 ) -> anyhow::Result<()> {
-    let staged = crate::cosim::util::Staged::new(out, "--out", "report.md")?;
+    let staged = crate::cosim::util::Staged::new(out, "--out", REPORT_MARKER)?;
     let lp = Loop::open(fmus)?;
     let (pistar, src) = load_pistar()?;
     let total = campaign::trial_count(&campaign::arms(pistar.as_ref(), common), how.extended);
@@ -572,13 +639,19 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
     if req.levels.is_empty() {
         bail!("--levels: give at least one factor level, e.g. 0.8,1.2");
     }
+    // as sweep's --grid: a level twice would run every plant twice
+    for (i, k) in req.levels.iter().enumerate() {
+        if req.levels[..i].contains(k) {
+            bail!("--levels {k}: the level is given twice; each level once");
+        }
+    }
     let staged = req
         .out
         .as_deref()
-        .map(|d| crate::cosim::util::Staged::new(d, "--out", "robust.json"))
+        .map(|d| crate::cosim::util::Staged::new(d, "--out", ROBUST_MARKER))
         .transpose()?;
     let (f, _keep) = inputs.fmus()?;
-    let offsets = inputs.scenario()?;
+    let offsets = inputs.scored_scenario()?;
     let weights = inputs.weights()?;
     let lp = Loop::open(&f)?;
     // every level within each factor's declared range, as the plant FMU states it
@@ -636,6 +709,24 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
             .with_context(|| format!("--out {}", out.display()))?;
         println!("wrote {}", out.join("robust.md").display());
     }
+    // a plant that misses the test is a result; a run that failed is not, and the exit says so
+    let failed: Vec<String> = study
+        .outcomes
+        .iter()
+        .filter_map(|o| {
+            o.failure
+                .as_ref()
+                .map(|f| format!("{}: {f}", o.perturbation.label))
+        })
+        .collect();
+    if !failed.is_empty() {
+        bail!(
+            "the runs failed on {} of {} plants (their rows are incomplete): {}",
+            failed.len(),
+            study.outcomes.len(),
+            failed.join("; ")
+        );
+    }
     Ok(())
 }
 
@@ -659,6 +750,20 @@ pub struct Score {
 
 /// `harness score`: the indices of a recorded run against C1 or C2.
 pub fn score(inputs: &Inputs, req: &Score) -> Result<()> {
+    // the file is written after the scores: a failure wrote nothing
+    let existed = req.json.as_ref().filter(|j| crate::cosim::util::is_file(j));
+    score_into(inputs, req).map_err(|e| match existed {
+        Some(j) => crate::cosim::util::previous_kept(e, j, true),
+        None => e,
+    })
+}
+
+fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
+    if let Some(j) = &req.json {
+        let mut inputs = vec![req.run.as_path()];
+        inputs.extend(req.reference_run.as_deref());
+        crate::cosim::util::check_output_file(j, "--json", &inputs)?;
+    }
     let (f, _keep) = inputs.fmus()?;
     let source = match &req.reference_run {
         Some(path) => score::ReferenceRun::Recorded {
@@ -690,7 +795,14 @@ pub fn score(inputs: &Inputs, req: &Score) -> Result<()> {
 pub fn bench(inputs: &Inputs, with_campaign: bool, repeat: usize, set: &[String]) -> Result<()> {
     let common = refuse_reserved("bench", set, &BENCH_SETS)?;
     let (f, _keep) = inputs.fmus()?;
-    bench::cli_bench(&f, &inputs.scenario()?, with_campaign, repeat, &common)
+    bench::cli_bench(
+        &f,
+        &inputs.scenario()?,
+        &inputs.scenario_path(),
+        with_campaign,
+        repeat,
+        &common,
+    )
 }
 
 /// `harness soak`.
@@ -722,11 +834,22 @@ pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
 /// `harness absolute-scenario`: the scenario's reference offsets plus this plant's steady
 /// outputs, written to `output`.
 pub fn absolute_scenario(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
-    let lp = Loop::open(fmus)?;
+    // the file is written last: a failure wrote nothing
+    let existed = crate::cosim::util::is_file(output);
+    absolute_scenario_into(fmus, scenario, output)
+        .map_err(|e| crate::cosim::util::previous_kept(e, output, existed))
+}
+
+fn absolute_scenario_into(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
     let p = scenario.map_or_else(pid2018::standard_scenario_path, Path::to_path_buf);
+    crate::cosim::util::check_output_file(
+        output,
+        "--output",
+        &[&p, &fmus.plant, &fmus.controller],
+    )?;
+    let lp = Loop::open(fmus)?;
     let (abs, y0) = lp.scenario_for(&Scenario::read(&p)?, &[])?;
-    abs.write(output)
-        .with_context(|| format!("cannot write {}", output.display()))?;
+    abs.write(output).map_err(|e| anyhow!("--output {e}"))?;
     eprintln!(
         "wrote {} (Tsec_evap_out(0) = {} degC, TSH(0) = {} K)",
         output.display(),
@@ -739,6 +862,7 @@ pub fn absolute_scenario(fmus: &Fmus, scenario: Option<&Path>, output: &Path) ->
 /// `harness ssp-pack --pid2018`: the benchmark's system with its default parameters, `params`
 /// (`comp.var=VALUE`) added or replacing them.
 pub fn ssp_pack(output: &Path, plant: &Path, controller: &Path, params: &[String]) -> Result<()> {
+    crate::cosim::util::check_output_file(output, "--output", &[plant, controller])?;
     let p = system::open_fmu(plant)?;
     let c = system::open_fmu(controller)?;
     let mds = vec![

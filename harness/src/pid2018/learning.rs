@@ -186,8 +186,7 @@ pub fn run_arm_partial(
     // a resumed memory is copied in and written back only after the last trial, so a failed
     // or interrupted run leaves the user's file as it was
     if let Some(p) = arm.memory.as_ref().filter(|p| p.exists()) {
-        std::fs::copy(p, &memory)
-            .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
+        std::fs::copy(p, &memory).map_err(|e| MasterError::Config(format!("memory file {e}")))?;
     }
     let mut m = lp.trial_master(
         &format!("-{}", arm.label.replace(' ', "_")),
@@ -211,8 +210,7 @@ pub fn run_arm_partial(
         m.set_text(&c("learn"), "false")?;
     }
     for (n, v) in &arm.extra {
-        let name = if n.contains('.') { n.clone() } else { c(n) };
-        m.set_text(&name, v)?;
+        m.set_text(&pid2018::setting_name(n), v)?;
     }
     // the FMUs' warnings are shown once per arm (a trial repeats the last one's), see below
     let opts = Options {
@@ -233,10 +231,27 @@ pub fn run_arm_partial(
         &mut warned,
         &mut progress,
     );
+    // the controller names the private copy of the memory file; the user knows their own
+    let theirs = |m: String| match &arm.memory {
+        Some(p) => m.replace(&*memory.to_string_lossy(), &p.to_string_lossy()),
+        None => m,
+    };
     for line in warned.lines(&arm.label) {
-        eprintln!("{line}");
+        eprintln!("{}", theirs(line));
     }
-    let failure = result?;
+    let failure = match result {
+        Ok(f) => f.map(theirs),
+        Err(e) if arm.memory.is_some() => {
+            let m = e.to_string();
+            let named = theirs(m.clone());
+            return Err(if named == m {
+                e
+            } else {
+                MasterError::Config(named)
+            });
+        }
+        Err(e) => return Err(e),
+    };
     if failure.is_some() {
         return Ok((out, failure));
     }
@@ -244,7 +259,7 @@ pub fn run_arm_partial(
         let bytes = std::fs::read(&memory)
             .map_err(|e| MasterError::Config(format!("learned memory: {e}")))?;
         crate::cosim::util::write_atomic(p, &bytes)
-            .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
+            .map_err(|e| MasterError::Config(format!("memory file {e}")))?;
     }
     Ok((out, None))
 }

@@ -322,7 +322,7 @@ pub fn cli_plan(fmus: &Fmus, req: Request, shard: Option<Shard>) -> Result<()> {
             check_count(s, arms, grid.count())?;
             out.map(part_target).transpose()?;
         }
-        (None, Some(dir)) => drop(Staged::new(dir, "--out", "sweep.json")?),
+        (None, Some(dir)) => drop(Staged::new(dir, "--out", sweep::MARKER)?),
         (None, None) => {}
     }
     let n = grid.count();
@@ -359,7 +359,7 @@ fn part_target(out: &Path) -> Result<()> {
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).map_err(|e| anyhow!("--out {}: {e}", d.display()))?;
     }
-    Ok(())
+    crate::cosim::util::check_output_file(out, "--out", &[])
 }
 
 /// `harness sweep --shard K/N --out FILE`: run the shard's arms and write the part file.
@@ -408,6 +408,10 @@ pub fn cli_shard(
     }
     let done: usize = outcomes.iter().map(|(_, (t, _))| t.len()).sum();
     let ran = outcomes.len();
+    let failed: Vec<String> = outcomes
+        .iter()
+        .filter_map(|(i, (_, f))| f.as_ref().map(|f| format!("{}: {f}", arms[*i].label)))
+        .collect();
     let part = Part {
         format: FORMAT.into(),
         shard: shard.index,
@@ -418,13 +422,27 @@ pub fn cli_shard(
         wall_seconds: t0.elapsed().as_secs_f64(),
     };
     let text = serde_json::to_string_pretty(&part)?;
-    write_atomic(out, text.as_bytes()).map_err(|e| anyhow!("--out {}: {e}", out.display()))?;
+    write_atomic(out, text.as_bytes()).map_err(|e| anyhow!("--out {e}"))?;
     eprintln!("wrote {}", out.display());
     println!(
-        "shard {shard}: {ran} of {} arms, {done} of {trials} trials completed, {:.2} s wall",
+        "shard {shard}: {ran} of {} arms, {} failed, {done} of {trials} trials completed, {:.2} s \
+         wall",
         arms.len(),
+        failed.len(),
         part.wall_seconds
     );
+    // as the unsplit sweep fails when no combination completed: a shard none of whose
+    // combinations' arms completed fails (Slurm's afterok then holds the merge back); its part
+    // is still written. The reference arm (0) failing has failed the shard above.
+    let combos = ran - usize::from(shard.holds(0));
+    if combos > 0 && failed.len() == combos {
+        bail!(
+            "shard {shard}: all {combos} of its combinations' arms failed ({}); the part file {} \
+             is written, `harness merge` lists them",
+            failed.join("; "),
+            out.display()
+        );
+    }
     Ok(())
 }
 
@@ -445,15 +463,32 @@ fn read_part(p: &Path) -> Result<Part> {
 
 /// The first field of the identities that differs.
 fn differing(a: &Identity, b: &Identity) -> String {
-    let (a, b) = (serde_json::to_value(a), serde_json::to_value(b));
-    if let (Ok(serde_json::Value::Object(a)), Ok(serde_json::Value::Object(b))) = (a, b) {
-        for (k, v) in &a {
-            if b.get(k) != Some(v) {
-                return k.clone();
-            }
+    use serde_json::Value;
+    /// Down to the first differing leaf: `base` alone would hide which setting (`-n` is
+    /// `base.iterations`).
+    fn first(path: String, a: &Value, b: &Value) -> Option<String> {
+        match (a, b) {
+            _ if a == b => None,
+            (Value::Object(x), Value::Object(y)) => x.iter().find_map(|(k, v)| {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                first(p, v, y.get(k).unwrap_or(&Value::Null))
+            }),
+            (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+                .iter()
+                .zip(y)
+                .enumerate()
+                .find_map(|(i, (v, w))| first(format!("{path}[{i}]"), v, w)),
+            _ => Some(format!("`{path}`: {a} against {b}")),
         }
     }
-    "settings".into()
+    match (serde_json::to_value(a), serde_json::to_value(b)) {
+        (Ok(x), Ok(y)) => first(String::new(), &x, &y).unwrap_or_else(|| "settings".into()),
+        _ => "settings".into(),
+    }
 }
 
 /// The sweep the parts make together, after checking that they are of one sweep and hold
@@ -464,7 +499,7 @@ fn merge(paths: &[PathBuf]) -> Result<(Sweep, String, f64)> {
     for (p, path) in parts.iter().zip(paths).skip(1) {
         if p.sweep != first.sweep {
             bail!(
-                "{}: a part of another sweep than {name} (they differ in `{}`)",
+                "{}: a part of another sweep than {name} (they differ in {})",
                 path.display(),
                 differing(&first.sweep, &p.sweep)
             );
@@ -559,7 +594,7 @@ pub fn cli_merge(parts: &[PathBuf], out: Option<&Path>) -> Result<()> {
         bail!("give the part files (harness sweep --shard K/N --out FILE writes them)");
     }
     let staged = out
-        .map(|dir| Staged::new(dir, "--out", "sweep.json"))
+        .map(|dir| Staged::new(dir, "--out", sweep::MARKER))
         .transpose()?;
     let (s, scenario, wall) = merge(parts)?;
     let how = format!(
