@@ -104,7 +104,8 @@ pub trait Model: Clone + Serialize + serde::de::DeserializeOwned + Send + 'stati
         Ok(())
     }
     /// Called before fmi2Reset or fmi2FreeInstance drops the model, whether fmi2Terminate
-    /// ran or not (FMI 2.0.5 makes it optional), so that the model can say what is lost.
+    /// ran or not (FMI 2.0.5 makes it optional), so that the model can say what is lost. It
+    /// may run in Error, after a failed or panicking call; a panic in it is ignored.
     fn discard(&mut self, _log: &mut dyn Log) {}
 }
 
@@ -122,6 +123,9 @@ pub enum FmuState {
     Error = 1 << 8,
     /// After fmi2Fatal: nothing but fmi2FreeInstance (which only releases memory).
     Fatal = 1 << 9,
+    /// fmi2Error before Initialization Mode: as Error, but no get (nothing was computed, and a
+    /// get would start the model's lazy initialization from a state that was refused).
+    ErrorUninitialized = 1 << 10,
 }
 
 mod mask {
@@ -144,6 +148,7 @@ mod mask {
         S::StepCanceled,
         S::Terminated,
         S::Error,
+        S::ErrorUninitialized,
     ]);
     pub const FREE: u16 = m(&[
         S::Instantiated,
@@ -153,6 +158,7 @@ mod mask {
         S::StepCanceled,
         S::Terminated,
         S::Error,
+        S::ErrorUninitialized,
     ]);
     /// After fmi2Fatal the importer must call nothing; freeing is still accepted so that
     /// importers which free anyway do not leak.
@@ -193,6 +199,7 @@ mod mask {
         S::StepFailed,
         S::Terminated,
         S::Error,
+        S::ErrorUninitialized,
     ]);
 }
 
@@ -438,6 +445,13 @@ struct Clock {
 }
 
 impl Clock {
+    fn enter_error(&mut self) {
+        self.state = match self.state {
+            FmuState::Instantiated | FmuState::ErrorUninitialized => FmuState::ErrorUninitialized,
+            _ => FmuState::Error,
+        };
+    }
+
     fn new() -> Self {
         Clock {
             state: FmuState::Instantiated,
@@ -652,6 +666,9 @@ unsafe fn with_instance<M: Model>(
                 FmuState::Error => {
                     " (the instance returned fmi2Error: only fmi2Reset, fmi2FreeInstance, the get, status and log functions and the FMU-state functions, fmi2SetFMUstate to restore a saved state, are allowed)"
                 }
+                FmuState::ErrorUninitialized => {
+                    " (the instance returned fmi2Error before initialization: only fmi2Reset, fmi2FreeInstance, the status and log functions and the FMU-state functions are allowed)"
+                }
                 FmuState::Fatal => {
                     " (the instance returned fmi2Fatal: only fmi2FreeInstance is allowed)"
                 }
@@ -665,7 +682,7 @@ unsafe fn with_instance<M: Model>(
             return Err(None::<String>);
         }
         // DoStep traces itself, with its arguments.
-        if func != "fmi2DoStep" {
+        if allowed != mask::DO_STEP {
             inst.trace(&|| func.to_string());
         }
         let warned = inst.logger.warnings.get();
@@ -684,13 +701,13 @@ unsafe fn with_instance<M: Model>(
         Ok(Ok(status)) => status as c_int,
         Ok(Err(None)) => Status::Error as c_int,
         Ok(Err(Some(msg))) => {
-            inst.clock.state = FmuState::Error;
+            inst.clock.enter_error();
             inst.logger
                 .send(Level::Error, CAT_ERROR, &format!("{func}: {msg}"));
             Status::Error as c_int
         }
         Err(panic) => {
-            inst.clock.state = FmuState::Error;
+            inst.clock.enter_error();
             let msg = panic_message(&*panic);
             // Logging itself could panic (a broken logger); never let that escape.
             let _ = catch_unwind(AssertUnwindSafe(|| {
@@ -700,6 +717,12 @@ unsafe fn with_instance<M: Model>(
             Status::Error as c_int
         }
     }
+}
+
+/// [`Model::discard`], which may run in Error after a panic left the model inconsistent: a
+/// panic there must not keep the instance from being freed or reset.
+fn discard_model<M: Model>(inst: &mut Instance<M>) {
+    let _ = catch_unwind(AssertUnwindSafe(|| inst.model.discard(&mut inst.logger)));
 }
 
 /// Converts a resource location URI to a directory path (`file:///a%20b`, `file:/x`,
@@ -854,11 +877,11 @@ pub mod ffi {
         // SAFETY: as above.
         unsafe {
             with_instance::<M>(c, "fmi2FreeInstance", mask::FREE_INSTANCE, |inst| {
+                ok = true;
                 // After fmi2Fatal nothing of the model may run.
                 if inst.state() != FmuState::Fatal {
-                    inst.model.discard(&mut inst.logger);
+                    discard_model(inst);
                 }
-                ok = true;
                 Ok(Status::Ok)
             })
         };
@@ -1021,7 +1044,7 @@ pub mod ffi {
     pub unsafe fn reset<M: Model>(c: Fmi2Component) -> Fmi2Status {
         unsafe {
             with_instance::<M>(c, "fmi2Reset", mask::RESET, |inst| {
-                inst.model.discard(&mut inst.logger);
+                discard_model(inst);
                 inst.model = M::instantiate(&inst.ctx)?;
                 inst.clock = Clock::new();
                 inst.strings.clear();
@@ -1476,6 +1499,8 @@ pub mod ffi {
     ) -> Fmi2Status {
         unsafe {
             with_instance::<M>(c, "fmi2DoStep", mask::DO_STEP, |inst| {
+                // Traced first, so that a refused step is in the trace too.
+                inst.trace(&|| format!("fmi2DoStep(tc={tc}, h={h})"));
                 if !tc.is_finite() || !h.is_finite() || h <= 0.0 {
                     return Err(format!(
                         "currentCommunicationPoint {tc} and communicationStepSize {h} must be finite with h > 0"
@@ -1502,7 +1527,6 @@ pub mod ffi {
                         "currentCommunicationPoint + communicationStepSize = {t_end} is past stopTime {stop}"
                     ));
                 }
-                inst.trace(&|| format!("fmi2DoStep(tc={tc}, h={h})"));
                 match inst.model.do_step(tc, h, &mut inst.logger) {
                     StepOutcome::Ok => {
                         inst.clock.time = t_end;

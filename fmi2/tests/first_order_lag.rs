@@ -353,12 +353,14 @@ fn after_fmi2_error_only_reset_free_get_fmu_state_status_and_logging_are_accepte
     let mut steps = [0];
     inst.get_integer(&[VR_STEPS], &mut steps).unwrap();
     assert_eq!(steps[0], 1);
-    // ...the FMU-state functions: the state saved in Error, serialized and deserialized, is
-    // a working checkpoint of the last good step...
+    // ...the FMU-state functions: a state captured in Error restores the Error (it is no
+    // checkpoint), one saved before it, serialized and deserialized in Error, is...
     let in_error = inst.get_fmu_state().unwrap();
+    inst.set_fmu_state(&in_error).unwrap();
+    illegal(refused(inst.do_step(0.1, 0.1, true), "fmi2DoStep"));
+    inst.free_fmu_state(in_error).unwrap();
     let bytes = inst.serialize_fmu_state(&saved).unwrap();
     let restored = inst.deserialize_fmu_state(&bytes).unwrap();
-    inst.free_fmu_state(in_error).unwrap();
     // ...the status and log functions...
     assert_eq!(
         inst.get_real_status(StatusKind::LastSuccessfulTime)
@@ -382,6 +384,28 @@ fn after_fmi2_error_only_reset_free_get_fmu_state_status_and_logging_are_accepte
     inst.exit_initialization_mode().unwrap();
     inst.do_step(0.0, 0.1, true).unwrap();
     assert!((y(&mut inst) - analytic(2.0, 1.0, 0.5, 0.0, 0.1)).abs() < 1e-9);
+}
+
+#[test]
+fn an_fmi2_error_before_initialization_allows_no_get() {
+    // Nothing was computed yet, and a get would start the model from a refused setting.
+    let fmu = Fmu::open_strict(fmu_path()).unwrap();
+    let mut inst = fmu.instantiate("early", false).unwrap();
+    refused(inst.set_real(&[VR_T], &[-1.0]), "fmi2SetReal");
+    let m = refused(inst.get_real(&[VR_Y], &mut [0.0]), "fmi2GetReal");
+    assert!(m.contains("before initialization"), "{m}");
+    refused(
+        inst.enter_initialization_mode(),
+        "fmi2EnterInitializationMode",
+    );
+    // The ways out stay open.
+    let s = inst.get_fmu_state().unwrap();
+    inst.free_fmu_state(s).unwrap();
+    inst.reset().unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    inst.do_step(0.0, 0.1, true).unwrap();
 }
 
 #[test]

@@ -295,7 +295,7 @@ impl Parameters {
         // which no error status could report.
         if n > MAX_TRIAL_SAMPLES as f64 {
             return Err(format!(
-                "trial_length {} s is {n} samples of Ts = {} s; a learning trial has at most \
+                "trial_length {} s is {n:e} samples of Ts = {} s; a learning trial has at most \
                  {MAX_TRIAL_SAMPLES} (about {} MB of learning memory)",
                 self.trial_length,
                 self.ts,
@@ -530,10 +530,6 @@ impl PidLffcController {
                 law,
                 nominal: p.nominal,
             };
-            // learn = false replays a memory and never stores it: a read-only one is fine.
-            if let (Some(path), true) = (&path, p.learn) {
-                memory::check_storable(path)?;
-            }
             let mem = match &path {
                 Some(path) => match memory::load(path, &setup)? {
                     Some(m) => {
@@ -551,6 +547,15 @@ impl PidLffcController {
                 },
                 None => LearningMemory::first(setup),
             };
+            // After the load (a refused file is left without a new lock beside it), and only
+            // for a run that stores: learn = false replays a memory and a stopTime before the
+            // trial's end stops it early, so neither writes, and a read-only place is fine.
+            let completes = self.stop_time.is_none_or(|stop| {
+                stop >= self.start_time + samples as f64 * p.ts * (1.0 - TIME_RTOL)
+            });
+            if let (Some(path), true) = (&path, p.learn && completes) {
+                memory::check_storable(path)?;
+            }
             (Some(Arc::new(mem)), path.map(Arc::from))
         } else {
             (None, None)
@@ -1035,9 +1040,8 @@ impl Model for PidLffcController {
                 Level::Warning,
                 "logStatusWarning",
                 &format!(
-                    "the learning trial completed but fmi2Terminate was not called: its update \
-                     is not stored in {} (call fmi2Terminate before fmi2Reset or \
-                     fmi2FreeInstance)",
+                    "the completed learning trial's update is not stored in {}: fmi2Terminate \
+                     was not called, or failed (call it before fmi2Reset or fmi2FreeInstance)",
                     path.display()
                 ),
             );
@@ -1379,7 +1383,8 @@ mod tests {
             "{e}"
         );
         assert!(!missing.parent().unwrap().exists(), "nothing created");
-        // Replaying a memory (learn = false) stores nothing, so it is not checked.
+        // Replaying a memory (learn = false) or stopping before the trial's end stores nothing,
+        // so neither is checked.
         assert!(
             ready(200.0, |m| {
                 learning(&missing, 2)(m);
@@ -1387,6 +1392,12 @@ mod tests {
             })
             .is_ok()
         );
+        assert!(ready(100.0, learning(&missing, 2)).is_ok());
+        // A refused memory file gets no lock file beside it.
+        let bad = dir.path().join("bad.bin");
+        std::fs::write(&bad, b"not a memory").unwrap();
+        assert!(ready(200.0, learning(&bad, 2)).is_err());
+        assert!(!memory::lock_path(&bad).exists());
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;

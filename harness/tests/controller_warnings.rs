@@ -65,3 +65,35 @@ fn a_warning_at_terminate_is_the_calls_status_even_with_logging_off() {
         "trial stopped after 10 of 200 samples: learning memory not updated"
     );
 }
+
+/// fmi2Reset after a completed learning trial without fmi2Terminate stores nothing: the
+/// controller says so, and the call returns fmi2Warning (FMI 2.0.5 makes Terminate optional).
+#[test]
+fn reset_after_a_completed_trial_without_terminate_warns_that_nothing_was_stored() {
+    let dir = tempfile::tempdir().unwrap();
+    let memory = dir.path().join("memory.bin");
+    let fmu = fmi2::import::Fmu::open(packaged("PidLffcController")).unwrap();
+    let mut inst = fmu.instantiate("ctl", false).unwrap();
+    let vr = |n: &str| fmu.model_description().variable(n).unwrap().value_reference;
+    inst.set_integer(&[vr("lffc")], &[2]).unwrap();
+    inst.set_real(&[vr("trial_length")], &[20.0]).unwrap();
+    inst.set_string(&[vr("memory_file")], &[memory.to_str().unwrap()])
+        .unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    for k in 0..20 {
+        inst.do_step(k as f64, 1.0, true).unwrap();
+    }
+    assert!(inst.take_warnings().is_empty());
+    inst.reset().unwrap();
+    let w = inst.take_warnings();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert_eq!(w[0].function, "fmi2Reset");
+    assert!(
+        w[0].message.contains("fmi2Terminate was not called"),
+        "{}",
+        w[0].message
+    );
+    assert!(!memory.exists(), "nothing stored");
+}
