@@ -920,7 +920,10 @@ pub mod ffi {
                         None => unknown.push(name),
                     }
                 }
-                inst.logger.set_listed(on, &idx);
+                // Only undeclared names: the settings stay as they were.
+                if !idx.is_empty() {
+                    inst.logger.set_listed(on, &idx);
+                }
                 // An unknown category is the importer's slip, not a reason to lose the instance.
                 if !unknown.is_empty() {
                     inst.logger.send(

@@ -609,9 +609,19 @@ fn logging_escapes_and_categories() {
     let log = most.take_log();
     assert!(log.iter().any(|m| m.category == "logEvents"), "{log:?}");
     assert!(log.iter().all(|m| m.category != "logFMICalls"), "{log:?}");
+    // A list of undeclared names only changes nothing (a warning says so).
+    most.set_debug_logging(true, &["noSuchCategory"]).unwrap();
+    most.take_log();
+    most.do_step(0.0, 0.1, true).unwrap();
+    most.take_log();
+    most.get_real(&[VR_Y], &mut [0.0]).unwrap();
+    assert!(
+        most.take_log().iter().any(|m| m.message == "fmi2GetReal"),
+        "the trace stays on"
+    );
     // logAll named in a list stands for every category.
     most.set_debug_logging(true, &["logAll"]).unwrap();
-    most.do_step(0.0, 0.1, true).unwrap();
+    most.do_step(0.1, 0.1, true).unwrap();
     let log = most.take_log();
     // One trace line per DoStep, with its arguments.
     let traced: Vec<_> = log
@@ -619,7 +629,7 @@ fn logging_escapes_and_categories() {
         .filter(|m| m.category == "logFMICalls" && m.message.starts_with("fmi2DoStep"))
         .collect();
     assert_eq!(traced.len(), 1, "{log:?}");
-    assert_eq!(traced[0].message, "fmi2DoStep(tc=0, h=0.1)");
+    assert_eq!(traced[0].message, "fmi2DoStep(tc=0.1, h=0.1)");
 }
 
 #[test]
