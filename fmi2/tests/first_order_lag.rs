@@ -610,15 +610,17 @@ fn logging_escapes_and_categories() {
     assert!(log.iter().any(|m| m.category == "logEvents"), "{log:?}");
     assert!(log.iter().all(|m| m.category != "logFMICalls"), "{log:?}");
     // A list of undeclared names only changes nothing (a warning says so).
-    most.set_debug_logging(true, &["noSuchCategory"]).unwrap();
-    most.take_log();
-    most.do_step(0.0, 0.1, true).unwrap();
-    most.take_log();
-    most.get_real(&[VR_Y], &mut [0.0]).unwrap();
+    let mut all = initialized(&fmu, "log5", 1.0, None);
+    all.set_debug_logging(true, &[]).unwrap();
+    all.set_debug_logging(true, &["noSuchCategory"]).unwrap();
+    all.take_log();
+    all.get_real(&[VR_Y], &mut [0.0]).unwrap();
     assert!(
-        most.take_log().iter().any(|m| m.message == "fmi2GetReal"),
+        all.take_log().iter().any(|m| m.message == "fmi2GetReal"),
         "the trace stays on"
     );
+    most.do_step(0.0, 0.1, true).unwrap();
+    most.take_log();
     // logAll named in a list stands for every category.
     most.set_debug_logging(true, &["logAll"]).unwrap();
     most.do_step(0.1, 0.1, true).unwrap();
