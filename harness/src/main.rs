@@ -63,9 +63,9 @@ enum Cmd {
         /// step before (jacobi).
         #[arg(long, value_enum, default_value = "gauss-seidel")]
         algorithm: Alg,
-        /// Smallest step a Discard retry may use, s.
-        #[arg(long, default_value_t = 1e-6)]
-        min_step: f64,
+        /// Smallest step a Discard retry may use, s [default: 1e-6, or the step when smaller].
+        #[arg(long)]
+        min_step: Option<f64>,
         /// Do not save states before each step (faster; a Discard then ends the run).
         #[arg(long)]
         no_rollback: bool,

@@ -740,4 +740,38 @@ fn an_output_file_that_is_an_input_is_refused_before_the_work() {
             "{cmd} destroyed its input"
         );
     }
+    // the SSP of --system (its FMUs are unpacked elsewhere, the file itself is the input) and
+    // a shard's part file over the scenario
+    let ssp = dir.path().join("sys.ssp");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    std::fs::copy(root.join("target/fmu/PID2018.ssp"), &ssp).unwrap();
+    let ssp_bytes = std::fs::read(&ssp).unwrap();
+    let p = ssp.to_str().unwrap();
+    for args in [
+        vec!["tune", "--system", p, "--max-iters", "1", "--out", p],
+        vec!["score", s, "--system", p, "--json", p],
+    ] {
+        let (ok, out, err) = common::harness(&args);
+        assert!(!ok, "{args:?}: {out}");
+        assert!(last_line(&err).contains("is the input"), "{args:?}: {err}");
+    }
+    assert_eq!(std::fs::read(&ssp).unwrap(), ssp_bytes);
+    let shard = [
+        "--lffc",
+        "2",
+        "-n",
+        "1",
+        "--grid",
+        "gamma=0.1,0.2",
+        "--scenario",
+        s,
+        "--shard",
+        "0/2",
+        "--out",
+        s,
+    ];
+    let (ok, out, err) = run("sweep", &shard);
+    assert!(!ok, "{out}");
+    assert!(last_line(&err).contains("is the input"), "{err}");
+    assert_eq!(std::fs::read(&sc).unwrap(), standard);
 }

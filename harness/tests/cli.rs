@@ -1052,6 +1052,24 @@ fn an_output_that_is_an_input_is_refused_and_a_link_or_device_is_written_through
     let (ok, _, err) = sim("/dev/full");
     assert!(!ok && err.contains("/dev/full"), "{err}");
     assert!(!std::fs::metadata("/dev/full").unwrap().is_file());
+    // /dev/stdout: into the pipe the result is read from, and, with stdout appended to a
+    // file (a shell's `>>`), after what the file held (its target is a /proc link, no path)
+    let (ok, out, err) = sim("/dev/stdout");
+    assert!(ok, "{err}");
+    assert!(out.contains("\"time\""), "{out}");
+    let log = dir.path().join("log.txt");
+    std::fs::write(&log, "before\n").unwrap();
+    let appended = std::fs::OpenOptions::new().append(true).open(&log).unwrap();
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(["simulate", fmu.to_str().unwrap()])
+        .args(["--input", input.to_str().unwrap(), "--stop", "1"])
+        .args(["-o", "/dev/stdout"])
+        .stdout(appended)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.starts_with("before\n\"time\""), "{text}");
 }
 
 #[test]
@@ -1174,4 +1192,16 @@ fn simulate_times_that_are_not_finite_unrepresentable_or_inconsistent_are_refuse
         assert!(!ok && err.contains(needle), "{args:?}: {err}");
         assert!(!out.exists());
     }
+    // a step below the default smallest retry step, which the user did not give, runs
+    let (ok, _, err) = harness(&[
+        "simulate",
+        lag.to_str().unwrap(),
+        "--step",
+        "1e-7",
+        "--stop",
+        "1e-6",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
 }

@@ -100,9 +100,11 @@ fn scratch() -> tempfile::TempDir {
     let d = tempfile::tempdir().unwrap();
     let fmu = d.path().join("target/fmu");
     std::fs::create_dir_all(&fmu).unwrap();
+    // Copies, not links: an output is written through a link, and a documented command
+    // rewrites target/fmu/PID2018.ssp, which must be the scratch copy, not the build's.
     for e in std::fs::read_dir(root().join("target/fmu")).unwrap() {
         let p = e.unwrap().path();
-        std::os::unix::fs::symlink(&p, fmu.join(p.file_name().unwrap())).unwrap();
+        std::fs::copy(&p, fmu.join(p.file_name().unwrap())).unwrap();
     }
     for dir in ["scenarios", "scripts"] {
         std::os::unix::fs::symlink(root().join(dir), d.path().join(dir)).unwrap();

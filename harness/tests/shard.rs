@@ -207,7 +207,11 @@ fn bad_shards_are_refused_before_anything_runs() {
 }
 
 #[test]
-fn a_shard_whose_every_arm_failed_exits_non_zero_and_still_writes_its_part() {
+fn failed_combinations_are_a_shards_results_and_the_merge_fails_when_none_completed() {
+    // As in the unsplit sweep, a failing combination is a result, not the run's failure: a
+    // shard writes its part and exits 0 (a Slurm afterok or the Dask driver must not hold
+    // back the merge of the shards whose combinations completed), and the merge, like the
+    // unsplit sweep, fails when no combination of the whole sweep completed.
     let dir = tempfile::tempdir().unwrap();
     let f = fmus();
     let base: Vec<String> = [
@@ -225,26 +229,22 @@ fn a_shard_whose_every_arm_failed_exits_non_zero_and_still_writes_its_part() {
     ]
     .map(String::from)
     .to_vec();
-    // arms 0 (the reference) and 2 in shard 0/2, arm 1 alone in shard 1/2: it fails
-    let p = dir.path().join("1.json");
-    let (ok, stdout, err) = run(&base, &["--shard", "1/2", "--out", p.to_str().unwrap()]);
-    assert!(!ok, "{stdout}");
-    assert!(stdout.contains("1 of 3 arms, 1 failed"), "{stdout}");
-    let last = err.trim().lines().last().unwrap_or_default();
-    assert!(
-        last.contains("all 1 of its combinations' arms failed"),
-        "{last}"
-    );
-    assert!(p.exists(), "the part with the failure is kept");
-    // the reference completing beside a failed combination (shard 0/2: arms 0 and 2) is no
-    // combination completing either
-    let p = dir.path().join("0.json");
-    let (ok, stdout, err) = run(&base, &["--shard", "0/2", "--out", p.to_str().unwrap()]);
-    assert!(!ok, "{stdout}");
-    assert!(stdout.contains("2 of 3 arms, 1 failed"), "{stdout}");
-    let last = err.trim().lines().last().unwrap_or_default();
-    assert!(
-        last.contains("all 1 of its combinations' arms failed"),
-        "{last}"
-    );
+    // arms 0 (the reference) and 2 in shard 0/2, arm 1 alone in shard 1/2; both fail
+    let mut parts = Vec::new();
+    for (k, says) in [(0, "2 of 3 arms, 1 failed"), (1, "1 of 3 arms, 1 failed")] {
+        let p = dir.path().join(format!("{k}.json"));
+        let (ok, stdout, err) = run(
+            &base,
+            &["--shard", &format!("{k}/2"), "--out", p.to_str().unwrap()],
+        );
+        assert!(ok, "{err}");
+        assert!(stdout.contains(says), "{stdout}");
+        assert!(p.exists(), "the part with the failure is written");
+        parts.push(p);
+    }
+    let out = dir.path().join("merged");
+    let (ok, _, err) = merge(&[&parts[0], &parts[1]], &out);
+    assert!(!ok, "{err}");
+    assert!(err.contains("no combination completed"), "{err}");
+    assert!(!out.exists(), "nothing written");
 }

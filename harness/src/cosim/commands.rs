@@ -108,6 +108,9 @@ pub fn info(path: &Path) -> Result<String> {
     Ok(s)
 }
 
+/// Default smallest step of a Discard retry, s.
+pub const MIN_STEP: f64 = 1e-6;
+
 /// `harness simulate`: an FMU or an SSP, results as CSV in fmpy's format. Unset times come from
 /// the file's default experiment, then 0 to 1 s in 500 steps. A run that fails still writes
 /// every row up to the failure before it returns the error.
@@ -123,8 +126,8 @@ pub struct Simulate {
     pub stop: Option<f64>,
     pub step: Option<f64>,
     pub algorithm: Algorithm,
-    /// Smallest step a Discard retry may use.
-    pub min_step: f64,
+    /// Smallest step a Discard retry may use (default [`MIN_STEP`], or the step when smaller).
+    pub min_step: Option<f64>,
     /// Save states before each step, so that a Discard can be retried.
     pub rollback: bool,
     /// Run even more than [`MAX_STEPS`] steps.
@@ -159,11 +162,8 @@ fn check_times(req: &Simulate) -> Result<()> {
     if let Some(h) = req.step.filter(|h| *h <= 0.0) {
         bail!("{opt} {h:?}: the step must be > 0 s", opt = "--step");
     }
-    if !(req.min_step.is_finite() && req.min_step > 0.0) {
-        bail!(
-            "--min-step {:?}: the smallest retry step must be a finite number of seconds > 0",
-            req.min_step
-        );
+    if let Some(m) = req.min_step.filter(|m| !(m.is_finite() && *m > 0.0)) {
+        bail!("--min-step {m:?}: the smallest retry step must be a finite number of seconds > 0");
     }
     Ok(())
 }
@@ -190,7 +190,8 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
         stop,
         step,
         algorithm: req.algorithm,
-        min_step: req.min_step,
+        // a default larger than the step (an FMU's sub-microsecond experiment) is the step
+        min_step: req.min_step.unwrap_or(MIN_STEP.min(step)),
         rollback: req.rollback,
         progress: true,
         ..Default::default()
@@ -206,11 +207,8 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
             given("--stop", req.stop, stop)
         );
     }
-    if req.min_step > step {
-        bail!(
-            "--min-step {:?}: the smallest retry step is larger than the step of {step:?} s",
-            req.min_step
-        );
+    if let Some(m) = req.min_step.filter(|m| *m > step) {
+        bail!("--min-step {m:?}: the smallest retry step is larger than the step of {step:?} s");
     }
     // steps below the resolution of the times would not advance them (1e308 + 1 == 1e308)
     let far = start.abs().max(stop.abs());

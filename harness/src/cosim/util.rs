@@ -76,21 +76,46 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     f.commit()
 }
 
-/// The file a write to `path` lands in: symbolic links followed, so that a link is written
-/// through rather than replaced by a file.
-fn resolve_links(path: &Path) -> PathBuf {
+/// Where a write to `path` goes.
+enum Destination {
+    /// A regular file, or none yet, at this path (symbolic links followed, so that a link is
+    /// written through rather than replaced by a file).
+    File(PathBuf),
+    /// Not a regular file: a device, a FIFO, or an open file of this process named through
+    /// `/dev/stdout`, `/dev/fd/N` or `/proc/<pid>/fd/N` (whose link targets are no paths),
+    /// written directly through `path` itself.
+    Stream,
+}
+
+fn destination(path: &Path) -> std::io::Result<Destination> {
+    let fd_link = |p: &Path| {
+        let s = p.to_string_lossy();
+        s.starts_with("/dev/fd/")
+            || s.starts_with("/proc/")
+                && s.split('/').nth(3) == Some("fd")
+                && s.split('/').nth(4).is_some()
+    };
+    // the kernel follows every link, /proc's included
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+        return Ok(Destination::Stream);
+    }
     let mut p = path.to_path_buf();
-    // a bound, as the system's own: a loop of links is then written as the last one
+    // the system's own bound on a chain of links
     for _ in 0..40 {
+        if fd_link(&p) {
+            return Ok(Destination::Stream);
+        }
         let Ok(t) = std::fs::read_link(&p) else {
-            break;
+            return Ok(Destination::File(p));
         };
         p = match p.parent() {
             Some(d) if t.is_relative() => d.join(t),
             _ => t,
         };
     }
-    p
+    Err(std::io::Error::other(
+        "too many levels of symbolic links (a loop?)",
+    ))
 }
 
 /// `e` as a message naming `path` (the user's path): tempfile's errors name its temporary
@@ -117,10 +142,12 @@ pub fn check_output_file(path: &Path, option: &str, inputs: &[&Path]) -> anyhow:
             i.display()
         );
     }
-    let is_special =
-        std::fs::metadata(resolve_links(path)).is_ok_and(|m| !m.is_file() && !m.is_dir());
+    let stream = matches!(
+        destination(path).map_err(|e| anyhow::anyhow!("{option} {}", named(path, e)))?,
+        Destination::Stream
+    );
     // a FIFO is not opened here: that would wait for its reader
-    if !is_special {
+    if !stream {
         drop(AtomicFile::create(path).map_err(|e| anyhow::anyhow!("{option} {e}"))?);
     }
     Ok(())
@@ -148,8 +175,9 @@ pub fn previous_kept(e: anyhow::Error, path: &Path, existed: bool) -> anyhow::Er
 enum Sink {
     /// A temporary file beside the target, renamed over it on commit.
     Temp(tempfile::NamedTempFile),
-    /// The target itself: a device or a FIFO (`/dev/stdout`), which a rename would replace by
-    /// a regular file.
+    /// The target itself: a device, a FIFO or an open file of this process (`/dev/stdout`),
+    /// which a rename would replace by a regular file. Appended to, so that a shell's `>>`
+    /// keeps what came before.
     Direct(std::fs::File),
 }
 
@@ -168,8 +196,21 @@ pub struct AtomicFile {
 
 impl AtomicFile {
     pub fn create(path: &Path) -> std::io::Result<AtomicFile> {
-        let target = resolve_links(path);
         let e = |e| named(path, e);
+        let target = match destination(path).map_err(e)? {
+            Destination::Stream => {
+                let f = std::fs::OpenOptions::new()
+                    .append(true)
+                    .open(path)
+                    .map_err(e)?;
+                return Ok(AtomicFile {
+                    sink: Some(Sink::Direct(f)),
+                    shown: path.to_path_buf(),
+                    target: path.to_path_buf(),
+                });
+            }
+            Destination::File(t) => t,
+        };
         let sink = match std::fs::metadata(&target) {
             Ok(m) if m.is_dir() => {
                 return Err(e(std::io::Error::new(
@@ -177,12 +218,6 @@ impl AtomicFile {
                     "is a folder, not a file",
                 )));
             }
-            Ok(m) if !m.is_file() => Sink::Direct(
-                std::fs::OpenOptions::new()
-                    .write(true)
-                    .open(&target)
-                    .map_err(e)?,
-            ),
             _ => {
                 let dir = match target.parent() {
                     Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -224,7 +259,11 @@ impl AtomicFile {
         let target = self.target.clone();
         let r = (move || {
             tmp.as_file().sync_all()?;
-            readable(tmp.as_file())?;
+            // the replaced file's mode (a 0600 result stays private), else the usual 0644
+            match std::fs::metadata(&target) {
+                Ok(m) => tmp.as_file().set_permissions(m.permissions())?,
+                Err(_) => readable(tmp.as_file())?,
+            }
             tmp.persist(&target).map_err(|e| e.error)?;
             Ok(())
         })();
@@ -548,6 +587,40 @@ mod tests {
         assert_eq!(
             names,
             ["dangling.csv", "fifo", "link.csv", "made.csv", "real.csv"]
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_replaced_file_keeps_its_mode_and_a_loop_of_links_is_refused() {
+        use std::os::unix::fs::PermissionsExt;
+        let d = tempfile::tempdir().unwrap();
+        let private = d.path().join("private.json");
+        std::fs::write(&private, "old").unwrap();
+        std::fs::set_permissions(&private, std::fs::Permissions::from_mode(0o600)).unwrap();
+        write_atomic(&private, b"new").unwrap();
+        let mode = std::fs::metadata(&private).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o600);
+        let fresh = d.path().join("fresh.json");
+        write_atomic(&fresh, b"new").unwrap();
+        let mode = std::fs::metadata(&fresh).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o644);
+        let (a, b) = (d.path().join("a"), d.path().join("b"));
+        std::os::unix::fs::symlink("b", &a).unwrap();
+        std::os::unix::fs::symlink("a", &b).unwrap();
+        let e = write_atomic(&a, b"x").unwrap_err().to_string();
+        assert!(e.contains("too many levels of symbolic links"), "{e}");
+        assert!(
+            std::fs::symlink_metadata(&a)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert!(
+            std::fs::symlink_metadata(&b)
+                .unwrap()
+                .file_type()
+                .is_symlink()
         );
     }
 

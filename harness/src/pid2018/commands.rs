@@ -85,6 +85,15 @@ impl Inputs {
         Ok(Weights::new(w)?)
     }
 
+    /// The files the command reads, as given (an output there would destroy one).
+    pub fn paths(&self) -> Vec<PathBuf> {
+        let fmus = match &self.system {
+            Some(s) => vec![s.clone()],
+            None => vec![self.plant.clone(), self.controller.clone()],
+        };
+        fmus.into_iter().chain([self.scenario_path()]).collect()
+    }
+
     pub fn scenario_path(&self) -> PathBuf {
         self.scenario
             .clone()
@@ -488,6 +497,9 @@ pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Resu
 fn tune_into(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
     let common = refuse_reserved("tune", set, &TUNE_SETS)?;
     crate::pid2018::sweep::refuse_ignored_sets(&common, 0, "in `harness tune` (no LFFC)")?;
+    let given = inputs.paths();
+    let given: Vec<&Path> = given.iter().map(PathBuf::as_path).collect();
+    crate::cosim::util::check_output_file(out, "--out", &given)?;
     let (f, _keep) = inputs.fmus()?;
     tune::cli_tune(
         &f,
@@ -709,7 +721,9 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
             .with_context(|| format!("--out {}", out.display()))?;
         println!("wrote {}", out.join("robust.md").display());
     }
-    // a plant that misses the test is a result; a run that failed is not, and the exit says so
+    // A plant that misses the test, or whose trial C6 drives to a failure, is a result, as a
+    // failed combination is in a sweep; no plant completing a trial (a setting every run
+    // refuses) is the command's failure.
     let failed: Vec<String> = study
         .outcomes
         .iter()
@@ -719,7 +733,7 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
                 .map(|f| format!("{}: {f}", o.perturbation.label))
         })
         .collect();
-    if !failed.is_empty() {
+    if failed.len() == study.outcomes.len() {
         bail!(
             "the runs failed on {} of {} plants (their rows are incomplete): {}",
             failed.len(),
@@ -760,7 +774,9 @@ pub fn score(inputs: &Inputs, req: &Score) -> Result<()> {
 
 fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
     if let Some(j) = &req.json {
-        let mut inputs = vec![req.run.as_path()];
+        let given = inputs.paths();
+        let mut inputs: Vec<&Path> = given.iter().map(PathBuf::as_path).collect();
+        inputs.push(req.run.as_path());
         inputs.extend(req.reference_run.as_deref());
         crate::cosim::util::check_output_file(j, "--json", &inputs)?;
     }

@@ -320,7 +320,8 @@ pub fn cli_plan(fmus: &Fmus, req: Request, shard: Option<Shard>) -> Result<()> {
     match (shard, req.out) {
         (Some(s), out) => {
             check_count(s, arms, grid.count())?;
-            out.map(part_target).transpose()?;
+            out.map(|o| part_target(o, &[&fmus.plant, &fmus.controller]))
+                .transpose()?;
         }
         (None, Some(dir)) => drop(Staged::new(dir, "--out", sweep::MARKER)?),
         (None, None) => {}
@@ -348,8 +349,8 @@ fn check_count(s: Shard, arms: usize, combinations: usize) -> Result<()> {
     Ok(())
 }
 
-/// The part file `--out` names: not a folder, its folder made.
-fn part_target(out: &Path) -> Result<()> {
+/// The part file `--out` names: not a folder, none of `inputs`, its folder made.
+fn part_target(out: &Path, inputs: &[&Path]) -> Result<()> {
     if out.is_dir() {
         bail!(
             "--out {}: is a folder; with --shard, --out names the part file",
@@ -359,7 +360,7 @@ fn part_target(out: &Path) -> Result<()> {
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).map_err(|e| anyhow!("--out {}: {e}", d.display()))?;
     }
-    crate::cosim::util::check_output_file(out, "--out", &[])
+    crate::cosim::util::check_output_file(out, "--out", inputs)
 }
 
 /// `harness sweep --shard K/N --out FILE`: run the shard's arms and write the part file.
@@ -379,7 +380,10 @@ pub fn cli_shard(
     let (grid, setup) = sweep::prepare(&lp, &req)?;
     let arms = sweep::arms(&grid, &setup);
     check_count(shard, arms.len(), grid.count())?;
-    part_target(out)?;
+    part_target(
+        out,
+        &[&inputs.fmus.plant, &inputs.fmus.controller, inputs.scenario],
+    )?;
     let trials: usize = (0..arms.len())
         .filter(|i| shard.holds(*i))
         .map(|i| arms[i].iterations)
@@ -431,18 +435,8 @@ pub fn cli_shard(
         failed.len(),
         part.wall_seconds
     );
-    // as the unsplit sweep fails when no combination completed: a shard none of whose
-    // combinations' arms completed fails (Slurm's afterok then holds the merge back); its part
-    // is still written. The reference arm (0) failing has failed the shard above.
-    let combos = ran - usize::from(shard.holds(0));
-    if combos > 0 && failed.len() == combos {
-        bail!(
-            "shard {shard}: all {combos} of its combinations' arms failed ({}); the part file {} \
-             is written, `harness merge` lists them",
-            failed.join("; "),
-            out.display()
-        );
-    }
+    // Failed combinations are results (in the part and above), as in the unsplit sweep; the
+    // merge fails when no combination of the whole sweep completed.
     Ok(())
 }
 
