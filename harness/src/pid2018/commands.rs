@@ -499,12 +499,11 @@ fn tune_into(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Res
     crate::pid2018::sweep::refuse_ignored_sets(&common, 0, "in `harness tune` (no LFFC)")?;
     let given = inputs.paths();
     let given: Vec<&Path> = given.iter().map(PathBuf::as_path).collect();
-    crate::cosim::util::check_output_file(out, "--out", &given)?;
     let (f, _keep) = inputs.fmus()?;
     tune::cli_tune(
         &f,
         &inputs.scored_scenario()?,
-        &inputs.scenario_path(),
+        &given,
         max_iters,
         out,
         &common,

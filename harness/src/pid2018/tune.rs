@@ -236,7 +236,7 @@ pub fn load_pistar_from(p: &Path) -> anyhow::Result<(Option<TuneResult>, String)
 pub fn cli_tune(
     fmus: &pid2018::Fmus,
     offsets: &Scenario,
-    scenario: &Path,
+    given: &[&Path],
     max_iters: u64,
     out: &Path,
     common: &[(String, String)],
@@ -246,11 +246,10 @@ pub fn cli_tune(
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).map_err(|e| anyhow::anyhow!("--out {}: {e}", d.display()))?;
     }
-    crate::cosim::util::check_output_file(
-        out,
-        "--out",
-        &[&fmus.plant, &fmus.controller, scenario],
-    )?;
+    // the files as given (an SSP's FMUs are unpacked elsewhere) and as opened
+    let mut inputs = vec![fmus.plant.as_path(), &fmus.controller];
+    inputs.extend(given);
+    crate::cosim::util::check_output_file(out, "--out", &inputs)?;
     let lp = Loop::open(fmus)?;
     let (sc, _) = lp.scenario_for(offsets, common)?;
     let start = default_gains(&lp)?;
