@@ -4,7 +4,7 @@
 //! `examples/envelope.rs`.
 
 use crate::params::{Inputs, T_ZERO_CELSIUS};
-use crate::plant::Plant;
+use crate::plant::{ChargeDrift, Plant};
 
 /// One run's outcome.
 #[derive(Debug, Clone)]
@@ -21,6 +21,8 @@ pub struct EnvelopeRun {
     pub inputs: Inputs,
     /// The outputs at the last second reached: (Pe, Pc) in Pa and the condenser zone lengths.
     pub last: Option<(f64, f64, [f64; 3])>,
+    /// The integrator's charge drift over the run, before the projections.
+    pub charge_drift: ChargeDrift,
 }
 
 /// Duration of one run, s.
@@ -69,6 +71,7 @@ pub fn run_envelope(seed: u64) -> EnvelopeRun {
             wet_suction_seconds: 0.0,
             inputs: plant.inputs,
             last: None,
+            charge_drift: ChargeDrift::default(),
         };
     }
     let mut next_change = 0.0;
@@ -79,6 +82,7 @@ pub fn run_envelope(seed: u64) -> EnvelopeRun {
         wet_suction_seconds: 0.0,
         inputs: plant.inputs,
         last: None,
+        charge_drift: ChargeDrift::default(),
     };
     while plant.time < RUN_LENGTH - 1e-9 {
         if plant.time >= next_change - 1e-9 {
@@ -86,7 +90,9 @@ pub fn run_envelope(seed: u64) -> EnvelopeRun {
             next_change = plant.time + rng.uniform(30.0, 120.0).round();
             run.inputs = plant.inputs;
         }
-        if let Err(f) = plant.step(1.0) {
+        let stepped = plant.step(1.0);
+        run.charge_drift = plant.charge_drift;
+        if let Err(f) = stepped {
             run.time = f.time;
             run.ended = Some(f.message);
             return run;

@@ -10,7 +10,7 @@ use fmi2::export::{InstanceContext, Level, Log, Model, StepOutcome};
 use crate::compressor::CompressorError;
 use crate::cycle::{CycleError, Mode, NX, Outputs};
 use crate::fluid;
-use crate::params::{Inputs, Params, T_ZERO_CELSIUS, UNCERTAINTY_FACTORS};
+use crate::params::{Inputs, Params, T_ZERO_CELSIUS, TOL_RANGE, UNCERTAINTY_FACTORS};
 use crate::plant::Plant;
 
 /// Value references and GUID, generated at build time.
@@ -105,9 +105,6 @@ fn celsius_range(t: (f64, f64)) -> (f64, f64) {
     let c = |k: f64| ((k - T_ZERO_CELSIUS) * 1e9).round() / 1e9;
     (c(t.0), c(t.1))
 }
-
-/// The solver tolerances the plant accepts (parameter `tol`, and the experiment's tolerance).
-const TOL_RANGE: (f64, f64) = (1e-12, 1e-2);
 
 fn in_range(name: &str, v: f64, range: (f64, f64), unit: &str) -> Result<f64, String> {
     if v >= range.0 && v <= range.1 {

@@ -111,6 +111,10 @@ pub struct Valve {
 /// calibrated nominal point is no longer near the plant's.
 pub const UNCERTAINTY_FACTOR_RANGE: (f64, f64) = (0.2, 5.0);
 
+/// The relative tolerances the plant accepts (`Numerics::tol`: the FMU's parameter `tol` and
+/// the experiment's tolerance).
+pub const TOL_RANGE: (f64, f64) = (1e-12, 1e-2);
+
 /// Integrator settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Numerics {

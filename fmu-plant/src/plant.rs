@@ -56,7 +56,21 @@ pub struct ChargeDrift {
     pub sum: f64,
     /// Communication steps (and switches) measured.
     pub count: u64,
+    /// Steps taken again at a tighter tolerance because their drift exceeded
+    /// `CHARGE_DRIFT_BUDGET` (the drift of the discarded tries is not in the figures above).
+    pub retries: u64,
 }
+
+/// Largest relative charge drift of one communication step that `Plant::step` accepts without
+/// a retry: about a thousandth of benchmark.md §1's bound for a whole run, since a loop whose
+/// inputs move at every step drifts at every step (measured on C1's inputs from the benchmark
+/// run, replayed: summed over the 1200 steps 3.6e-6 without retries, 3.0e-7 with this budget,
+/// at 3.5 % of the steps retried).
+pub const CHARGE_DRIFT_BUDGET: f64 = 1.0e-9;
+/// Tries of a step after the first, each at a tenth of the last one's tolerance.
+const CHARGE_RETRIES: u32 = 3;
+/// The tightest tolerance a retry goes to.
+const TOL_MIN: f64 = crate::params::TOL_RANGE.0;
 
 /// A step that did not reach its end.
 #[derive(Debug, Clone, PartialEq)]
@@ -299,8 +313,7 @@ impl Plant {
         Ok(())
     }
 
-    fn tolerance(&self) -> Tolerance<NX> {
-        let tol = self.params.numerics.tol;
+    fn tolerance(&self, tol: f64) -> Tolerance<NX> {
         Tolerance {
             rtol: tol,
             atol: cycle::state_scale(&self.params) * tol,
@@ -310,10 +323,53 @@ impl Plant {
 
     /// Advances by `dt` seconds with the current inputs, switching evaporator zones on the way,
     /// and projects the state back onto the charge at the end (see `project_charge`).
+    ///
+    /// The error control bounds the states' local errors, not the charge's: where the storage
+    /// bends sharply (a condenser outlet in the flash blend band) the charge can drift by more
+    /// than benchmark.md §1 allows while every state is within tolerance. So a step whose
+    /// drift exceeds `CHARGE_DRIFT_BUDGET` is taken again from its start at a tenth of the
+    /// tolerance, up to `CHARGE_RETRIES` times; the last try that succeeded is kept.
     pub fn step(&mut self, dt: f64) -> Result<(), StepFailure> {
+        let mut tol = self.params.numerics.tol;
+        let start = self.clone();
+        let mut kept: Option<Plant> = None;
+        let mut retry = 0;
+        loop {
+            match self.advance(dt, tol) {
+                Ok(drift)
+                    if drift > CHARGE_DRIFT_BUDGET && retry < CHARGE_RETRIES && tol > TOL_MIN =>
+                {
+                    // The work of the discarded try stays counted; its drift does not.
+                    let (stats, retries) = (self.stats, self.charge_drift.retries + 1);
+                    kept = Some(std::mem::replace(self, start.clone()));
+                    self.stats = stats;
+                    self.charge_drift.retries = retries;
+                    tol = (tol / 10.0).max(TOL_MIN);
+                    retry += 1;
+                }
+                Ok(_) => return Ok(()),
+                Err(f) => {
+                    // A tighter try that fails falls back on the looser one that succeeded.
+                    let Some(plant) = kept.take() else {
+                        return Err(f);
+                    };
+                    let (stats, retries) = (self.stats, self.charge_drift.retries);
+                    *self = plant;
+                    self.stats = stats;
+                    self.charge_drift.retries = retries;
+                    return Ok(());
+                }
+            }
+        }
+    }
+
+    /// One try of `step` at relative tolerance `tol`; the largest relative charge drift it
+    /// measured before a projection.
+    fn advance(&mut self, dt: f64, tol: f64) -> Result<f64, StepFailure> {
         let p = self.params;
         let u = self.inputs;
-        let tol = self.tolerance();
+        let tol = self.tolerance(tol);
+        let mut worst_drift = 0.0f64;
         let scale = cycle::state_scale(&p);
         let mut x = self.state();
         let mut done = 0.0;
@@ -405,6 +461,7 @@ impl Plant {
                 };
                 if let Ok(c) = charge {
                     let d = ((c - p.charge) / p.charge).abs();
+                    worst_drift = worst_drift.max(d);
                     let cd = &mut self.charge_drift;
                     cd.max_step = cd.max_step.max(d);
                     cd.sum += d;
@@ -421,7 +478,7 @@ impl Plant {
             }
             if done >= dt {
                 self.advance_glycol(dt);
-                return Ok(());
+                return Ok(worst_drift);
             }
         }
     }

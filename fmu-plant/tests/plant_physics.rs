@@ -2,7 +2,7 @@
 
 use fmu_plant::cycle::{self, Mode, StateVector};
 use fmu_plant::params::{Inputs, Params, T_ZERO_CELSIUS};
-use fmu_plant::plant::{Plant, design_guess, open_loop_poles, steady_state};
+use fmu_plant::plant::{ChargeDrift, Plant, design_guess, open_loop_poles, steady_state};
 
 fn nominal_plant() -> Plant {
     let mut p = Plant::new(Params::nominal(), Inputs::nominal());
@@ -342,6 +342,25 @@ fn the_integrators_own_charge_drift_is_small_before_the_projection() {
     assert!(d.sum < 1e-6, "over the run {:e}", d.sum);
 }
 
+/// The valve closed from 48.79 % to 10 % in one step: the condenser drains into its flash blend
+/// band, where the error control alone let one communication step drift the charge by 8.7e-6.
+#[test]
+fn a_valve_closing_to_its_limit_keeps_the_charge_drift_inside_the_bound() {
+    let mut plant = nominal_plant();
+    plant.inputs.av = 10.0;
+    for _ in 0..600 {
+        plant.step(1.0).unwrap();
+    }
+    let d = plant.charge_drift;
+    println!(
+        "valve to 10 %: drift largest per step {:e}, summed {:e}, {} steps retried",
+        d.max_step, d.sum, d.retries
+    );
+    assert!(d.sum < 1e-6, "over the run {:e}", d.sum);
+    assert!(d.max_step < 1e-8, "per step {:e}", d.max_step);
+    assert!(d.retries > 0);
+}
+
 /// benchmark.md revision 2: the published operating envelope runs. 50 seeded random
 /// piecewise-constant runs over Av 10-100 %, N 30-50 Hz and Table 1's disturbance ranges
 /// (`fmu_plant::envelope`); 95 % must finish their 600 s, none with a non-finite output, and
@@ -356,6 +375,29 @@ fn ninety_five_percent_of_random_runs_over_the_published_envelope_finish() {
         }
         assert!(r.all_finite, "seed {seed}: a non-finite output");
     }
+    // benchmark.md §1: the charge drift before the projections below 1e-6 over any run. The
+    // error control alone let single steps drift by up to 9e-6 here (a condenser outlet in the
+    // flash blend band); steps over the budget are taken again at a tighter tolerance.
+    for (seed, r) in runs.iter().enumerate() {
+        let d = r.charge_drift;
+        println!(
+            "seed {seed}: charge drift largest per step {:.2e}, summed {:.2e}, {} steps retried",
+            d.max_step, d.sum, d.retries
+        );
+        assert!(d.sum < 1e-6, "seed {seed}: drift {:e} over the run", d.sum);
+        // A step the retries could not bring under the budget is kept: none takes a hundredth
+        // of the run's bound.
+        assert!(
+            d.max_step < 1e-8,
+            "seed {seed}: {:e} in one step",
+            d.max_step
+        );
+    }
+    let retried = runs.iter().filter(|r| r.charge_drift.retries > 0).count();
+    assert!(
+        retried > 0,
+        "no run needed a retry: the test no longer sees the hard steps"
+    );
     let wet = runs.iter().filter(|r| r.wet_suction_seconds > 0.0).count();
     println!("{finished} of 50 finished; {wet} visited a two-phase suction");
     assert!(finished >= 48, "{finished} of 50 finished");
@@ -364,8 +406,9 @@ fn ninety_five_percent_of_random_runs_over_the_published_envelope_finish() {
 
 /// 600 s under a discrete PI pair (TSH by Av, Tsec_evap_out by N, Ts = 1 s) with reference
 /// steps: the inputs change at every communication point, as in the benchmark's loops, where
-/// the integrator keeps its Jacobian across steps. Returns (Tsec_evap_out, TSH) per second.
-fn closed_loop(tol: f64) -> Vec<(f64, f64)> {
+/// the integrator keeps its Jacobian across steps. Returns (Tsec_evap_out, TSH) per second and
+/// the charge drift.
+fn closed_loop(tol: f64) -> (Vec<(f64, f64)>, ChargeDrift) {
     let mut params = Params::nominal();
     params.numerics.tol = tol;
     let mut plant = Plant::new(params, Inputs::nominal());
@@ -390,22 +433,29 @@ fn closed_loop(tol: f64) -> Vec<(f64, f64)> {
         plant.inputs.n = (u0.1 - 15.0 * (e_tsec + i_n)).clamp(30.0, 50.0);
         plant.step(1.0).unwrap();
     }
-    out
+    (out, plant.charge_drift)
 }
 
 #[test]
 fn in_closed_loop_the_outputs_hold_to_a_tight_reference_and_to_a_halved_tolerance() {
-    let a = closed_loop(1e-6);
+    let (a, drift) = closed_loop(1e-6);
     let worst = |b: &[(f64, f64)]| {
         a.iter()
             .zip(b)
             .map(|(p, q)| (p.0 - q.0).abs().max((p.1 - q.1).abs()))
             .fold(0.0, f64::max)
     };
-    let halved = worst(&closed_loop(0.5e-6));
-    let tight = worst(&closed_loop(1e-9));
+    let halved = worst(&closed_loop(0.5e-6).0);
+    let tight = worst(&closed_loop(1e-9).0);
     println!("closed loop: halving the tolerance {halved:e} K, against tol 1e-9 {tight:e} K");
     assert!(halved < 1e-3 && tight < 1e-3);
+    // benchmark.md §1 in a loop whose inputs move at every step (many short transients: the
+    // error control alone summed 2e-6 over C1's benchmark run).
+    println!(
+        "closed loop: charge drift largest per step {:e}, summed {:e}, {} steps retried",
+        drift.max_step, drift.sum, drift.retries
+    );
+    assert!(drift.sum < 1e-6, "over the run {:e}", drift.sum);
     // The loops act: TSH follows its reference down.
     assert!((a[599].1 - (a[0].1 - 2.5)).abs() < 0.3, "{}", a[599].1);
 }
