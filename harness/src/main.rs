@@ -133,10 +133,12 @@ enum Cmd {
         /// [default: 0.1].
         #[arg(long)]
         gamma: Option<f64>,
-        /// Time shift of the LPF's learning update, s (--lffc 2 only) [default: 0].
+        /// Time constant of the LPF's zero-phase low-pass, s; 0 = no filtering (--lffc 2 only)
+        /// [default: 0].
         #[arg(long)]
         tau: Option<f64>,
-        /// Number of B-spline basis functions of the BSN (--lffc 1 only) [default: 9].
+        /// Half support of the BSN's B-splines in samples: support 2 m Ts (--lffc 1 only)
+        /// [default: 9].
         #[arg(long)]
         bsn_m: Option<i32>,
         /// Extra controller parameters NAME=VALUE; repeatable.

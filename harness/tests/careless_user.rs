@@ -539,7 +539,11 @@ fn learning_options_out_of_range_or_ignored_by_the_lffc_and_plant_with_system_ar
         ),
         ("learn", &["--gamma", "2"], "must lie in 0 < gamma <= 1"),
         ("learn", &["--gamma", "nan"], "must lie in 0 < gamma <= 1"),
-        ("learn", &["--tau=-1"], "--tau -1: the time shift must be"),
+        (
+            "learn",
+            &["--tau=-1"],
+            "--tau -1: the low-pass time constant must be",
+        ),
         (
             "learn",
             &["--lffc", "1", "--tau", "5"],

@@ -713,6 +713,37 @@ fn score_a_recorded_run_against_a_recorded_reference() {
         ],
         &["Ts must be a positive"],
     );
+    // a run that stopped before the last ITAE window ends (TSH's from 900 s for 300 s) is not
+    // scored: its window would be summed over 100 s only, and J come out plausible but wrong
+    let cut = |from: &std::path::Path, name: &str, end: usize| {
+        let text = std::fs::read_to_string(from).unwrap();
+        let kept: Vec<&str> = text.lines().take(end + 2).collect();
+        std::fs::write(p(name), kept.join("\n") + "\n").unwrap();
+        p(name)
+    };
+    let (run_1000, ref_1000) = (
+        cut(&run, "run_1000.csv", 1000),
+        cut(&reference, "c1_1000.csv", 1000),
+    );
+    assert_fails(
+        &["score", &run_1000, "--reference-run", &ref_1000],
+        &[
+            "run_1000.csv",
+            "ends at t = 1000 s",
+            "1200 s",
+            "ITAE2(900, 300)",
+        ],
+    );
+    assert_fails(
+        &["score", run.to_str().unwrap(), "--reference-run", &ref_1000],
+        &["c1_1000.csv", "ends at t = 1000 s"],
+    );
+    // one sample short of 1200 s is short too (IAE sums to 1200 s)
+    let run_1199 = cut(&run, "run_1199.csv", 1199);
+    assert_fails(
+        &["score", &run_1199, "--reference-run", r],
+        &["ends at t = 1199 s"],
+    );
     // C1 run now samples every 1 s: another --ts needs a recorded reference
     assert_fails(
         &["score", run.to_str().unwrap(), "--ts", "2"],

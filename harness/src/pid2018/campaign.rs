@@ -13,12 +13,44 @@ use crate::pid2018::robust::{self, Study};
 use crate::pid2018::sweep::{self, Grid, Sweep};
 use crate::pid2018::tune::TuneResult;
 
-/// The paper's J values (spec §6): (controller, reference, J).
-pub const PAPER: [(&str, &str, f64); 4] = [
-    ("C3", "C1", 0.6536),
-    ("C4", "C1", 0.4902),
-    ("C5", "C2", 0.6947),
-    ("C5", "C1", 0.3744),
+/// The paper's results (spec §6; its tables 1-3): (controller, reference, the J it quotes, its
+/// eight relative indices in `indices::RELATIVE_NAMES`' order). The quoted J does not follow
+/// from the paper's own indices with equal weights (C3: their mean is 0.7595), and no one set
+/// of weights gives all four, so the report also combines the paper's indices with the weights
+/// used here: that is the figure to set beside ours.
+pub const PAPER: [(&str, &str, f64, [f64; 8]); 4] = [
+    (
+        "C3",
+        "C1",
+        0.6536,
+        [
+            0.5389, 0.6068, 0.6915, 0.9157, 0.5753, 0.6583, 1.0383, 1.0514,
+        ],
+    ),
+    (
+        "C4",
+        "C1",
+        0.4902,
+        [
+            0.4417, 0.4880, 0.3170, 0.3832, 0.2558, 0.7937, 1.0782, 1.1631,
+        ],
+    ),
+    (
+        "C5",
+        "C2",
+        0.6947,
+        [
+            1.2542, 0.7397, 0.2221, 0.4441, 0.3472, 0.7822, 0.9517, 1.1497,
+        ],
+    ),
+    (
+        "C5",
+        "C1",
+        0.3744,
+        [
+            0.4403, 0.3297, 0.3577, 0.0812, 0.1110, 0.1001, 1.0738, 1.5796,
+        ],
+    ),
 ];
 
 /// Learning iterations of C5 (the paper does not say; as many as C4).

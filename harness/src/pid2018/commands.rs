@@ -234,7 +234,8 @@ pub struct ArmChoice {
 #[derive(Debug, Clone)]
 pub struct Learn {
     pub arm: ArmChoice,
-    /// The LFFC's gain, time shift and basis size; `None` is the default (0.1, 0 s, 9).
+    /// The LFFC's gain, low-pass time constant and B-spline half support; `None` is the
+    /// default (0.1, 0 s, 9 samples).
     pub gamma: Option<f64>,
     pub tau: Option<f64>,
     pub bsn_m: Option<i32>,
@@ -280,11 +281,11 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
     }
     let tau = req.tau.unwrap_or(0.0);
     if !(tau.is_finite() && tau >= 0.0) {
-        bail!("--tau {tau}: the time shift must be a finite number of seconds >= 0");
+        bail!("--tau {tau}: the low-pass time constant must be a finite number of seconds >= 0");
     }
     let bsn_m = req.bsn_m.unwrap_or(9);
     if bsn_m < 1 {
-        bail!("--bsn-m {bsn_m}: the BSN needs at least one basis function");
+        bail!("--bsn-m {bsn_m}: the B-splines' half support must be at least one sample");
     }
     if controller == 3 {
         // the same PI* as the campaign's C5; --set values still win
@@ -580,9 +581,10 @@ pub fn run_benchmark(
         .commit()
         .with_context(|| format!("--out {}", out.display()))?;
     println!("{:<44} {:>8} {:>8}", "controller", "against", "J");
-    for (ctl, r, pj) in PAPER {
+    for (ctl, r, pj, tables) in PAPER {
+        let pw = indices::combined(&indices::Relative(tables), &c.weights);
         println!(
-            "{:<44} {:>8} {:>8.4}   (paper {pj:.4})",
+            "{:<44} {:>8} {:>8.4}   (paper {pj:.4}; its indices, these weights {pw:.4})",
             format!("{ctl} last iteration"),
             r,
             c.j(ctl, r, None)?
@@ -798,7 +800,7 @@ fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
     score::cli_score(
         &req.run,
         source,
-        &inputs.scenario()?,
+        &inputs.scored_scenario()?,
         &req.columns,
         req.ts,
         inputs.weights()?,

@@ -118,6 +118,15 @@ pub enum ScoreError {
     NoSample { path: String, t: f64, ts: f64 },
     #[error("Ts must be a positive number of seconds, got {0}")]
     BadTs(f64),
+    #[error(
+        "{path}: the run ends at t = {end} s, and the indices need it to reach {need} s ({window} ends there): a run that stopped early is not scored, since its late windows would be summed over part of their span"
+    )]
+    EndsEarly {
+        path: String,
+        end: f64,
+        need: f64,
+        window: String,
+    },
     #[error("the run and the reference run are not sampled alike: {0}")]
     Grid(String),
     #[error(
@@ -391,6 +400,21 @@ fn sample_rows(path: &str, time: &[f64], ts: f64) -> Result<Vec<usize>, ScoreErr
     Ok(rows)
 }
 
+/// A trial read from a file (or run) reaches the end of the indices' last window.
+fn covers_the_windows(path: &str, trial: &Trial) -> Result<(), ScoreError> {
+    let end = trial.time.last().copied().unwrap_or(f64::NEG_INFINITY);
+    let (need, (output, tc, tw)) = indices::windows_end();
+    if end < need - 1e-6 * trial.ts {
+        return Err(ScoreError::EndsEarly {
+            path: path.into(),
+            end,
+            need,
+            window: format!("ITAE{output}({tc}, {tw})"),
+        });
+    }
+    Ok(())
+}
+
 /// The run's scores against a reference controller's run of the same scenario.
 #[derive(Debug, Clone)]
 pub struct Score {
@@ -547,6 +571,8 @@ pub fn cli_score(
             (trial, format!("C{c} run now on {source}"))
         }
     };
+    covers_the_windows(&run_path.display().to_string(), &run.trial)?;
+    covers_the_windows(&ref_label, &ref_trial)?;
     let s = score(&run.trial, &ref_trial, &w)?;
     let used: Vec<String> = Role::ALL
         .iter()

@@ -480,9 +480,9 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
     writeln!(s, "## Replication\n")?;
     writeln!(
         s,
-        "| controller | against | paper's J | our J | our iteration |"
+        "| controller | against | paper's J | paper's indices, our weights | our J | our iteration |"
     )?;
-    writeln!(s, "|---|---|---|---|---|")?;
+    writeln!(s, "|---|---|---|---|---|---|")?;
     let desc = |l: &str| match l {
         "C3" => "C3 = C1 + BSN LFFC (m 9, gamma 0.1), iteration 10".to_string(),
         "C4" => "C4 = C1 + LPF LFFC (gamma 0.1, tau 0), iteration 20".to_string(),
@@ -490,26 +490,27 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
             "C5 = PI* + LPF LFFC (gamma {C5_GAMMA}, tau {C5_TAU} s, our search), last iteration"
         ),
     };
-    for (ctl, r, pj) in PAPER {
+    for (ctl, r, pj, tables) in PAPER {
+        let pw = indices::combined(&indices::Relative(tables), &c.weights);
         let it = c
             .by_label(ctl)
             .last()
             .map_or("-".into(), |t| t.iteration.to_string());
         writeln!(
             s,
-            "| {} | {r} | {pj:.4} | {} | {it} |",
+            "| {} | {r} | {pj:.4} | {pw:.4} | {} | {it} |",
             desc(ctl),
             fmt_j(c.j(ctl, r, None))
         )?;
     }
     writeln!(
         s,
-        "| C2 (multivariable PID) | C1 | - | {} | - |",
+        "| C2 (multivariable PID) | C1 | - | - | {} | - |",
         fmt_j(c.j("C2", "C1", None))
     )?;
     writeln!(
         s,
-        "| PI* alone (C5 iteration 1, nothing learned yet) | C1 | - | {} | 1 |",
+        "| PI* alone (C5 iteration 1, nothing learned yet) | C1 | - | - | {} | 1 |",
         fmt_j(c.j("C5", "C1", Some(1)))
     )?;
     let c6_it = c
@@ -519,13 +520,20 @@ fn report(c: &Campaign) -> anyhow::Result<String> {
     writeln!(
         s,
         "| C6 = C1 + index-optimal ILC (ours; target J <= 0.30 by iteration 10), iteration 10 | C1 \
-         | - | {} | 10 |",
+         | - | - | {} | 10 |",
         fmt_j(c.j("C6", "C1", Some(10)))
     )?;
     writeln!(
         s,
-        "| C6, last iteration | C1 | - | {} | {c6_it} |\n",
+        "| C6, last iteration | C1 | - | - | {} | {c6_it} |\n",
         fmt_j(c.j("C6", "C1", None))
+    )?;
+    writeln!(
+        s,
+        "The paper's J is the one it quotes; it does not follow from the paper's own eight \
+         relative indices (its tables 1-3) with equal weights, and no one set of weights gives \
+         all four. \"Paper's indices, our weights\" combines those tables with the weights \
+         used here (above), as our J is combined: the like-for-like figure.\n"
     )?;
 
     writeln!(s, "## Relative indices of the last iteration\n")?;
@@ -668,8 +676,22 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         write(dir.path(), &c).unwrap();
         let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
-        for (_, _, pj) in PAPER {
+        for (_, _, pj, _) in PAPER {
             assert!(report.contains(&format!("{pj:.4}")), "{pj}");
+        }
+        // The paper's tables 1-3 with equal weights, by hand: C3 6.0762 / 8, C4 4.9207 / 8,
+        // C5 against C2 5.8909 / 8 and against C1 4.0734 / 8.
+        for (ctl, r, pj, pw) in [
+            ("C3", "C1", 0.6536, "0.7595"),
+            ("C4", "C1", 0.4902, "0.6151"),
+            ("C5", "C2", 0.6947, "0.7364"),
+            ("C5", "C1", 0.3744, "0.5092"),
+        ] {
+            assert!(
+                report.lines().any(|l| l.starts_with(&format!("| {ctl} "))
+                    && l.contains(&format!("| {r} | {pj:.4} | {pw} |"))),
+                "{ctl} against {r}: {pw}"
+            );
         }
         assert!(report.contains("C3 stopped after 4 of 10 iterations"));
         assert!(report.contains("falls at every iteration: yes"));
