@@ -117,8 +117,53 @@ impl Inputs {
                 self.scenario_path().display()
             );
         }
+        if let Some(why) = windows_off_the_steps(&sc) {
+            eprintln!(
+                "warning: --scenario {}: {why}",
+                self.scenario_path().display()
+            );
+        }
         Ok(sc)
     }
+}
+
+/// Where a scenario's reference steps are not where the indices' ITAE windows start (spec §3
+/// fixes the windows: `Tsec_evap_out` from 100 s, TSH from 300, 600 and 900 s), what a user
+/// should know before reading RITAE and J of it; None for the standard scenario's steps.
+fn windows_off_the_steps(sc: &Scenario) -> Option<String> {
+    let steps = |name: &str| -> Vec<f64> {
+        let Some(j) = sc.column(name) else {
+            return Vec::new();
+        };
+        let (t, v) = (&sc.time, &sc.columns[j]);
+        (1..t.len())
+            .filter(|&i| v[i] != v[i - 1])
+            .map(|i| t[i])
+            .collect()
+    };
+    let mut found = Vec::new();
+    let mut off = false;
+    for (output, name) in [(1, "Tsec_evap_out_ref"), (2, "TSH_ref")] {
+        let at = steps(name);
+        let starts: Vec<f64> = crate::pid2018::indices::STANDARD_WINDOWS
+            .iter()
+            .filter(|w| w.0 == output)
+            .map(|w| w.1)
+            .collect();
+        off |=
+            at.len() != starts.len() || at.iter().zip(&starts).any(|(a, b)| (a - b).abs() > 1e-9);
+        let list: Vec<String> = at.iter().map(|t| format!("{t}")).collect();
+        found.push(format!("{name} at [{}] s", list.join(", ")));
+    }
+    off.then(|| {
+        format!(
+            "its references change {} (ramps count at each row), but the ITAE indices keep the \
+             benchmark's windows (ITAE1 from 100 s for 200 s, ITAE2 from 300, 600 and 900 s for \
+             150, 150 and 300 s): RITAE and J weigh the errors there, not after this scenario's \
+             steps",
+            found.join(" and ")
+        )
+    })
 }
 
 /// Controller parameters that every benchmark command sets itself, and what sets them.
@@ -903,4 +948,32 @@ pub fn ssp_pack(output: &Path, plant: &Path, controller: &Path, params: &[String
     )?;
     eprintln!("wrote {}", output.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scenario_whose_steps_miss_the_itae_windows_is_named() {
+        let standard = Scenario::read(&pid2018::standard_scenario_path()).unwrap();
+        assert_eq!(windows_off_the_steps(&standard), None);
+        // TSH's second step moved from 600 to 650 s
+        let moved = Scenario::parse(
+            "time,Tsec_evap_out_ref,TSH_ref\n0,0,0\n100,0,0\n100,-0.1,0\n300,-0.1,0\n\
+             300,-0.1,-2.5\n650,-0.1,-2.5\n650,-0.1,-5\n900,-0.1,-5\n900,-0.1,-2.5\n\
+             1200,-0.1,-2.5\n",
+        )
+        .unwrap();
+        let why = windows_off_the_steps(&moved).expect("named");
+        assert!(
+            why.contains("Tsec_evap_out_ref at [100] s")
+                && why.contains("TSH_ref at [300, 650, 900] s"),
+            "{why}"
+        );
+        // no reference columns: no steps at all
+        let flat = Scenario::parse("time,Tc_sec_in\n0,30\n1200,30\n").unwrap();
+        let why = windows_off_the_steps(&flat).expect("named");
+        assert!(why.contains("TSH_ref at [] s"), "{why}");
+    }
 }
