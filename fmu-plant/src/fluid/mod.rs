@@ -6,9 +6,10 @@
 //! solver's Jacobian matches its residual. Tables are parsed once into a `OnceLock`; the hot path
 //! neither allocates nor locks. Out-of-range or non-finite input gives a [`FluidError`], never NaN.
 //!
-//! R404A coverage (see [`r404a`]): pressure 0.4 to 32.6 bar; vapour from 2 % of the span below
-//! the dew line (extrapolated, room for solver iterates) up to 480 K at every pressure (compressor
-//! discharge); liquid from 2 % above the bubble line down to 30 K subcooling (floored smoothly at
+//! R404A coverage (see [`r404a`]; the grid is `scripts/gen_fluid_tables.py`'s): pressure 0.3 to
+//! 33.7 bar; vapour from 2 % of the span below the dew line (extrapolated, room for solver
+//! iterates) up to 500 K at every pressure (compressor discharge, near 480 K at a starved
+//! evaporator); liquid from 2 % above the bubble line down to 50 K subcooling (floored smoothly at
 //! 201 K near CoolProp's Tmin). `Saturation::t` is the dew temperature: CoolProp's pseudo-pure
 //! R404A has a small glide (≈ 0.8 K at 0.5 bar, 0.2 K at 30 bar), the bubble one is `t_f`.
 //!
