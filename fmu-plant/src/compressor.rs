@@ -159,8 +159,8 @@ mod tests {
     fn design_point_flow_and_power() {
         // CoolProp 8.0 (R404A): Pe 1.0 bar, 14.65 K superheat: h 351618 J/kg, ρ 5.0331 kg/m³,
         // Δh_is to 18.03 bar 63556 J/kg. By hand: π = 18.03, η_v = 1 - 0.03 (π^(1/1.1) - 1)
-        // = 0.6142, ṁ = 36.45 · 37.334e-6 · 0.6142 · 5.0331 = 4.206 g/s;
-        // η_is = 0.70 - 0.05 ln²(π/5) = 0.6177, power = ṁ 63556 / η_is = 432.8 W.
+        // = 0.6142, ṁ = 36.45 · 37.171e-6 (the calibrated displacement) · 0.6142 · 5.0331
+        // = 4.188 g/s; η_is = 0.70 - 0.05 ln²(π/5) = 0.6177, power = ṁ 63556 / η_is = 431.0 W.
         let p = Params::nominal();
         let sat = fluid::saturation(1.0e5).unwrap();
         let h = fluid::h_vapour_from_p_t(1.0e5, sat.t + 14.65).unwrap();
@@ -170,10 +170,10 @@ mod tests {
         let sat_c = fluid::saturation(18.03e5).unwrap();
         let c = evaluate(&p.comp, 36.45, &suc, &sat_c, 298.15).unwrap();
         assert!((c.eta_v - 0.6142).abs() < 0.001, "{}", c.eta_v);
-        assert!((c.m - 4.206e-3).abs() < 0.02e-3, "{}", c.m);
+        assert!((c.m - 4.188e-3).abs() < 0.005e-3, "{}", c.m);
         assert!((c.eta_is - 0.6177).abs() < 0.001, "{}", c.eta_is);
         assert!((c.m * 63556.0 / c.eta_is - c.power).abs() < 0.01 * c.power);
-        assert!((c.power - 432.8).abs() < 5.0, "{}", c.power);
+        assert!((c.power - 431.0).abs() < 1.0, "{}", c.power);
         // Loss leaves the refrigerant: lower discharge enthalpy, positive loss to 25 °C.
         assert!(c.q_loss > 0.0 && c.h_dis < c.h_dis_adiabatic);
         assert!((c.m * (c.h_dis_adiabatic - c.h_dis) - c.q_loss).abs() < 1e-9);
