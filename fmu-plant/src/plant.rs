@@ -72,6 +72,17 @@ const CHARGE_RETRIES: u32 = 3;
 /// The tightest tolerance a retry goes to.
 const TOL_MIN: f64 = crate::params::TOL_RANGE.0;
 
+/// What one try of `Plant::step` changes, for a retry to start again from.
+#[derive(Debug, Clone)]
+struct TryState {
+    x: [f64; NX],
+    time: f64,
+    solver: solver::Memory<NX>,
+    mode: Mode,
+    switches: u64,
+    charge_drift: ChargeDrift,
+}
+
 /// A step that did not reach its end.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepFailure {
@@ -331,40 +342,62 @@ impl Plant {
     /// tolerance, up to `CHARGE_RETRIES` times; the last try that succeeded is kept.
     pub fn step(&mut self, dt: f64) -> Result<(), StepFailure> {
         let mut tol = self.params.numerics.tol;
-        let start = self.clone();
-        let mut kept: Option<Plant> = None;
+        let start = self.try_state();
+        let mut kept: Option<TryState> = None;
         let mut retry = 0;
         loop {
             match self.advance(dt, tol) {
                 Ok(drift)
                     if drift > CHARGE_DRIFT_BUDGET && retry < CHARGE_RETRIES && tol > TOL_MIN =>
                 {
-                    // The work of the discarded try stays counted; its drift does not.
-                    let (stats, retries) = (self.stats, self.charge_drift.retries + 1);
-                    kept = Some(std::mem::replace(self, start.clone()));
-                    self.stats = stats;
-                    self.charge_drift.retries = retries;
+                    kept = Some(self.try_state());
+                    self.restore(&start);
+                    self.charge_drift.retries += 1;
                     tol = (tol / 10.0).max(TOL_MIN);
                     retry += 1;
                 }
-                Ok(_) => return Ok(()),
+                Ok(_) => break,
                 Err(f) => {
                     // A tighter try that fails falls back on the looser one that succeeded.
-                    let Some(plant) = kept.take() else {
+                    let Some(k) = kept else {
                         return Err(f);
                     };
-                    let (stats, retries) = (self.stats, self.charge_drift.retries);
-                    *self = plant;
-                    self.stats = stats;
-                    self.charge_drift.retries = retries;
-                    return Ok(());
+                    self.restore(&k);
+                    break;
                 }
             }
         }
+        self.advance_glycol(dt);
+        Ok(())
     }
 
-    /// One try of `step` at relative tolerance `tol`; the largest relative charge drift it
-    /// measured before a projection.
+    fn try_state(&self) -> TryState {
+        TryState {
+            x: self.x,
+            time: self.time,
+            solver: self.solver.clone(),
+            mode: self.mode,
+            switches: self.switches,
+            charge_drift: self.charge_drift,
+        }
+    }
+
+    /// Back to `s`, keeping the work counted in `stats` and the retries (a discarded try's
+    /// drift is not counted, its work is).
+    fn restore(&mut self, s: &TryState) {
+        let retries = self.charge_drift.retries;
+        self.x = s.x;
+        self.time = s.time;
+        self.solver = s.solver.clone();
+        self.mode = s.mode;
+        self.switches = s.switches;
+        self.charge_drift = s.charge_drift;
+        self.charge_drift.retries = retries;
+    }
+
+    /// One try of `step` at relative tolerance `tol` (all but the glycol's advance, which `step`
+    /// makes once for the try it keeps); the largest relative charge drift it measured before a
+    /// projection.
     fn advance(&mut self, dt: f64, tol: f64) -> Result<f64, StepFailure> {
         let p = self.params;
         let u = self.inputs;
@@ -477,7 +510,6 @@ impl Plant {
                 }
             }
             if done >= dt {
-                self.advance_glycol(dt);
                 return Ok(worst_drift);
             }
         }

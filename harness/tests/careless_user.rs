@@ -479,17 +479,10 @@ fn a_scenario_column_the_loop_does_not_take_is_refused_by_absolute_scenario_as_b
             ),
         )
         .unwrap();
-        let f = fmus();
-        let (ok, _, err) = common::harness(&[
-            "absolute-scenario".as_ref(),
-            "--plant".as_ref(),
-            f.plant.as_os_str(),
-            "--controller".as_ref(),
-            f.controller.as_os_str(),
-            sc.as_os_str(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ]);
+        let (ok, _, err) = run(
+            "absolute-scenario",
+            &[sc.to_str().unwrap(), "-o", out.to_str().unwrap()],
+        );
         assert!(!ok);
         let needle = format!("unknown column(s) `{extra}`");
         assert!(last_line(&err).contains(&needle), "{err}");
@@ -696,26 +689,11 @@ fn an_out_folder_whose_marker_is_not_the_commands_own_is_refused_and_kept() {
     );
     assert_unchanged(&out, &before);
     // a real previous result is replaced
-    let (ok, _, err) = run(
-        "learn",
-        &[
-            "-n",
-            "1",
-            "--out",
-            dir.path().join("real").to_str().unwrap(),
-        ],
-    );
-    assert!(ok, "{err}");
-    let (ok, _, err) = run(
-        "learn",
-        &[
-            "-n",
-            "1",
-            "--out",
-            dir.path().join("real").to_str().unwrap(),
-        ],
-    );
-    assert!(ok, "{err}");
+    let real = dir.path().join("real");
+    for _ in 0..2 {
+        let (ok, _, err) = run("learn", &["-n", "1", "--out", real.to_str().unwrap()]);
+        assert!(ok, "{err}");
+    }
 }
 
 #[test]

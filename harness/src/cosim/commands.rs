@@ -160,7 +160,7 @@ fn check_times(req: &Simulate) -> Result<()> {
         }
     }
     if let Some(h) = req.step.filter(|h| *h <= 0.0) {
-        bail!("{opt} {h:?}: the step must be > 0 s", opt = "--step");
+        bail!("--step {h:?}: the step must be > 0 s");
     }
     if let Some(m) = req.min_step.filter(|m| !(m.is_finite() && *m > 0.0)) {
         bail!("--min-step {m:?}: the smallest retry step must be a finite number of seconds > 0");
@@ -196,15 +196,15 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
         progress: true,
         ..Default::default()
     };
-    // a time the user did not give is the file's: say which
-    let given = |opt: &str, v: Option<f64>, t: f64| match v {
-        Some(_) => format!("{opt} {t:?}"),
-        None => format!("the {} {t:?} s (the file's default experiment)", &opt[2..]),
+    // a stop the user did not give is the file's: say which
+    let stop_is = match req.stop {
+        Some(_) => format!("--stop {stop:?}"),
+        None => format!("the stop {stop:?} s (the file's default experiment)"),
     };
     if stop < start {
         bail!(
             "{}: the stop time is before the start time {start:?} s",
-            given("--stop", req.stop, stop)
+            stop_is
         );
     }
     if let Some(m) = req.min_step.filter(|m| *m > step) {
@@ -216,7 +216,7 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
         bail!(
             "{}: times near {far:?} s cannot advance by a step of {step:?} s (beyond f64's \
              resolution); take a larger step or a shorter run",
-            given("--stop", req.stop, stop)
+            stop_is
         );
     }
     // the steps as the master counts them; huge counts are refused before anything runs
@@ -225,7 +225,7 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
         bail!(
             "{}: {start:?} to {stop:?} s in steps of {step:?} s is {steps:.0} steps, more than \
              {MAX_STEPS}; give --long-run to run it anyway",
-            given("--stop", req.stop, stop)
+            stop_is
         );
     }
     let output = &req.output;
@@ -238,7 +238,7 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
         bail!(
             "{}: {points} points of {} variables need at least {:.1} GB for {}, more than the \
              {:.1} GB free there: shorten the run or take a larger step",
-            given("--stop", req.stop, stop),
+            stop_is,
             names.len(),
             least / 1e9,
             output.display(),
@@ -389,8 +389,8 @@ pub fn ssp_pack(
         opened.push((n.to_string(), fmu.model_description().clone()));
         paths.push(PathBuf::from(p));
     }
-    let inputs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
-    util::check_output_file(output, "--output", &inputs)?;
+    let given: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
+    util::check_output_file(output, "--output", &given)?;
     let mut links = Vec::new();
     let mut inputs = Vec::new();
     let mut outputs = Vec::new();

@@ -109,11 +109,10 @@ impl Inputs {
     pub fn scored_scenario(&self) -> Result<Scenario> {
         let sc = self.scenario()?;
         let end = *sc.time.last().expect("a scenario has rows");
-        let (need, (output, tc, tw)) = crate::pid2018::indices::windows_end();
-        if end < need - 1e-9 {
+        if let Some((need, window)) = indices::short_of_windows(end, 1e-9) {
             bail!(
                 "--scenario {}: the scenario ends at {end} s, and the indices need it to run to \
-                 {need} s at least (ITAE{output}({tc}, {tw}) ends there)",
+                 {need} s at least ({window} ends there)",
                 self.scenario_path().display()
             );
         }
@@ -182,9 +181,7 @@ fn refuse_reserved(
     let pairs = name_values(set)?;
     for (n, _) in &pairs {
         // `controller.X` reaches the same parameter as `X`
-        let bare = n
-            .strip_prefix(&format!("{}.", pid2018::CONTROLLER))
-            .unwrap_or(n);
+        let bare = pid2018::bare_name(n);
         let by = reserved
             .iter()
             .chain(&HARNESS_SETS)

@@ -54,6 +54,14 @@ pub fn windows_end() -> (f64, (usize, f64, f64)) {
     (last.1 + last.2, last)
 }
 
+/// For a trial or scenario ending at `end` s: None when it reaches [`windows_end`] (to within
+/// `eps` s), else the time it must reach and the window that ends there, named
+/// (`ITAE2(900, 300)`).
+pub fn short_of_windows(end: f64, eps: f64) -> Option<(f64, String)> {
+    let (need, (output, tc, tw)) = windows_end();
+    (end < need - eps).then(|| (need, format!("ITAE{output}({tc}, {tw})")))
+}
+
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum IndexError {
     #[error("signals have different lengths ({0})")]

@@ -186,7 +186,8 @@ pub fn run_arm_partial(
     // a resumed memory is copied in and written back only after the last trial, so a failed
     // or interrupted run leaves the user's file as it was
     if let Some(p) = arm.memory.as_ref().filter(|p| p.exists()) {
-        std::fs::copy(p, &memory).map_err(|e| MasterError::Config(format!("memory file {e}")))?;
+        std::fs::copy(p, &memory)
+            .map_err(|e| MasterError::Config(format!("memory file {}: {e}", p.display())))?;
     }
     let mut m = lp.trial_master(
         &format!("-{}", arm.label.replace(' ', "_")),
@@ -241,7 +242,7 @@ pub fn run_arm_partial(
     }
     let failure = match result {
         Ok(f) => f.map(theirs),
-        Err(e) if arm.memory.is_some() => {
+        Err(e) => {
             let m = e.to_string();
             let named = theirs(m.clone());
             return Err(if named == m {
@@ -250,7 +251,6 @@ pub fn run_arm_partial(
                 MasterError::Config(named)
             });
         }
-        Err(e) => return Err(e),
     };
     if failure.is_some() {
         return Ok((out, failure));

@@ -141,6 +141,14 @@ pub fn setting_name(n: &str) -> String {
     }
 }
 
+/// The controller's parameter a `--set NAME` reaches: `controller.X` and `X` are the same; other
+/// names (`plant.X`) are returned as given.
+pub fn bare_name(n: &str) -> &str {
+    n.strip_prefix(CONTROLLER)
+        .and_then(|r| r.strip_prefix('.'))
+        .unwrap_or(n)
+}
+
 /// Paths of the two FMUs.
 #[derive(Debug, Clone)]
 pub struct Fmus {

@@ -403,16 +403,15 @@ fn sample_rows(path: &str, time: &[f64], ts: f64) -> Result<Vec<usize>, ScoreErr
 /// A trial read from a file (or run) reaches the end of the indices' last window.
 fn covers_the_windows(path: &str, trial: &Trial) -> Result<(), ScoreError> {
     let end = trial.time.last().copied().unwrap_or(f64::NEG_INFINITY);
-    let (need, (output, tc, tw)) = indices::windows_end();
-    if end < need - 1e-6 * trial.ts {
-        return Err(ScoreError::EndsEarly {
+    match indices::short_of_windows(end, 1e-6 * trial.ts) {
+        Some((need, window)) => Err(ScoreError::EndsEarly {
             path: path.into(),
             end,
             need,
-            window: format!("ITAE{output}({tc}, {tw})"),
-        });
+            window,
+        }),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// The run's scores against a reference controller's run of the same scenario.

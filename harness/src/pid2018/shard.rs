@@ -412,10 +412,7 @@ pub fn cli_shard(
     }
     let done: usize = outcomes.iter().map(|(_, (t, _))| t.len()).sum();
     let ran = outcomes.len();
-    let failed: Vec<String> = outcomes
-        .iter()
-        .filter_map(|(i, (_, f))| f.as_ref().map(|f| format!("{}: {f}", arms[*i].label)))
-        .collect();
+    let failed = outcomes.iter().filter(|(_, (_, f))| f.is_some()).count();
     let part = Part {
         format: FORMAT.into(),
         shard: shard.index,
@@ -432,7 +429,7 @@ pub fn cli_shard(
         "shard {shard}: {ran} of {} arms, {} failed, {done} of {trials} trials completed, {:.2} s \
          wall",
         arms.len(),
-        failed.len(),
+        failed,
         part.wall_seconds
     );
     // Failed combinations are results (in the part and above), as in the unsplit sweep; the

@@ -188,9 +188,7 @@ pub fn needs_other_lffc(name: &str, lffc: i32) -> Option<&'static str> {
 /// reported as set while nothing it controls ran.
 pub fn refuse_ignored_sets(set: &[(String, String)], lffc: i32, who: &str) -> Result<()> {
     for (n, _) in set {
-        let bare = n
-            .strip_prefix(&format!("{}.", pid2018::CONTROLLER))
-            .unwrap_or(n);
+        let bare = pid2018::bare_name(n);
         if let Some(needs) = needs_other_lffc(bare, lffc) {
             bail!("--set {n}: `{bare}` only acts with {needs}; {who} it would change nothing");
         }
@@ -316,9 +314,7 @@ pub fn base_arm(
         memory: None,
     };
     for (n, text) in set {
-        let name = n
-            .strip_prefix(&format!("{}.", pid2018::CONTROLLER))
-            .unwrap_or(n);
+        let name = pid2018::bare_name(n);
         if name.contains('.') {
             arm.extra.push((name.to_string(), text.clone()));
             continue;
