@@ -51,6 +51,12 @@ pub mod vr {
 
 /// Relative tolerance on "h is a multiple of Ts" and on times (fmpy computes `t0 + n h`).
 const TIME_RTOL: f64 = 1e-9;
+
+/// Whether a step ending at `end` samples the instant `start + k Ts`: it samples every instant
+/// before its end, so the last sample of a step to `stopTime` is the last instant before it.
+fn samples_instant(start: f64, ts: f64, k: u64, end: f64) -> bool {
+    start + k as f64 * ts < end - TIME_RTOL * end.abs().max(1.0)
+}
 /// Samples of one learning trial at most (11.6 days at Ts = 1 s; the benchmark's is 1 200).
 pub const MAX_TRIAL_SAMPLES: u64 = 1_000_000;
 /// What a trial keeps per sample: the memory's feedforward, last feedback and last error and
@@ -549,9 +555,11 @@ impl PidLffcController {
             };
             // After the load (a refused file is left without a new lock beside it), and only
             // for a run that stores: learn = false replays a memory and a stopTime before the
-            // trial's end stops it early, so neither writes, and a read-only place is fine.
+            // last instant stops it early, so neither writes, and a read-only place is fine.
+            // The sampler's own rule: a run whose last step samples the trial's last instant
+            // completes it, even with stopTime short of startTime + trial_length.
             let completes = self.stop_time.is_none_or(|stop| {
-                stop >= self.start_time + samples as f64 * p.ts * (1.0 - TIME_RTOL)
+                samples_instant(self.start_time, p.ts, u64::from(samples) - 1, stop)
             });
             if let (Some(path), true) = (&path, p.learn && completes) {
                 memory::check_storable(path)?;
@@ -905,7 +913,7 @@ impl Model for PidLffcController {
             ));
         }
         let mut samples: u64 = 0;
-        while start + (run.k + samples) as f64 * ts < end - tol(end) {
+        while samples_instant(start, ts, run.k + samples, end) {
             samples += 1;
         }
         // An instant strictly inside the step is sampled with the inputs of t, earlier than
@@ -1393,6 +1401,12 @@ mod tests {
             .is_ok()
         );
         assert!(ready(100.0, learning(&missing, 2)).is_ok());
+        // A stopTime after the last instant (199 s) but short of the trial's 200 s still ends
+        // the trial, and fmi2Terminate stores it: checked up front as well. At 199 s the last
+        // instant is not sampled, so nothing is stored and nothing checked.
+        let e = ready(199.5, learning(&missing, 2)).unwrap_err();
+        assert!(e.contains("no-such-dir/memory.bin"), "{e}");
+        assert!(ready(199.0, learning(&missing, 2)).is_ok());
         // A refused memory file gets no lock file beside it.
         let bad = dir.path().join("bad.bin");
         std::fs::write(&bad, b"not a memory").unwrap();
@@ -1413,6 +1427,24 @@ mod tests {
                 assert!(e.contains("takes no new file"), "{e}");
             }
             std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_run_stored_exactly_when_its_last_step_samples_the_trials_last_instant() {
+        // The up-front storability check assumes this rule; here it is the trial that shows it.
+        let dir = tempfile::tempdir().unwrap();
+        for (stop, stored) in [(199.5, true), (199.0, false), (200.0, true)] {
+            let path = dir.path().join(format!("memory-{stop}.bin"));
+            let mut m = ready(stop, learning(&path, 2)).unwrap();
+            drive(&mut m, 0, 199);
+            let last = stop - 199.0;
+            if last > 0.0 {
+                assert_eq!(m.do_step(199.0, last, &mut Captured::default()), StepOutcome::Ok);
+            }
+            let mut log = Captured::default();
+            m.terminate(&mut log).unwrap();
+            assert_eq!(path.exists(), stored, "stopTime {stop}: {:?}", log.0);
         }
     }
 
