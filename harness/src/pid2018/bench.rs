@@ -32,7 +32,6 @@ pub fn cli_bench(
     // one C1 trial, profiled: time inside FMU calls vs the whole trial
     let mut m = lp.trial_master("-bench", sc.clone(), common)?;
     m.set_text("controller.learn", "false")?;
-    m.set_text("controller.trial_length", &format!("{stop:?}"))?;
     for (n, v) in common {
         m.set_text(&pid2018::setting_name(n), v)?;
     }
@@ -92,7 +91,6 @@ pub fn cli_bench(
     );
     // a learning trial (LPF, C4's law) carries the memory and the record in the controller state
     let mut m = lp.trial_master("-bench-lpf", sc.clone(), common)?;
-    m.set_text("controller.trial_length", &format!("{stop:?}"))?;
     for (n, v) in common {
         m.set_text(&pid2018::setting_name(n), v)?;
     }

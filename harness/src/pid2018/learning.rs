@@ -198,9 +198,6 @@ pub fn run_arm_partial(
     m.set_text(&c("controller"), &arm.controller.to_string())?;
     m.set_text(&c("lffc"), &arm.lffc.to_string())?;
     m.set_text(&c("Ts"), &TS.to_string())?;
-    // a trial runs to the scenario's end (1200 s for the standard one)
-    let stop = *scenario.time.last().expect("a scenario has rows");
-    m.set_text(&c("trial_length"), &format!("{stop:?}"))?;
     if arm.lffc != 0 {
         m.set_text(&c("gamma"), &arm.gamma.to_string())?;
         m.set_text(&c("tau"), &arm.tau.to_string())?;
@@ -216,7 +213,7 @@ pub fn run_arm_partial(
     // the FMUs' warnings are shown once per arm (a trial repeats the last one's), see below
     let opts = Options {
         start: 0.0,
-        stop,
+        stop: *scenario.time.last().expect("a scenario has rows"),
         step: TS,
         print_warnings: false,
         ..Default::default()

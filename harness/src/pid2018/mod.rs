@@ -204,16 +204,20 @@ impl Loop {
 
     /// A loop master (as [`Loop::master`]) whose plant initializes at the nominal inputs of the
     /// settings `extra` ([`Loop::nominal_inputs`]): a trial's, starting on its references.
+    /// Its controller's `trial_length` is the scenario's end.
     pub fn trial_master(
         &self,
         tag: &str,
         scenario: Scenario,
         extra: &[(String, String)],
     ) -> Result<Master, MasterError> {
+        let end = *scenario.time.last().expect("a scenario has rows");
         let mut m = self.master(tag, Some(scenario))?;
         for (name, value) in self.nominal_inputs(extra)? {
             m.set_text(&name, &value)?;
         }
+        // a trial runs to the scenario's end (1200 s for the standard one)
+        m.set_text(&format!("{CONTROLLER}.trial_length"), &format!("{end:?}"))?;
         Ok(m)
     }
 

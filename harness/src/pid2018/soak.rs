@@ -61,7 +61,9 @@ pub fn cli_soak(
     let mut m = lp.trial_master("-soak", sc, &[])?;
     let c = |n: &str| format!("{}.{n}", pid2018::CONTROLLER);
     m.set_text(&c("lffc"), &lffc.to_string())?;
-    m.set_text(&c("trial_length"), &format!("{stop:?}"))?;
+    if length.is_some() {
+        m.set_text(&c("trial_length"), &format!("{stop:?}"))?;
+    }
     if lffc != 0 {
         m.set_text(&c("learn"), "true")?;
         m.set_text(&c("memory_file"), &memory.to_string_lossy())?;
