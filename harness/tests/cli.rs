@@ -1236,3 +1236,24 @@ fn simulate_times_that_are_not_finite_unrepresentable_or_inconsistent_are_refuse
     ]);
     assert!(ok, "{err}");
 }
+
+#[test]
+fn learn_help_states_the_defaults_learn_uses() {
+    use harness::pid2018::learning::{DEFAULT_BSN_M, DEFAULT_GAMMA, DEFAULT_TAU};
+    let (ok, out, err) = harness(&["learn", "--help"]);
+    assert!(ok, "{err}");
+    // clap rewraps the text: compare on words
+    let text = out.split_whitespace().collect::<Vec<_>>().join(" ");
+    for (option, default) in [
+        ("--gamma", DEFAULT_GAMMA.to_string()),
+        ("--tau", DEFAULT_TAU.to_string()),
+        ("--bsn-m", DEFAULT_BSN_M.to_string()),
+    ] {
+        let from = text.find(&format!("{option} <")).expect(option);
+        // the first default stated after the option is its own
+        let tail = &text[from..];
+        let at = tail.find("[default: ").expect("a default") + "[default: ".len();
+        let stated = &tail[at..at + tail[at..].find(']').unwrap()];
+        assert_eq!(stated, default, "{option}: {tail:.200}");
+    }
+}

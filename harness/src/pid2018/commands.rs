@@ -15,7 +15,7 @@ use crate::cosim::util::write_atomic;
 use crate::pid2018::bench;
 use crate::pid2018::campaign::{self, PAPER, Setup};
 use crate::pid2018::indices::{self, Weights};
-use crate::pid2018::learning::{Arm, progress_bar, reference_arm, run_arms};
+use crate::pid2018::learning::{self, Arm, progress_bar, reference_arm, run_arms};
 use crate::pid2018::report;
 use crate::pid2018::report::plots::{self, Panel, Series};
 use crate::pid2018::score;
@@ -317,15 +317,15 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
             );
         }
     }
-    let gamma = req.gamma.unwrap_or(0.1);
+    let gamma = req.gamma.unwrap_or(learning::DEFAULT_GAMMA);
     if !(gamma > 0.0 && gamma <= 1.0) {
         bail!("--gamma {gamma}: the learning gain must lie in 0 < gamma <= 1");
     }
-    let tau = req.tau.unwrap_or(0.0);
+    let tau = req.tau.unwrap_or(learning::DEFAULT_TAU);
     if !(tau.is_finite() && tau >= 0.0) {
         bail!("--tau {tau}: the low-pass time constant must be a finite number of seconds >= 0");
     }
-    let bsn_m = req.bsn_m.unwrap_or(9);
+    let bsn_m = req.bsn_m.unwrap_or(learning::DEFAULT_BSN_M);
     if bsn_m < 1 {
         bail!("--bsn-m {bsn_m}: the B-splines' half support must be at least one sample");
     }

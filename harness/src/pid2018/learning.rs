@@ -15,6 +15,12 @@ use crate::cosim::scenario::Scenario;
 use crate::pid2018::indices::{self, Absolute, Relative, Trial, Weights};
 use crate::pid2018::{self, Loop, TS};
 
+/// The learning settings `learn` and `sweep` start from: the controller FMU's start values of
+/// `gamma`, `tau` and `bsn_m` (a test holds them to its modelDescription).
+pub const DEFAULT_GAMMA: f64 = 0.1;
+pub const DEFAULT_TAU: f64 = 0.0;
+pub const DEFAULT_BSN_M: i32 = 9;
+
 /// One controller and LFFC setting.
 #[derive(Debug, Clone, Serialize)]
 pub struct Arm {
@@ -509,6 +515,20 @@ pub fn progress_bar(trials: u64) -> indicatif::ProgressBar {
 mod tests {
     use super::*;
     use crate::cosim::master::Warning;
+
+    #[test]
+    fn the_default_learning_settings_are_the_controllers_start_values() {
+        let xml = include_str!("../../../modelDescription/PidLffcController.xml");
+        let md = fmi2::model_description::ModelDescription::parse(xml).unwrap();
+        let start = |name: &str| match &md.variable(name).unwrap().kind {
+            fmi2::model_description::VariableType::Real(a) => a.start.unwrap(),
+            fmi2::model_description::VariableType::Integer(a) => a.start.unwrap() as f64,
+            other => panic!("{name}: {other:?}"),
+        };
+        assert_eq!(start("gamma"), DEFAULT_GAMMA);
+        assert_eq!(start("tau"), DEFAULT_TAU);
+        assert_eq!(start("bsn_m"), f64::from(DEFAULT_BSN_M));
+    }
 
     fn w(message: &str) -> Warning {
         Warning {

@@ -292,7 +292,7 @@ impl Grid {
 }
 
 /// The arm every combination starts from: `base` controller, `lffc`, `iterations`, learn's
-/// defaults (gamma 0.1, tau 0, bsn_m 9) and the `--set` values. A name with a unit
+/// defaults ([`learning::DEFAULT_GAMMA`] and the others) and the `--set` values. A name with a unit
 /// (`plant.X`) is passed on to the master as `harness learn` does; `controller.X` is `X`.
 pub fn base_arm(
     base: i32,
@@ -306,9 +306,9 @@ pub fn base_arm(
         label: "base".into(),
         controller: base,
         lffc,
-        gamma: 0.1,
-        tau: 0.0,
-        bsn_m: 9,
+        gamma: learning::DEFAULT_GAMMA,
+        tau: learning::DEFAULT_TAU,
+        bsn_m: learning::DEFAULT_BSN_M,
         iterations,
         extra: Vec::new(),
         memory: None,
