@@ -171,6 +171,16 @@ pub fn previous_kept(e: anyhow::Error, path: &Path, existed: bool) -> anyhow::Er
     }
 }
 
+/// `run`, a command that writes `path` last (nothing on a failure): its error says so when a
+/// file was there before ([`previous_kept`]).
+pub fn keeping_previous<T>(
+    path: &Path,
+    run: impl FnOnce() -> anyhow::Result<T>,
+) -> anyhow::Result<T> {
+    let existed = is_file(path);
+    run().map_err(|e| previous_kept(e, path, existed))
+}
+
 /// Where an [`AtomicFile`] writes.
 enum Sink {
     /// A temporary file beside the target, renamed over it on commit.

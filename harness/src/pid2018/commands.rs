@@ -11,7 +11,7 @@ use crate::cosim::commands::{name_values, parse_parameters};
 use crate::cosim::scenario::Scenario;
 use crate::cosim::ssp;
 use crate::cosim::system;
-use crate::cosim::util::write_atomic;
+use crate::cosim::util::{keeping_previous, write_atomic};
 use crate::pid2018::bench;
 use crate::pid2018::campaign::{self, PAPER, Setup};
 use crate::pid2018::indices::{self, Weights};
@@ -531,10 +531,7 @@ pub fn merge(parts: &[PathBuf], out: Option<&Path>) -> Result<()> {
 
 /// `harness tune`: PI*'s gains into `out`.
 pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
-    // the file is written last: a failure wrote nothing
-    let existed = crate::cosim::util::is_file(out);
-    tune_into(inputs, max_iters, out, set)
-        .map_err(|e| crate::cosim::util::previous_kept(e, out, existed))
+    keeping_previous(out, || tune_into(inputs, max_iters, out, set))
 }
 
 fn tune_into(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
@@ -808,11 +805,10 @@ pub struct Score {
 /// `harness score`: the indices of a recorded run against C1 or C2.
 pub fn score(inputs: &Inputs, req: &Score) -> Result<()> {
     // the file is written after the scores: a failure wrote nothing
-    let existed = req.json.as_ref().filter(|j| crate::cosim::util::is_file(j));
-    score_into(inputs, req).map_err(|e| match existed {
-        Some(j) => crate::cosim::util::previous_kept(e, j, true),
-        None => e,
-    })
+    match &req.json {
+        Some(j) => keeping_previous(j, || score_into(inputs, req)),
+        None => score_into(inputs, req),
+    }
 }
 
 fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
@@ -893,10 +889,7 @@ pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
 /// `harness absolute-scenario`: the scenario's reference offsets plus this plant's steady
 /// outputs, written to `output`.
 pub fn absolute_scenario(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
-    // the file is written last: a failure wrote nothing
-    let existed = crate::cosim::util::is_file(output);
-    absolute_scenario_into(fmus, scenario, output)
-        .map_err(|e| crate::cosim::util::previous_kept(e, output, existed))
+    keeping_previous(output, || absolute_scenario_into(fmus, scenario, output))
 }
 
 fn absolute_scenario_into(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -> Result<()> {
