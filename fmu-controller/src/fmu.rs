@@ -1440,7 +1440,10 @@ mod tests {
             drive(&mut m, 0, 199);
             let last = stop - 199.0;
             if last > 0.0 {
-                assert_eq!(m.do_step(199.0, last, &mut Captured::default()), StepOutcome::Ok);
+                assert_eq!(
+                    m.do_step(199.0, last, &mut Captured::default()),
+                    StepOutcome::Ok
+                );
             }
             let mut log = Captured::default();
             m.terminate(&mut log).unwrap();

@@ -424,23 +424,26 @@ fn parent_dir(path: &Path) -> &Path {
     }
 }
 
+/// The temporary file a store writes before renaming it over `path`, beside it.
+fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    tempfile::Builder::new()
+        .prefix(".lffc-memory-")
+        .suffix(".tmp")
+        .tempfile_in(parent_dir(path))
+}
+
 /// Checks, when a run starts, that [`store_checked`] will be able to write `path` at its end
 /// (its lock file opens and its directory takes a new file), so that a trial's learning is not
 /// lost when it completes. Leaves the lock file, as a store does, and nothing else.
 pub fn check_storable(path: &Path) -> Result<(), String> {
     open_lock_file(path)?;
-    tempfile::Builder::new()
-        .prefix(".lffc-memory-")
-        .suffix(".tmp")
-        .tempfile_in(parent_dir(path))
-        .map(drop)
-        .map_err(|e| {
-            format!(
-                "memory file {}: its directory takes no new file, so the trial's learning could \
+    temp_beside(path).map(drop).map_err(|e| {
+        format!(
+            "memory file {}: its directory takes no new file, so the trial's learning could \
                  not be stored: {e}",
-                path.display()
-            )
-        })
+            path.display()
+        )
+    })
 }
 
 impl MemoryLock {
@@ -502,11 +505,7 @@ pub fn store(path: &Path, mem: &LearningMemory) -> Result<(), String> {
     let bytes = mem.to_bytes()?;
     let dir = parent_dir(path);
     let ctx = |e: std::io::Error| format!("writing memory file {}: {e}", path.display());
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".lffc-memory-")
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(ctx)?;
+    let mut tmp = temp_beside(path).map_err(ctx)?;
     tmp.write_all(&bytes).map_err(ctx)?;
     // tempfile creates 0600; keep the old file's mode, or the usual 0644 for a new one.
     #[cfg(unix)]
