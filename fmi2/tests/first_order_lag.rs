@@ -94,6 +94,25 @@ fn initialized(fmu: &Fmu, name: &str, u: f64, stop: Option<f64>) -> fmi2::import
     inst
 }
 
+/// Instantiated with `logging_on`, fmi2SetDebugLogging(`on`, `categories`) (its own trace, sent
+/// before it takes effect, dropped), initialized: the instance and the log of the initialization.
+fn initialized_logging(
+    fmu: &Fmu,
+    name: &str,
+    logging_on: bool,
+    on: bool,
+    categories: &[&str],
+) -> (fmi2::import::Instance, Vec<fmi2::import::LogMessage>) {
+    let mut inst = fmu.instantiate(name, logging_on).unwrap();
+    inst.set_debug_logging(on, categories).unwrap();
+    inst.take_log();
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let log = inst.take_log();
+    (inst, log)
+}
+
 fn y(inst: &mut fmi2::import::Instance) -> f64 {
     let mut out = [0.0];
     inst.get_real(&[VR_Y], &mut out).unwrap();
@@ -578,35 +597,18 @@ fn logging_escapes_and_categories() {
     inst.take_log();
 
     // Only one category on.
-    let mut quiet = fmu.instantiate("log2", false).unwrap();
-    quiet.set_debug_logging(true, &["logEvents"]).unwrap();
-    quiet.setup_experiment(None, 0.0, None).unwrap();
-    quiet.enter_initialization_mode().unwrap();
-    quiet.exit_initialization_mode().unwrap();
-    let log = quiet.take_log();
+    let (_quiet, log) = initialized_logging(&fmu, "log2", false, true, &["logEvents"]);
     assert_eq!(log.len(), 1, "{log:?}");
     assert_eq!(log[0].category, "logEvents");
 
     // fmi2SetDebugLogging(true, list) prints only the listed categories (FMI 2.0), even after
     // everything was on; (false, list) turns off the listed ones and keeps the rest.
-    let mut some = fmu.instantiate("log3", true).unwrap();
-    some.set_debug_logging(true, &["logEvents"]).unwrap();
-    some.take_log(); // the trace of that call, sent before it took effect
-    some.setup_experiment(None, 0.0, None).unwrap();
-    some.enter_initialization_mode().unwrap();
-    some.exit_initialization_mode().unwrap();
-    let log = some.take_log();
+    let (_some, log) = initialized_logging(&fmu, "log3", true, true, &["logEvents"]);
     assert!(
         !log.is_empty() && log.iter().all(|m| m.category == "logEvents"),
         "{log:?}"
     );
-    let mut most = fmu.instantiate("log4", true).unwrap();
-    most.set_debug_logging(false, &["logFMICalls"]).unwrap();
-    most.take_log(); // the trace of that call, sent before it took effect
-    most.setup_experiment(None, 0.0, None).unwrap();
-    most.enter_initialization_mode().unwrap();
-    most.exit_initialization_mode().unwrap();
-    let log = most.take_log();
+    let (mut most, log) = initialized_logging(&fmu, "log4", true, false, &["logFMICalls"]);
     assert!(log.iter().any(|m| m.category == "logEvents"), "{log:?}");
     assert!(log.iter().all(|m| m.category != "logFMICalls"), "{log:?}");
     // A list of undeclared names only changes nothing (a warning says so).
