@@ -226,14 +226,21 @@ fn check_zones(p: &Params, x: &StateVector, mode: Mode) -> Result<(), CycleError
     };
     let f1 = x[ix::C_L1] / p.cond.length;
     let f2 = x[ix::C_L2] / p.cond.length;
+    // The evaporator's superheated zone switches away at `flood_fraction`; the two-zone
+    // equations hold below it, down to half of it (a step overshooting the switching surface).
+    let min_sh = if mode.evap_flooded {
+        min
+    } else {
+        0.5 * p.numerics.flood_fraction
+    };
     let checks = [
-        ("evaporator", "two-phase", fe),
-        ("evaporator", "superheated", 1.0 - fe),
-        ("condenser", "superheated", f1),
-        ("condenser", "two-phase", f2),
-        ("condenser", "subcooled", 1.0 - f1 - f2),
+        ("evaporator", "two-phase", fe, min),
+        ("evaporator", "superheated", 1.0 - fe, min_sh),
+        ("condenser", "superheated", f1, min),
+        ("condenser", "two-phase", f2, min),
+        ("condenser", "subcooled", 1.0 - f1 - f2, min),
     ];
-    for (exchanger, zone, fraction) in checks {
+    for (exchanger, zone, fraction, min) in checks {
         if fraction.is_nan() || fraction < min {
             return Err(CycleError::ZoneVanishing {
                 exchanger,

@@ -127,10 +127,19 @@ pub struct Numerics {
     /// its neighbour's, s.
     pub pseudo_wall_tracking: f64,
     /// Zone switching: the evaporator floods when its superheated zone is shorter than
-    /// `flood_fraction` of the length (above `min_zone_fraction`, where the two-zone equations
-    /// refuse), and returns to two zones when the outlet quality reaches `dry_quality` (the
-    /// superheated zone then starts with the length share the flooded quality profile spends
-    /// beyond x = 1, about 2 %: above `flood_fraction`, so the switches do not chatter).
+    /// `flood_fraction` of the length, and returns to two zones when the outlet quality reaches
+    /// `dry_quality` (the superheated zone then starts with the length share the flooded quality
+    /// profile spends beyond x = 1, about 0.04 %: above `flood_fraction`, so the switches do not
+    /// chatter). Both sit at the dew point, as in McKinley & Alleyne's switching (the superheated
+    /// zone goes when its length does, and comes back when the outlet reaches x = 1): the
+    /// two-zone model carries the superheat nearly to zero (0.015 K at the switch), the flooded
+    /// zone at most the last 0.08 K (x 1.0003 at 1 bar). What a switch changes scales with that
+    /// band: mapped at equal mass and energy onto the flooded zone's linear quality profile, a
+    /// superheated zone reads about twice its superheat, and the flooded zone's superheat is
+    /// more than a vapour zone of its share of the length holds. With the earlier 1.5 % and
+    /// 1.015, TSH jumped by 0.89 K at flooding and the steady state in the band depended on
+    /// the way in by 0.6 K. The superheated zone's own floor (where the two-zone equations
+    /// refuse) is half of `flood_fraction`, below `min_zone_fraction`, which the other zones keep.
     pub flood_fraction: f64,
     pub dry_quality: f64,
 }
@@ -277,8 +286,8 @@ impl Params {
                 tol: 1.0e-6,
                 min_zone_fraction: 0.01,
                 pseudo_wall_tracking: 2.0,
-                flood_fraction: 0.015,
-                dry_quality: 1.015,
+                flood_fraction: 0.0002,
+                dry_quality: 1.0003,
             },
         }
     }
@@ -491,13 +500,13 @@ impl Params {
                 "numerics.flood_fraction",
                 self.numerics.flood_fraction,
                 "1",
-                "the evaporator floods below this superheated-zone share",
+                "the evaporator floods below this superheated-zone share (half of it is the zone's floor)",
             ),
             r(
                 "numerics.dry_quality",
                 self.numerics.dry_quality,
                 "1",
-                "a flooded evaporator dries out above this outlet quality (hysteresis)",
+                "a flooded evaporator dries out above this outlet quality (hysteresis, near the dew point)",
             ),
         ]
     }

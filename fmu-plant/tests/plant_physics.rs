@@ -768,3 +768,98 @@ fn condenser_outlet_flashes_and_recovers_on_a_cold_air_step() {
     assert_eq!(e.cond.x_out, 0.0);
     assert!(e.cond.sat.h_f - plant.x[cycle::ix::C_H] > 1000.0);
 }
+
+/// Runs `plant` for `seconds` in communication steps of `dt` and returns, for the first zone
+/// switch on the way, the change of TSH over the step that switched less the mean change over
+/// the steps either side of it (what the switch itself adds to the output), and the mode it
+/// switched to. None if no switch happened.
+fn tsh_jump_at_first_switch(plant: &mut Plant, seconds: f64, dt: f64) -> Option<(f64, bool)> {
+    let mut tsh = vec![plant.outputs().unwrap().tsh];
+    let mut at = None;
+    let n = (seconds / dt).round() as usize;
+    for k in 0..n {
+        let before = plant.switches;
+        plant.step(dt).unwrap();
+        tsh.push(plant.outputs().unwrap().tsh);
+        if at.is_none() && plant.switches > before {
+            at = Some((k + 1, plant.mode.evap_flooded));
+        }
+        if let Some((i, _)) = at
+            && k + 1 > i
+        {
+            break;
+        }
+    }
+    let (i, to) = at?;
+    let d = |j: usize| tsh[j] - tsh[j - 1];
+    let trend = 0.5 * (d(i - 1) + d(i + 1));
+    println!(
+        "switch to flooded {to} at t {:.2} s: TSH {:.4} -> {:.4} K (neighbouring steps {:+.4}, \
+         {:+.4} K)",
+        plant.time,
+        tsh[i - 1],
+        tsh[i],
+        d(i - 1),
+        d(i + 1)
+    );
+    Some((d(i) - trend, to))
+}
+
+/// TSH, the plant's output, is continuous across the evaporator's zone switch in both
+/// directions: the switch maps one zone layout onto the other at equal refrigerant mass and
+/// energy, and the output must not jump there (the thresholds sit where the two layouts agree
+/// to a small fraction of a kelvin). Fine communication steps, so that the change over a step
+/// is the switch's plus a small trend.
+#[test]
+fn tsh_is_continuous_across_the_zone_switch_in_both_directions() {
+    let dt = 0.05;
+    // Opening: superheat lost slowly, flooding.
+    let mut plant = nominal_plant();
+    plant.inputs.av = 62.0;
+    let (jump, to) = tsh_jump_at_first_switch(&mut plant, 300.0, dt).expect("floods");
+    assert!(to, "the first switch floods");
+    assert!(
+        jump.abs() < 0.1,
+        "TSH jumps by {jump:+.4} K at the flooding switch"
+    );
+    // Closing again from a flooded steady state: the superheated zone reappears.
+    for _ in 0..300 {
+        plant.step(1.0).unwrap();
+    }
+    assert!(plant.mode.evap_flooded);
+    plant.inputs.av = 61.0;
+    let (jump, to) = tsh_jump_at_first_switch(&mut plant, 300.0, dt).expect("dries out");
+    assert!(!to, "the switch restores two zones");
+    assert!(
+        jump.abs() < 0.1,
+        "TSH jumps by {jump:+.4} K at the dry-out switch"
+    );
+}
+
+/// Inside the band where either zone layout could hold, the steady state does not depend on
+/// the way in: opening the valve to Av from the nominal point, or closing it to Av from 65 %
+/// (flooded), ends at the same TSH.
+#[test]
+fn the_steady_state_near_the_switch_does_not_depend_on_the_way_in() {
+    let settle = |path: &[(f64, usize)]| {
+        let mut plant = nominal_plant();
+        for &(av, seconds) in path {
+            plant.inputs.av = av;
+            for _ in 0..seconds {
+                plant.step(1.0).unwrap();
+            }
+        }
+        (plant.outputs().unwrap().tsh, plant.mode.evap_flooded)
+    };
+    for av in [60.5, 61.0, 61.5, 61.7, 62.0] {
+        let opened = settle(&[(av, 1200)]);
+        let closed = settle(&[(65.0, 600), (av, 1200)]);
+        println!("Av {av} %: opened to it {opened:?}, closed to it {closed:?}");
+        assert!(
+            (opened.0 - closed.0).abs() < 0.1,
+            "Av {av} %: TSH {:.4} K opened to it, {:.4} K closed to it",
+            opened.0,
+            closed.0
+        );
+    }
+}
