@@ -149,7 +149,7 @@ enum Cmd {
         #[arg(long, value_name = "FILE")]
         memory: Option<PathBuf>,
         /// Write per-iteration CSVs, learn.json and the figures (SVG) here (default: print
-        /// only; an existing folder is replaced as a whole).
+        /// only; an existing folder is replaced as a whole, so one holding an input is refused).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -221,7 +221,7 @@ enum Cmd {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Write robust.md, robust.json and the plots here (default: print only; an existing
-        /// folder is replaced as a whole).
+        /// folder is replaced as a whole, so one holding an input is refused).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Run the plants one after another (results are identical either way).

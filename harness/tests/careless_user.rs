@@ -757,3 +757,65 @@ fn an_output_file_that_is_an_input_is_refused_before_the_work() {
     assert!(last_line(&err).contains("is the input"), "{err}");
     assert_eq!(std::fs::read(&sc).unwrap(), standard);
 }
+
+#[test]
+fn an_out_folder_holding_one_of_the_commands_inputs_is_refused_and_kept() {
+    // Replacing the folder would delete the input: a memory learned over many trials, the
+    // user's scenario, an FMU.
+    let dir = tempfile::tempdir().unwrap();
+    let standard = std::fs::read(harness::pid2018::standard_scenario_path()).unwrap();
+    for (cmd, marker, given) in [
+        ("learn", "learn.json", "--memory"),
+        ("learn", "learn.json", "--scenario"),
+        ("robust", "robust.json", "--scenario"),
+        ("sweep", "sweep.json", "--scenario"),
+        ("benchmark", "report.md", "--scenario"),
+    ] {
+        let parent = dir.path().join(format!("{cmd}{given}"));
+        std::fs::create_dir(&parent).unwrap();
+        let out = previous_result(&parent, marker);
+        let input = out.join("mine.bin");
+        std::fs::write(&input, &standard).unwrap();
+        let before = snapshot(&out);
+        // through `..`: the paths are compared resolved
+        let shown = out.join("..").join("out");
+        let mut args = vec!["-n", "2", "--out", shown.to_str().unwrap()];
+        let lffc = ["--lffc", "2"];
+        match given {
+            "--memory" => args.extend(lffc.iter().chain(&["--memory", input.to_str().unwrap()])),
+            _ => args.extend(["--scenario", input.to_str().unwrap()]),
+        }
+        if cmd == "benchmark" {
+            args.retain(|a| *a != "-n" && *a != "2");
+            args.push("--quick");
+        }
+        if cmd == "sweep" {
+            args.extend(["--grid", "gamma=0.1,0.2"]);
+        }
+        let (ok, stdout, err) = run(cmd, &args);
+        assert!(!ok, "{cmd} {given}: {stdout}");
+        assert!(
+            last_line(&err).contains(&format!("holds {given} "))
+                && last_line(&err).contains("replacing the folder would delete"),
+            "{cmd} {given}: {err}"
+        );
+        assert_unchanged(&out, &before);
+    }
+    // a memory outside the folder is fine, one inside a new folder is not (the run writes it)
+    let fresh = dir.path().join("fresh");
+    let memory = fresh.join("m.bin");
+    let (ok, _, err) = run(
+        "learn",
+        &[
+            "-n",
+            "1",
+            "--lffc",
+            "2",
+            "--memory",
+            memory.to_str().unwrap(),
+            "--out",
+            fresh.to_str().unwrap(),
+        ],
+    );
+    assert!(!ok && last_line(&err).contains("holds --memory"), "{err}");
+}

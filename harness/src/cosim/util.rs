@@ -153,6 +153,38 @@ pub fn check_output_file(path: &Path, option: &str, inputs: &[&Path]) -> anyhow:
     Ok(())
 }
 
+/// `p` with links and `..` resolved as far as it exists (a file not made yet: its folder).
+fn resolved(p: &Path) -> PathBuf {
+    if let Ok(r) = std::fs::canonicalize(p) {
+        return r;
+    }
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    match (abs.parent(), abs.file_name()) {
+        (Some(d), Some(n)) => resolved(d).join(n),
+        _ => abs,
+    }
+}
+
+/// Check before a run that writing the output folder `dir` (which replaces the whole folder,
+/// [`Staged`]) cannot delete one of the command's `inputs` (path, and the option that gave it),
+/// an existing file or one the run will write, such as a learning memory.
+pub fn check_output_folder(
+    dir: &Path,
+    option: &str,
+    inputs: &[(&Path, &str)],
+) -> anyhow::Result<()> {
+    let out = resolved(dir);
+    if let Some((p, given)) = inputs.iter().find(|(p, _)| resolved(p).starts_with(&out)) {
+        anyhow::bail!(
+            "{option} {}: holds {given} {}, which replacing the folder would delete; give \
+             another folder, or move the file out of it",
+            dir.display(),
+            p.display()
+        );
+    }
+    Ok(())
+}
+
 /// Whether `path` is a regular file (links followed): the result file a failed run keeps.
 pub fn is_file(path: &Path) -> bool {
     std::fs::metadata(path).is_ok_and(|m| m.is_file())

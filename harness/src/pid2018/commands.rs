@@ -87,11 +87,30 @@ impl Inputs {
 
     /// The files the command reads, as given (an output there would destroy one).
     pub fn paths(&self) -> Vec<PathBuf> {
+        self.named_paths().into_iter().map(|(p, _)| p).collect()
+    }
+
+    /// [`Inputs::paths`] with the option each comes from.
+    fn named_paths(&self) -> Vec<(PathBuf, &'static str)> {
         let fmus = match &self.system {
-            Some(s) => vec![s.clone()],
-            None => vec![self.plant.clone(), self.controller.clone()],
+            Some(s) => vec![(s.clone(), "--system")],
+            None => vec![
+                (self.plant.clone(), "--plant"),
+                (self.controller.clone(), "--controller"),
+            ],
         };
-        fmus.into_iter().chain([self.scenario_path()]).collect()
+        fmus.into_iter()
+            .chain([(self.scenario_path(), "--scenario")])
+            .collect()
+    }
+
+    /// Refuses an `--out` folder holding one of these inputs or `more` (see
+    /// [`crate::cosim::util::check_output_folder`]).
+    fn check_out_folder(&self, out: &Path, more: &[(&Path, &str)]) -> Result<()> {
+        let named = self.named_paths();
+        let mut all: Vec<(&Path, &str)> = named.iter().map(|(p, o)| (p.as_path(), *o)).collect();
+        all.extend_from_slice(more);
+        crate::cosim::util::check_output_folder(out, "--out", &all)
     }
 
     pub fn scenario_path(&self) -> PathBuf {
@@ -344,6 +363,14 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         extra,
         memory: req.memory.clone(),
     };
+    if let Some(out) = &req.out {
+        let memory: Vec<(&Path, &str)> = req
+            .memory
+            .iter()
+            .map(|m| (m.as_path(), "--memory"))
+            .collect();
+        inputs.check_out_folder(out, &memory)?;
+    }
     let (f, _keep) = inputs.fmus()?;
     run_learn(
         &f,
@@ -494,6 +521,10 @@ pub fn sweep(
     mode: &SweepMode,
 ) -> Result<()> {
     let shard = mode.shard.as_deref().map(shard::Shard::parse).transpose()?;
+    // a shard's --out is its part file
+    if let (Some(out), None) = (out, &shard) {
+        inputs.check_out_folder(out, &[])?;
+    }
     let set = name_values(set)?;
     let weights = inputs.weights()?;
     let offsets = inputs.scored_scenario()?;
@@ -560,6 +591,7 @@ pub fn benchmark(
     set: &[String],
 ) -> Result<()> {
     let common = refuse_reserved("benchmark", set, &CAMPAIGN_SETS)?;
+    inputs.check_out_folder(out, &[])?;
     let (f, _keep) = inputs.fmus()?;
     run_benchmark(
         &f,
@@ -696,6 +728,9 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
         if req.levels[..i].contains(k) {
             bail!("--levels {k}: the level is given twice; each level once");
         }
+    }
+    if let Some(out) = &req.out {
+        inputs.check_out_folder(out, &[])?;
     }
     let staged = req
         .out
