@@ -196,7 +196,21 @@ fn every_documented_command_runs_and_writes_something() {
                     Some(f) => dir.path().join(&f).exists(),
                     None => !stdout.trim().is_empty(),
                 };
-                if !out.status.success() || !wrote {
+                // a `# prints: TEXT` comment states output the reader will see: held to it
+                let unprinted: Vec<&str> = if lang == "python" {
+                    body.lines()
+                        .filter_map(|l| l.split_once("# prints: ").map(|(_, t)| t.trim()))
+                        .filter(|t| !stdout.lines().any(|l| l.trim() == *t))
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                if !unprinted.is_empty() {
+                    failed.push(format!(
+                        "{name}: `{cmd}`: printed {:?}, the text says it prints {unprinted:?}",
+                        stdout.trim()
+                    ));
+                } else if !out.status.success() || !wrote {
                     failed.push(format!(
                         "{name}: `{cmd}`: {} {}",
                         if out.status.success() {
