@@ -536,18 +536,28 @@ impl PidLffcController {
                 law,
                 nominal: p.nominal,
             };
+            // learn = false replays: say so where the file is named, or a user who meant to
+            // learn sees the iteration stay at 1 with no reason given
+            let replay = if p.learn {
+                ""
+            } else {
+                "; learn = false: it is only read, and not updated at the trial's end"
+            };
             let mem = match &path {
                 Some(path) => match memory::load(path, &setup)? {
                     Some(m) => {
                         messages.push(format!(
-                            "loaded learning memory {} (trial {})",
+                            "loaded learning memory {} (trial {}){replay}",
                             path.display(),
                             m.next_trial()
                         ));
                         m
                     }
                     None => {
-                        messages.push(format!("no learning memory at {}: trial 1", path.display()));
+                        messages.push(format!(
+                            "no learning memory at {}: trial 1{replay}",
+                            path.display()
+                        ));
                         LearningMemory::first(setup)
                     }
                 },
@@ -1475,6 +1485,26 @@ mod tests {
             })
             .is_ok()
         );
+    }
+
+    #[test]
+    fn a_memory_file_with_learn_false_is_said_to_be_read_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("memory.bin");
+        for learn in [false, true] {
+            let mut m = PidLffcController::instantiate(&ctx()).unwrap();
+            m.setup_experiment(0.0, Some(200.0), None, &mut Captured::default())
+                .unwrap();
+            learning(&path, 2)(&mut m);
+            m.set_boolean(vr::LEARN, learn).unwrap();
+            let mut log = Captured::default();
+            m.enter_initialization_mode(&mut log).unwrap();
+            m.exit_initialization_mode(&mut log).unwrap();
+            let said = log.0.iter().any(|(_, s)| {
+                s.contains("no learning memory at") && s.contains("learn = false: it is only read")
+            });
+            assert_eq!(said, !learn, "learn = {learn}: {:?}", log.0);
+        }
     }
 
     #[test]

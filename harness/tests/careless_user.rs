@@ -819,3 +819,58 @@ fn an_out_folder_holding_one_of_the_commands_inputs_is_refused_and_kept() {
     );
     assert!(!ok && last_line(&err).contains("holds --memory"), "{err}");
 }
+
+#[test]
+fn an_ssp_binding_the_scoring_commands_would_not_apply_is_refused_and_a_driven_input_is_not_bound()
+{
+    let dir = tempfile::tempdir().unwrap();
+    let f = fmus();
+    let pack = |name: &str, param: &str| {
+        let ssp = dir.path().join(name);
+        let (ok, _, err) = common::harness(&[
+            "ssp-pack".as_ref(),
+            "--pid2018".as_ref(),
+            "-o".as_ref(),
+            ssp.as_os_str(),
+            "--plant".as_ref(),
+            f.plant.as_os_str(),
+            "--controller".as_ref(),
+            f.controller.as_os_str(),
+            "--param".as_ref(),
+            param.as_ref(),
+        ]);
+        (ssp, ok, err)
+    };
+    // a perturbed plant packed into the SSP: learn took only its FMUs and ran the nominal plant
+    let (ssp, ok, err) = pack("cv.ssp", "plant.factor_valve_cv=1.2");
+    assert!(ok, "{err}");
+    let s = ssp.to_str().unwrap();
+    for args in [
+        &["learn", "--system", s, "-n", "2"][..],
+        &["benchmark", "--system", s, "--quick"],
+        &["robust", "--system", s, "-n", "2"],
+    ] {
+        let cmd = args[0];
+        let (ok, out, err) = common::harness(args);
+        assert!(!ok, "{cmd}: {out}");
+        assert!(
+            last_line(&err).contains("binds plant.factor_valve_cv = 1.2")
+                && last_line(&err).contains("--set plant.factor_valve_cv=1.2"),
+            "{cmd}: {err}"
+        );
+    }
+    // the defaults alone pass
+    let (ssp, ok, err) = pack("c1.ssp", "controller.controller=1");
+    assert!(ok, "{err}");
+    let (ok, _, err) = common::harness(&["learn", "--system", ssp.to_str().unwrap(), "-n", "1"]);
+    assert!(ok, "{err}");
+    // inputs a connection drives: a binding would only set a start value
+    for (param, by) in [
+        ("plant.Av=50", "driven by controller.Av"),
+        ("plant.Tc_sec_in=30", "driven by the system input Tc_sec_in"),
+    ] {
+        let (ssp, ok, err) = pack("driven.ssp", param);
+        assert!(!ok && last_line(&err).contains(by), "{param}: {err}");
+        assert!(!ssp.exists());
+    }
+}

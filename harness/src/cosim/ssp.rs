@@ -186,6 +186,18 @@ impl Value {
     }
 }
 
+/// As `--set` takes it.
+impl std::fmt::Display for Value {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Value::Real(v) => write!(f, "{v}"),
+            Value::Integer(v) => write!(f, "{v}"),
+            Value::Boolean(v) => write!(f, "{v}"),
+            Value::String(v) => write!(f, "{v}"),
+        }
+    }
+}
+
 /// A parameter value for `element.name` (element None: a system parameter).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {

@@ -53,6 +53,21 @@ impl Inputs {
             ));
         };
         let s = ssp::Ssp::open(sys)?;
+        // These commands take only the FMUs from the SSP and set the parameters themselves: a
+        // binding beyond the shipped defaults would be ignored without a word.
+        let defaults = pid2018::default_parameters();
+        if let Some(b) = s.system.parameters.iter().find(|b| !defaults.contains(b)) {
+            bail!(
+                "--system {}: binds {} = {}, which this command does not apply (it takes the \
+                 FMUs from the SSP and sets their parameters itself); give it as --set {}={}, \
+                 or run the SSP with `harness simulate`, which applies its bindings",
+                sys.display(),
+                b.target,
+                b.value,
+                b.target,
+                b.value
+            );
+        }
         let path = |name: &str| -> Result<PathBuf> {
             let c = s
                 .system
@@ -966,6 +981,23 @@ pub fn ssp_pack(output: &Path, plant: &Path, controller: &Path, params: &[String
     }
     let sys = pid2018::system_description(&mds[0].1, &mds[1].1, parameters)
         .map_err(|e| anyhow!("{e}"))?;
+    // a binding only sets a start value, which the connection driving the input overrides
+    if let Some((b, c)) = sys.parameters.iter().find_map(|b| {
+        sys.connections
+            .iter()
+            .find(|c| c.end == b.target)
+            .map(|c| (b, c))
+    }) {
+        let by = match &c.start.element {
+            Some(_) => c.start.to_string(),
+            None => format!("the system input {} (the scenario)", c.start),
+        };
+        bail!(
+            "--param {}: the input is driven by {by}; a binding would only set its start value, \
+             which the connection overrides",
+            b.target
+        );
+    }
     ssp::write(
         output,
         &sys,

@@ -83,7 +83,9 @@ pub const INPUT_LIMITS: [(f64, f64); 2] = [(10.0, 100.0), (30.0, 50.0)];
 pub const TS: f64 = 1.0;
 pub const DURATION: f64 = 1200.0;
 
-/// The default parameter values the SSP carries: C1, no learning, Ts = 1 s.
+/// The default parameter values the SSP carries: C1, no learning, Ts = 1 s. `learn` keeps the
+/// controller's default (true), so that a user who turns on an LFFC and gives a memory_file
+/// learns, as the FMU's documentation says.
 pub fn default_parameters() -> Vec<Parameter> {
     let p = |n: &str, v: Value| Parameter {
         target: Endpoint::parse(n),
@@ -94,7 +96,6 @@ pub fn default_parameters() -> Vec<Parameter> {
         p("controller.lffc", Value::Integer(0)),
         p("controller.Ts", Value::Real(TS)),
         p("controller.trial_length", Value::Real(DURATION)),
-        p("controller.learn", Value::Boolean(false)),
     ]
 }
 
