@@ -186,7 +186,11 @@ fn windows_off_the_steps(sc: &Scenario) -> Option<String> {
         off |=
             at.len() != starts.len() || at.iter().zip(&starts).any(|(a, b)| (a - b).abs() > 1e-9);
         let list: Vec<String> = at.iter().map(|t| format!("{t}")).collect();
-        found.push(format!("{name} at [{}] s", list.join(", ")));
+        found.push(if list.is_empty() {
+            format!("{name} nowhere (it is constant)")
+        } else {
+            format!("{name} at [{}] s", list.join(", "))
+        });
     }
     off.then(|| {
         format!(
@@ -1031,6 +1035,6 @@ mod tests {
         // no reference columns: no steps at all
         let flat = Scenario::parse("time,Tc_sec_in\n0,30\n1200,30\n").unwrap();
         let why = windows_off_the_steps(&flat).expect("named");
-        assert!(why.contains("TSH_ref at [] s"), "{why}");
+        assert!(why.contains("TSH_ref nowhere (it is constant)"), "{why}");
     }
 }

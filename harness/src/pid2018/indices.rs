@@ -72,8 +72,11 @@ pub enum IndexError {
     Sampling { ts: f64, k: usize, t: f64 },
     #[error("non-finite value in signal {name} at t = {t} s")]
     NonFinite { name: &'static str, t: f64 },
-    #[error("reference index {name} is zero: the relative index is undefined")]
-    ZeroReference { name: &'static str },
+    #[error(
+        "reference index {name} is {value:.1e}, zero to within rounding (below {NOISE_FLOOR:e}): \
+         the relative index is undefined (does the scenario move the references?)"
+    )]
+    ZeroReference { name: &'static str, value: f64 },
     #[error("weights must be finite, non-negative and not all zero")]
     Weights,
 }
@@ -286,14 +289,20 @@ impl Trial {
 }
 
 /// Ratios of a controller's indices to a reference controller's.
+/// Below this a reference index (K s, K s², % s or Hz s) is rounding, not a response: a flat
+/// scenario gives errors of 1e-13 K, whose ratios mean nothing. A real response is many orders
+/// above it (a 1 mK error held for 1 ms is 1e-6 K s).
+pub const NOISE_FLOOR: f64 = 1e-9;
+
 pub fn relative(ctrl: &Absolute, reference: &Absolute) -> Result<Relative, IndexError> {
     let c = ctrl.as_array();
     let r = reference.as_array();
     let mut out = [0.0; 8];
     for k in 0..8 {
-        if r[k] == 0.0 || !r[k].is_finite() {
+        if !(r[k].abs() >= NOISE_FLOOR) {
             return Err(IndexError::ZeroReference {
                 name: RELATIVE_NAMES[k],
+                value: r[k],
             });
         }
         out[k] = c[k] / r[k];
@@ -445,10 +454,21 @@ mod tests {
         let flat = t.absolute().unwrap();
         assert_eq!(
             relative(&a, &flat),
-            Err(IndexError::ZeroReference { name: "RIAVU2" })
+            Err(IndexError::ZeroReference {
+                name: "RIAVU2",
+                value: 0.0
+            })
         );
         let msg = relative(&a, &flat).unwrap_err().to_string();
         assert!(msg.contains("RIAVU2"), "{msg}");
+        // moves of 1e-14 Hz, rounding: as zero
+        for (k, u) in t.u[1].iter_mut().enumerate() {
+            *u += 1e-14 * (k % 2) as f64;
+        }
+        let noise = t.absolute().unwrap();
+        assert!(noise.as_array()[7] > 0.0);
+        let msg = relative(&a, &noise).unwrap_err().to_string();
+        assert!(msg.contains("RIAVU2 is") && msg.contains("zero to within rounding"), "{msg}");
     }
 
     #[test]
