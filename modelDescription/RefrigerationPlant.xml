@@ -11,10 +11,11 @@ charge condition). Outputs read after fmi2DoStep are computed from the state and
 during that step; the dependencies below list the inputs an output depends on directly.
 
 Zone switching (McKinley & Alleyne 2008): when the evaporator's superheated zone vanishes the
-evaporator becomes all two-phase (TSH then reads 0) and switches back when the outlet dries out;
-the switches conserve refrigerant mass and energy. Outside the region of validity (a condenser
-zone vanishing, liquid reaching the compressor discharge as with Av = 100 and N = 30 held,
-properties out of range) fmi2DoStep returns fmi2Discard with terminated = true,
+evaporator becomes all two-phase (TSH reads 0 while its outlet is wet; a wide-open valve, Av = 100
+and N = 30 held, floods it and the run goes on with a warning) and switches back when the outlet
+dries out; the switches conserve refrigerant mass and energy. Outside the region of validity (a
+condenser zone vanishing, a flooded outlet as wet as the inlet, properties out of range, as with
+Av = 10, N = 50 and Tc_sec_in = 60 degC held) fmi2DoStep returns fmi2Discard with terminated = true,
 lastSuccessfulTime and a log line naming the cause and the time. The parameter tol is used unless
 only fmi2SetupExperiment gives a tolerance. -->
 <fmiModelDescription
