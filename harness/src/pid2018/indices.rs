@@ -468,7 +468,10 @@ mod tests {
         let noise = t.absolute().unwrap();
         assert!(noise.as_array()[7] > 0.0);
         let msg = relative(&a, &noise).unwrap_err().to_string();
-        assert!(msg.contains("RIAVU2 is") && msg.contains("zero to within rounding"), "{msg}");
+        assert!(
+            msg.contains("RIAVU2 is") && msg.contains("zero to within rounding"),
+            "{msg}"
+        );
     }
 
     #[test]

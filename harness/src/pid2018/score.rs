@@ -116,6 +116,16 @@ pub enum ScoreError {
         "{path}: no row at t = {t} s; the indices sample every Ts = {ts} s, so write results at least that often (fmpy: --output-interval {ts})"
     )]
     NoSample { path: String, t: f64, ts: f64 },
+    #[error(
+        "{path}: no row at t = {t} s, though rows are written often enough (at {before} and {after} s): they are off the grid t0 + k Ts the indices sample, Ts = {ts} s; write results at those instants (fmpy: --output-interval {ts}, with a step that divides it)"
+    )]
+    OffGrid {
+        path: String,
+        t: f64,
+        ts: f64,
+        before: f64,
+        after: f64,
+    },
     #[error("Ts must be a positive number of seconds, got {0}")]
     BadTs(f64),
     #[error(
@@ -389,10 +399,23 @@ fn sample_rows(path: &str, time: &[f64], ts: f64) -> Result<Vec<usize>, ScoreErr
         match hit {
             Some(h) => rows.push(h),
             None => {
-                return Err(ScoreError::NoSample {
-                    path: path.into(),
-                    t: tk,
-                    ts,
+                // rows on both sides closer than Ts: the file is dense, just off the grid
+                let near = (i.checked_sub(1).map(|b| time[b]), time.get(i).copied());
+                return Err(match near {
+                    (Some(before), Some(after)) if after - before <= ts + tol => {
+                        ScoreError::OffGrid {
+                            path: path.into(),
+                            t: tk,
+                            ts,
+                            before,
+                            after,
+                        }
+                    }
+                    _ => ScoreError::NoSample {
+                        path: path.into(),
+                        t: tk,
+                        ts,
+                    },
                 });
             }
         }
@@ -690,6 +713,17 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("no row at t = 1 s"), "{e}");
+        assert!(e.contains("write results at least that often"), "{e}");
+        // rows every 0.3 s are often enough, only off the grid: said so
+        let e = run("time,Tsec_evap_out,TSH,Av,N\n0,0,0,0,0\n0.3,0,0,0,0\n0.6,0,0,0,0\n0.9,0,0,0,0\n1.2,0,0,0,0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("no row at t = 1 s")
+                && e.contains("at 0.9 and 1.2 s")
+                && e.contains("off the grid"),
+            "{e}"
+        );
     }
 
     #[test]
