@@ -299,7 +299,7 @@ pub fn relative(ctrl: &Absolute, reference: &Absolute) -> Result<Relative, Index
     let r = reference.as_array();
     let mut out = [0.0; 8];
     for k in 0..8 {
-        if !(r[k].abs() >= NOISE_FLOOR) {
+        if r[k].is_nan() || r[k].abs() < NOISE_FLOOR {
             return Err(IndexError::ZeroReference {
                 name: RELATIVE_NAMES[k],
                 value: r[k],
