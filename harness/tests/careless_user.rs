@@ -440,7 +440,7 @@ fn a_missing_fmu_is_named_once() {
 }
 
 #[test]
-fn robust_with_failing_runs_exits_non_zero_and_an_unsteady_plant_is_named() {
+fn robust_with_failing_runs_exits_non_zero() {
     // every C6 run refused by the controller: the table is printed, the exit says it failed
     let (ok, out, err) = run(
         "robust",
@@ -459,10 +459,44 @@ fn robust_with_failing_runs_exits_non_zero_and_an_unsteady_plant_is_named() {
         last_line(&err).contains("the runs failed on 7 of 7 plants"),
         "{err}"
     );
-    // a plant without a steady state at the nominal inputs: the error says which
-    let (ok, _, err) = run("robust", &["-n", "2", "--levels", "5"]);
-    assert!(!ok);
-    assert!(last_line(&err).contains("plant factor_valve_cv=5"), "{err}");
+}
+
+#[test]
+fn robust_lists_a_plant_without_a_steady_state_and_keeps_the_others() {
+    // at 0.2 the weaker evaporator has no steady state at the nominal inputs: that plant is a
+    // failed row, the others run, the files are written and the exit is 0 (not every plant
+    // failed)
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r02");
+    let (ok, stdout, err) = run(
+        "robust",
+        &["-n", "2", "--levels", "0.2", "--out", out.to_str().unwrap()],
+    );
+    assert!(ok, "{err}");
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("| factor_evap_heat_transfer=0.2 |"))
+        .unwrap_or_else(|| panic!("no row: {stdout}"));
+    assert!(
+        row.contains("| - | - |") && row.contains("no: ") && row.contains("Newton"),
+        "{row}"
+    );
+    assert!(stdout.contains("| nominal | -22."), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("robust.json")).unwrap()).unwrap();
+    let plants = json["plants"].as_array().unwrap();
+    assert_eq!(plants.len(), 7);
+    let plant = |label: &str| plants.iter().find(|p| p["plant"] == label).unwrap();
+    let failed = plant("factor_evap_heat_transfer=0.2");
+    assert!(
+        failed["failure"].as_str().unwrap().contains("Newton"),
+        "{failed}"
+    );
+    assert!(failed["iterations"].as_array().unwrap().is_empty());
+    let nominal = plant("nominal");
+    assert!(nominal["failure"].is_null(), "{nominal}");
+    assert_eq!(nominal["iterations"].as_array().unwrap().len(), 2);
+    assert!(out.join("robust.md").exists() && out.join("robust/nominal.svg").exists());
 }
 
 #[test]

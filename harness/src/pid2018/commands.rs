@@ -761,9 +761,9 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
             .with_context(|| format!("--out {}", out.display()))?;
         println!("wrote {}", out.join("robust.md").display());
     }
-    // A plant that misses the test, or whose trial C6 drives to a failure, is a result, as a
-    // failed combination is in a sweep; no plant completing a trial (a setting every run
-    // refuses) is the command's failure.
+    // A plant that misses the test, has no steady state, or whose trial C6 drives to a failure,
+    // is a result, as a failed combination is in a sweep; every plant failing (a setting every
+    // run refuses) is the command's failure.
     let failed: Vec<String> = study
         .outcomes
         .iter()

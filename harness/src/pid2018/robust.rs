@@ -125,11 +125,25 @@ pub struct Outcome {
     /// the scenario's, not the learning's).
     pub c1_on_limits: [f64; 2],
     pub iterations: Vec<Iteration>,
-    /// Why the plant's run stopped early (C1 failed, or a C6 trial did).
+    /// Why the plant's run stopped early (it has no steady state, C1 failed, or a C6 trial
+    /// did).
     pub failure: Option<String>,
 }
 
 impl Outcome {
+    /// A plant whose study could not start (no steady state): `why`, and no figures.
+    fn failed(p: &Perturbation, why: String) -> Outcome {
+        Outcome {
+            perturbation: p.clone(),
+            steady: (f64::NAN, f64::NAN),
+            lowest_tsh_reference: f64::NAN,
+            c1_e_norm: [f64::NAN; 2],
+            c1_on_limits: [f64::NAN; 2],
+            iterations: Vec::new(),
+            failure: Some(why),
+        }
+    }
+
     /// `[||e1||, ||e2||, ||e||]` of one iteration, `||e||` both outputs stacked.
     fn norms(i: &Iteration) -> [f64; 3] {
         let [a, b] = i.e_norm;
@@ -223,7 +237,13 @@ pub fn run(
         let settings = p.settings();
         // the plant's factors and the user's settings, as the arms get them (`with`)
         let all: Vec<(String, String)> = settings.iter().chain(&c6.extra).cloned().collect();
-        let (sc, steady) = lp.scenario_for(offsets, &all)?;
+        // a perturbed plant without a steady state (or whose scenario it refuses) is that
+        // plant's result, as a failed trial is; the nominal plant's is the inputs' error
+        let (sc, steady) = match lp.scenario_for(offsets, &all) {
+            Ok(s) => s,
+            Err(e) if !p.factors.is_empty() => return Ok(Outcome::failed(p, e.to_string())),
+            Err(e) => return Err(e),
+        };
         // both arms' own settings are c6's
         let with = |arm: &Arm, label: &str| {
             let mut a = arm.clone();
@@ -259,7 +279,8 @@ pub fn run(
         out.failure = failure;
         Ok(out)
     };
-    // an error (no steady state, a setting refused) names the plant it came from
+    // an error (a setting refused, the nominal plant without a steady state) names the plant
+    // it came from
     let named = |p: &Perturbation| {
         one(p).map_err(|e| MasterError::Config(format!("plant {}: {e}", p.label)))
     };
@@ -313,6 +334,15 @@ impl Study {
                 (None, true) => "yes".to_string(),
                 (None, false) => format!("no{unreachable}"),
             };
+            // a plant without a steady state has no outputs and references to show
+            let (steady, lowest) = if o.steady.0.is_nan() {
+                ("-".to_string(), "-".to_string())
+            } else {
+                (
+                    format!("{:.3} degC, {:.3} K", o.steady.0, o.steady.1),
+                    format!("{:.2} K", o.lowest_tsh_reference),
+                )
+            };
             let limit = o
                 .iterations
                 .iter()
@@ -320,11 +350,8 @@ impl Study {
                 .fold(0.0, f64::max);
             let _ = writeln!(
                 s,
-                "| {} | {:.3} degC, {:.3} K | {:.2} K | {} | {} | {last} | {:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3} | {:.0}, {limit:.0} | {} | {} |",
+                "| {} | {steady} | {lowest} | {} | {} | {last} | {:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3} | {:.0}, {limit:.0} | {} | {} |",
                 o.perturbation.label,
-                o.steady.0,
-                o.steady.1,
-                o.lowest_tsh_reference,
                 j_at(1),
                 j_at(10),
                 r[0],
