@@ -213,7 +213,8 @@ enum Cmd {
         /// C6's learning iterations on each plant.
         #[arg(long, short = 'n', default_value_t = 20)]
         iterations: usize,
-        /// Factor levels, comma-separated (each in [0.2, 5]).
+        /// Factor levels, comma-separated (each in [0.2, 5], each once, not 1: the nominal
+        /// plant, which the study always runs).
         #[arg(long, value_delimiter = ',', default_value = "0.8,1.2")]
         levels: Vec<f64>,
         /// Controller parameters NAME=VALUE for C6 and its C1 reference (e.g. ilc_prox);

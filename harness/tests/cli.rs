@@ -1023,6 +1023,11 @@ fn robust_refuses_what_it_sets_itself_and_levels_outside_the_plants_range() {
             vec!["robust", "-n", "1"],
             "-n 1: convergence needs at least two iterations",
         ),
+        // every factor at 1 is the nominal plant, which the study runs anyway
+        (
+            vec!["robust", "-n", "2", "--levels", "0.8,1"],
+            "--levels 1: a factor at 1 is the nominal plant",
+        ),
     ] {
         let (ok, out, err) = harness(&args);
         assert!(!ok && err.contains(needle), "{args:?}: {err}");

@@ -697,6 +697,13 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
             bail!("--levels {k}: the level is given twice; each level once");
         }
     }
+    // level 1 is every factor's start value: six more runs of the nominal plant under other names
+    if req.levels.contains(&1.0) {
+        bail!(
+            "--levels 1: a factor at 1 is the nominal plant, which the study always runs (its \
+             `nominal` row); give levels other than 1"
+        );
+    }
     let staged = req
         .out
         .as_deref()
