@@ -523,6 +523,26 @@ fn bad_scenarios_and_settings_are_refused_clearly() {
 }
 
 #[test]
+fn soak_and_bench_refuse_the_weights_score_refuses() {
+    for (w, needle) in [
+        ("1,2", "8 values needed, got 2"),
+        ("0,0,0,0,0,0,0,0", "not all zero"),
+    ] {
+        // score first (before it reads the run), then the two that score nothing; one short
+        // trial each, so that a run that takes the weights ends soon
+        for cmd in [
+            &["score", "nowhere.csv"][..],
+            &["soak", "--trials", "1", "--length", "10"],
+            &["bench", "--repeat", "1"],
+        ] {
+            let mut args = cmd.to_vec();
+            args.extend(["--weights", w]);
+            assert_fails(&args, &[needle]);
+        }
+    }
+}
+
+#[test]
 fn info_lists_variables_and_refuses_malformed_fmus() {
     let (ok, stdout, err) = harness(&["info", lag_fmu().to_str().unwrap()]);
     assert!(ok, "{err}");

@@ -856,6 +856,8 @@ fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
 /// `harness bench`: timings, printed.
 pub fn bench(inputs: &Inputs, with_campaign: bool, repeat: usize, set: &[String]) -> Result<()> {
     let common = refuse_reserved("bench", set, &BENCH_SETS)?;
+    // the timings do not depend on the weights, but malformed ones are refused as score does
+    inputs.weights()?;
     let (f, _keep) = inputs.fmus()?;
     bench::cli_bench(
         &f,
@@ -882,6 +884,8 @@ pub struct Soak {
 /// `harness soak`: many closed-loop trials in this process; fails on memory growth or a leaked
 /// file descriptor.
 pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
+    // soak scores nothing, but malformed weights are refused as score does
+    inputs.weights()?;
     let (f, _keep) = inputs.fmus()?;
     soak::cli_soak(
         &f,
