@@ -117,7 +117,8 @@ enum Cmd {
         /// Controller FMU that holds the plant at its operating point.
         #[arg(long, default_value = CONTROLLER_FMU)]
         controller: PathBuf,
-        /// Scenario with offsets (default scenarios/standard.csv).
+        /// Scenario with offsets, running to 1200 s at least as scored trials must (default
+        /// scenarios/standard.csv).
         scenario: Option<PathBuf>,
         /// The scenario CSV with absolute references to write.
         #[arg(long, short)]

@@ -648,6 +648,11 @@ fn a_scenario_shorter_than_the_index_windows_is_refused_before_any_trial() {
         assert!(last_line(&err).contains(needle), "{cmd}: {err}");
         assert!(out.is_empty(), "{cmd} ran: {out}");
     }
+    // absolute-scenario makes the scenario of scored trials: refused alike, nothing written
+    let abs = dir.path().join("abs.csv");
+    let (ok, _, err) = run("absolute-scenario", &[s, "-o", abs.to_str().unwrap()]);
+    assert!(!ok && last_line(&err).contains(needle), "{err}");
+    assert!(!abs.exists());
 }
 
 #[test]

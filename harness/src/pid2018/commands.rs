@@ -107,23 +107,27 @@ impl Inputs {
     /// [`Inputs::scenario`] for a command that scores its trials: refused up front when it ends
     /// before the indices' windows do, which the trials would only find out at their end.
     pub fn scored_scenario(&self) -> Result<Scenario> {
-        let sc = self.scenario()?;
-        let end = *sc.time.last().expect("a scenario has rows");
-        if let Some((need, window)) = indices::short_of_windows(end, 1e-9) {
-            bail!(
-                "--scenario {}: the scenario ends at {end} s, and the indices need it to run to \
-                 {need} s at least ({window} ends there)",
-                self.scenario_path().display()
-            );
-        }
-        if let Some(why) = windows_off_the_steps(&sc) {
-            eprintln!(
-                "warning: --scenario {}: {why}",
-                self.scenario_path().display()
-            );
-        }
-        Ok(sc)
+        scored(
+            self.scenario()?,
+            &format!("--scenario {}", self.scenario_path().display()),
+        )
     }
+}
+
+/// The scenario `sc` (named `given` in messages) for scored trials: refused when it ends before
+/// the indices' windows do, with a warning when its steps miss the windows.
+fn scored(sc: Scenario, given: &str) -> Result<Scenario> {
+    let end = *sc.time.last().expect("a scenario has rows");
+    if let Some((need, window)) = indices::short_of_windows(end, 1e-9) {
+        bail!(
+            "{given}: the scenario ends at {end} s, and the indices need it to run to {need} s \
+             at least ({window} ends there)"
+        );
+    }
+    if let Some(why) = windows_off_the_steps(&sc) {
+        eprintln!("warning: {given}: {why}");
+    }
+    Ok(sc)
 }
 
 /// Where a scenario's reference steps are not where the indices' ITAE windows start (spec §3
@@ -910,8 +914,11 @@ fn absolute_scenario_into(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -
         "--output",
         &[&p, &fmus.plant, &fmus.controller],
     )?;
+    // its result is the scenario of trials that are scored, refused as the commands that score
+    // refuse it
+    let offsets = scored(Scenario::read(&p)?, &format!("scenario {}", p.display()))?;
     let lp = Loop::open(fmus)?;
-    let (abs, y0) = lp.scenario_for(&Scenario::read(&p)?, &[])?;
+    let (abs, y0) = lp.scenario_for(&offsets, &[])?;
     abs.write(output).map_err(|e| anyhow!("--output {e}"))?;
     eprintln!(
         "wrote {} (Tsec_evap_out(0) = {} degC, TSH(0) = {} K)",
