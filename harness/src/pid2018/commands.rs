@@ -141,23 +141,27 @@ impl Inputs {
     /// [`Inputs::scenario`] for a command that scores its trials: refused up front when it ends
     /// before the indices' windows do, which the trials would only find out at their end.
     pub fn scored_scenario(&self) -> Result<Scenario> {
-        let sc = self.scenario()?;
-        let end = *sc.time.last().expect("a scenario has rows");
-        if let Some((need, window)) = indices::short_of_windows(end, 1e-9) {
-            bail!(
-                "--scenario {}: the scenario ends at {end} s, and the indices need it to run to \
-                 {need} s at least ({window} ends there)",
-                self.scenario_path().display()
-            );
-        }
-        if let Some(why) = windows_off_the_steps(&sc) {
-            eprintln!(
-                "warning: --scenario {}: {why}",
-                self.scenario_path().display()
-            );
-        }
-        Ok(sc)
+        scored(
+            self.scenario()?,
+            &format!("--scenario {}", self.scenario_path().display()),
+        )
     }
+}
+
+/// The scenario `sc` (named `given` in messages) for scored trials: refused when it ends before
+/// the indices' windows do, with a warning when its steps miss the windows.
+fn scored(sc: Scenario, given: &str) -> Result<Scenario> {
+    let end = *sc.time.last().expect("a scenario has rows");
+    if let Some((need, window)) = indices::short_of_windows(end, 1e-9) {
+        bail!(
+            "{given}: the scenario ends at {end} s, and the indices need it to run to {need} s \
+             at least ({window} ends there)"
+        );
+    }
+    if let Some(why) = windows_off_the_steps(&sc) {
+        eprintln!("warning: {given}: {why}");
+    }
+    Ok(sc)
 }
 
 /// Where a scenario's reference steps are not where the indices' ITAE windows start (spec §3
@@ -748,6 +752,13 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
             bail!("--levels {k}: the level is given twice; each level once");
         }
     }
+    // level 1 is every factor's start value: six more runs of the nominal plant under other names
+    if req.levels.contains(&1.0) {
+        bail!(
+            "--levels 1: a factor at 1 is the nominal plant, which the study always runs (its \
+             `nominal` row); give levels other than 1"
+        );
+    }
     if let Some(out) = &req.out {
         inputs.check_out_folder(out, &[])?;
     }
@@ -815,9 +826,9 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
             .with_context(|| format!("--out {}", out.display()))?;
         println!("wrote {}", out.join("robust.md").display());
     }
-    // A plant that misses the test, or whose trial C6 drives to a failure, is a result, as a
-    // failed combination is in a sweep; no plant completing a trial (a setting every run
-    // refuses) is the command's failure.
+    // A plant that misses the test, has no steady state, or whose trial C6 drives to a failure,
+    // is a result, as a failed combination is in a sweep; every plant failing (a setting every
+    // run refuses) is the command's failure.
     let failed: Vec<String> = study
         .outcomes
         .iter()
@@ -903,6 +914,8 @@ fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
 /// `harness bench`: timings, printed.
 pub fn bench(inputs: &Inputs, with_campaign: bool, repeat: usize, set: &[String]) -> Result<()> {
     let common = refuse_reserved("bench", set, &BENCH_SETS)?;
+    // the timings do not depend on the weights, but malformed ones are refused as score does
+    inputs.weights()?;
     let (f, _keep) = inputs.fmus()?;
     bench::cli_bench(
         &f,
@@ -929,6 +942,8 @@ pub struct Soak {
 /// `harness soak`: many closed-loop trials in this process; fails on memory growth or a leaked
 /// file descriptor.
 pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
+    // soak scores nothing, but malformed weights are refused as score does
+    inputs.weights()?;
     let (f, _keep) = inputs.fmus()?;
     soak::cli_soak(
         &f,
@@ -953,8 +968,11 @@ fn absolute_scenario_into(fmus: &Fmus, scenario: Option<&Path>, output: &Path) -
         "--output",
         &[&p, &fmus.plant, &fmus.controller],
     )?;
+    // its result is the scenario of trials that are scored, refused as the commands that score
+    // refuse it
+    let offsets = scored(Scenario::read(&p)?, &format!("scenario {}", p.display()))?;
     let lp = Loop::open(fmus)?;
-    let (abs, y0) = lp.scenario_for(&Scenario::read(&p)?, &[])?;
+    let (abs, y0) = lp.scenario_for(&offsets, &[])?;
     abs.write(output).map_err(|e| anyhow!("--output {e}"))?;
     eprintln!(
         "wrote {} (Tsec_evap_out(0) = {} degC, TSH(0) = {} K)",
