@@ -141,7 +141,8 @@ enum Cmd {
         /// [default: 9].
         #[arg(long)]
         bsn_m: Option<i32>,
-        /// Extra controller parameters NAME=VALUE; repeatable.
+        /// Extra controller parameters NAME=VALUE; repeatable (one that neither the arm nor the
+        /// reference uses is refused).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Learning memory: resume from FILE when it exists and write the learned memory back

@@ -586,6 +586,78 @@ fn learning_options_out_of_range_or_ignored_by_the_lffc_and_plant_with_system_ar
     assert!(err.contains("cannot be used with"), "{err}");
 }
 
+/// Each command refuses its case, with `needle` in the message, and runs and writes nothing.
+fn refused_before_anything_runs(cases: &[(&str, &[&str], &str)]) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    for (cmd, args, needle) in cases {
+        let mut a = args.to_vec();
+        if matches!(*cmd, "learn" | "tune" | "benchmark") {
+            a.extend(["--out", o]);
+        }
+        let (ok, stdout, err) = run(cmd, &a);
+        assert!(!ok, "{cmd} {args:?} accepted: {stdout}");
+        assert!(last_line(&err).contains(needle), "{cmd} {args:?}: {err}");
+        assert!(stdout.is_empty(), "{cmd} {args:?} ran: {stdout}");
+        assert!(!out.exists(), "{cmd} {args:?} wrote {o}");
+    }
+}
+
+#[test]
+fn a_setting_that_no_run_of_the_command_uses_is_refused_naming_what_it_acts_with() {
+    refused_before_anything_runs(&[
+        (
+            "learn",
+            &["--lffc", "2", "--set", "ilc_prox=1e-3"],
+            "--set ilc_prox: `ilc_prox` only acts with --lffc 4 (index-optimal ILC); with \
+             --base 1, --lffc 2 and --reference 1 it would change nothing",
+        ),
+        (
+            "learn",
+            &["--lffc", "0", "--set", "q_tau=5"],
+            "--set q_tau: `q_tau` only acts with --lffc 1 or 2",
+        ),
+        (
+            "learn",
+            &["--lffc", "0", "--set", "gamma_Av_factor=3"],
+            "`gamma_Av_factor` only acts with --lffc 1 or 2",
+        ),
+        (
+            "learn",
+            &["--base", "1", "--set", "C2_TSH_Kp=5"],
+            "--set C2_TSH_Kp: `C2_TSH_Kp` only acts with C2 (controller = 2)",
+        ),
+        (
+            "sweep",
+            &["-n", "2", "--grid", "ilc_prox=1e-6,1e-3", "--dry-run"],
+            "--grid ilc_prox: `ilc_prox` only acts with --lffc 4",
+        ),
+        (
+            "sweep",
+            &[
+                "--grid",
+                "tau=0,5",
+                "--set",
+                "PIstar_TSH_Kp=-1",
+                "--dry-run",
+            ],
+            "--set PIstar_TSH_Kp: `PIstar_TSH_Kp` only acts with PI* (controller = 3)",
+        ),
+        (
+            "tune",
+            &["--set", "C2_TSH_Kp=5"],
+            "only acts with C2 (controller = 2); in `harness tune`",
+        ),
+        (
+            "robust",
+            &["--set", "ilc_q_TSH=1"],
+            "--set ilc_q_TSH: `ilc_q_TSH` only acts with --lffc 3 (norm-optimal ILC); in \
+             `harness robust`",
+        ),
+    ]);
+}
+
 #[test]
 fn a_scenario_shorter_than_the_index_windows_is_refused_before_any_trial() {
     let dir = tempfile::tempdir().unwrap();

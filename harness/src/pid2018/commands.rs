@@ -297,6 +297,13 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         reference,
     } = req.arm;
     let mut extra = refuse_reserved("learn", &req.set, &LEARN_SETS)?;
+    // --set values reach the reference controller too (which does not learn)
+    sweep::refuse_ignored_sets(
+        &extra,
+        &[lffc],
+        &[controller, reference],
+        &format!("with --base {controller}, --lffc {lffc} and --reference {reference}"),
+    )?;
     if iterations == 0 {
         bail!("-n 0: learning needs at least one iteration");
     }
@@ -310,7 +317,7 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         ("bsn_m", req.bsn_m.is_some()),
     ];
     for (name, _) in given.iter().filter(|(_, g)| *g) {
-        if let Some(needs) = crate::pid2018::sweep::needs_other_lffc(name, lffc) {
+        if let Some(needs) = sweep::needs_other_lffc(name, lffc) {
             bail!(
                 "--{}: `{name}` only acts with {needs}; with --lffc {lffc} it would change nothing",
                 name.replace('_', "-")
@@ -536,7 +543,12 @@ pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Resu
 
 fn tune_into(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
     let common = refuse_reserved("tune", set, &TUNE_SETS)?;
-    crate::pid2018::sweep::refuse_ignored_sets(&common, 0, "in `harness tune` (no LFFC)")?;
+    sweep::refuse_ignored_sets(
+        &common,
+        &[0],
+        &[1, 3],
+        "in `harness tune` (C1 and PI*, no LFFC)",
+    )?;
     let given = inputs.paths();
     let given: Vec<&Path> = given.iter().map(PathBuf::as_path).collect();
     let (f, _keep) = inputs.fmus()?;
@@ -682,6 +694,12 @@ const ROBUST_SETS: [(&str, &str); 1] = [(
 pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
     let reserved: Vec<(&str, &str)> = CAMPAIGN_SETS.iter().chain(&ROBUST_SETS).copied().collect();
     let common = refuse_reserved("robust", &req.set, &reserved)?;
+    sweep::refuse_ignored_sets(
+        &common,
+        &[4],
+        &[1],
+        "in `harness robust` (C6: C1 with the index-optimal ILC, and C1)",
+    )?;
     if req.iterations < 2 {
         bail!(
             "-n {}: convergence needs at least two iterations",

@@ -144,16 +144,15 @@ fn apply(arm: &mut Arm, name: &str, text: &str, value: &Value) {
 /// Refuse what would run identical combinations or iterations: gains of a controller other
 /// than `base` on the grid, and several iterations without learning.
 pub fn check_base(grid: &Grid, base: i32, lffc: i32, iterations: usize) -> Result<()> {
-    const GAINS: [(&str, i32, &str); 3] =
-        [("C1_", 1, "C1"), ("C2_", 2, "C2"), ("PIstar_", 3, "PI*")];
     for a in &grid.axes {
-        if let Some((_, owner, who)) = GAINS.iter().find(|(p, _, _)| a.name.starts_with(p))
-            && *owner != base
+        if let Some(Acts::Controller(owner)) = acts(&a.name)
+            && owner != base
         {
             bail!(
-                "--grid {}: a setting of {who}, which --base {base} does not run; every \
+                "--grid {}: a setting of {}, which --base {base} does not run; every \
                  combination would be the same",
-                a.name
+                a.name,
+                CONTROLLER_NAMES[owner as usize]
             );
         }
     }
@@ -172,24 +171,110 @@ pub const MARKER: crate::cosim::util::Marker = crate::cosim::util::Marker {
     holds: "\"combinations\"",
 };
 
-/// For a learning parameter that `lffc` ignores, the `--lffc` it acts with: a sweep axis or a
-/// `learn` option of it would change nothing.
-pub fn needs_other_lffc(name: &str, lffc: i32) -> Option<&'static str> {
-    match name {
-        // the ILCs (3, 4) have no gain: the controller ignores gamma there
-        "gamma" => (!(1..=2).contains(&lffc)).then_some("--lffc 1 or 2"),
-        "tau" => (lffc != 2).then_some("--lffc 2 (LPF)"),
-        "bsn_m" => (lffc != 1).then_some("--lffc 1 (BSN)"),
+/// When a controller parameter changes a run: always, only with some `lffc` values (a learning
+/// law's setting), or only with one feedback controller (its gains and C2's decoupler).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Acts {
+    Always,
+    Lffc(&'static [i32]),
+    Controller(i32),
+}
+
+/// Every controller parameter (a name ending in `*` is a prefix) and when it acts, as the
+/// controller FMU uses them (`Parameters::law` in `fmu-controller/src/fmu.rs`,
+/// `LearningMemory::learn_from` in its `memory.rs`): gamma, its factors, `q_tau` and
+/// `forgetting` enter only the update of BSN and LPF (the ILCs learn from the error through
+/// their model); `trial_length`, `memory_file` and `learn` only a run that learns. A test holds it to the modelDescription: every parameter
+/// classified, and the `(lffc = N)` and controller each description names.
+pub const ACTS: [(&str, Acts); 25] = [
+    ("controller", Acts::Always),
+    ("lffc", Acts::Always),
+    ("Ts", Acts::Always),
+    ("Av_nominal", Acts::Always),
+    ("N_nominal", Acts::Always),
+    ("trial_length", Acts::Lffc(&[1, 2, 3, 4])),
+    ("memory_file", Acts::Lffc(&[1, 2, 3, 4])),
+    ("learn", Acts::Lffc(&[1, 2, 3, 4])),
+    ("gamma", Acts::Lffc(&[1, 2])),
+    ("gamma_Av_factor", Acts::Lffc(&[1, 2])),
+    ("gamma_N_factor", Acts::Lffc(&[1, 2])),
+    ("q_tau", Acts::Lffc(&[1, 2])),
+    ("forgetting", Acts::Lffc(&[1, 2])),
+    ("bsn_m", Acts::Lffc(&[1])),
+    ("bsn_dilation", Acts::Lffc(&[1])),
+    ("tau", Acts::Lffc(&[2])),
+    ("model_file", Acts::Lffc(&[3, 4])),
+    ("ilc_q_*", Acts::Lffc(&[3])),
+    ("ilc_r_*", Acts::Lffc(&[3])),
+    ("ilc_s_*", Acts::Lffc(&[3])),
+    ("ilc_prox", Acts::Lffc(&[4])),
+    ("ilc_index_*", Acts::Lffc(&[4])),
+    ("C1_*", Acts::Controller(1)),
+    ("C2_*", Acts::Controller(2)),
+    ("PIstar_*", Acts::Controller(3)),
+];
+
+/// When the controller parameter `name` acts (None for a name [`ACTS`] does not know).
+pub fn acts(name: &str) -> Option<Acts> {
+    ACTS.iter()
+        .find(|(p, _)| match p.strip_suffix('*') {
+            Some(prefix) => name.starts_with(prefix),
+            None => *p == name,
+        })
+        .map(|(_, a)| *a)
+}
+
+/// The LFFC names of `--lffc`, as the help text gives them.
+const LFFC_NAMES: [&str; 5] = [
+    "none",
+    "BSN",
+    "LPF",
+    "norm-optimal ILC",
+    "index-optimal ILC",
+];
+
+/// The base controllers' names, by `controller` value.
+const CONTROLLER_NAMES: [&str; 4] = ["", "C1", "C2", "PI*"];
+
+/// For a parameter that runs of `lffcs` with the controllers `controllers` all ignore, what it
+/// acts with ("--lffc 1 or 2", "C2 (controller = 2)"): set, it would change nothing they
+/// compute.
+pub fn needs_other(name: &str, lffcs: &[i32], controllers: &[i32]) -> Option<String> {
+    match acts(name)? {
+        Acts::Lffc(with) if !lffcs.iter().any(|l| with.contains(l)) => {
+            let list: Vec<String> = with.iter().map(i32::to_string).collect();
+            Some(match with {
+                [one] => format!("--lffc {one} ({})", LFFC_NAMES[*one as usize]),
+                [most @ .., last] => format!("--lffc {} or {last}", list[..most.len()].join(", ")),
+                [] => unreachable!("ACTS gives every learning parameter an lffc"),
+            })
+        }
+        Acts::Controller(c) if !controllers.contains(&c) => Some(format!(
+            "{} (controller = {c})",
+            CONTROLLER_NAMES[c as usize]
+        )),
         _ => None,
     }
 }
 
-/// Refuse a `--set` of a learning parameter that `lffc` (that of `who`) ignores: it would be
-/// reported as set while nothing it controls ran.
-pub fn refuse_ignored_sets(set: &[(String, String)], lffc: i32, who: &str) -> Result<()> {
+/// For a learning parameter that `lffc` ignores, the `--lffc` it acts with: a sweep axis or a
+/// `learn` option of it would change nothing.
+pub fn needs_other_lffc(name: &str, lffc: i32) -> Option<String> {
+    needs_other(name, &[lffc], &[1, 2, 3])
+}
+
+/// Refuse a `--set` of a parameter that every run of the command ignores (runs of `lffcs`
+/// with the controllers `controllers`; `who` names them): it would be reported as set while
+/// nothing it controls ran.
+pub fn refuse_ignored_sets(
+    set: &[(String, String)],
+    lffcs: &[i32],
+    controllers: &[i32],
+    who: &str,
+) -> Result<()> {
     for (n, _) in set {
         let bare = pid2018::bare_name(n);
-        if let Some(needs) = needs_other_lffc(bare, lffc) {
+        if let Some(needs) = needs_other(bare, lffcs, controllers) {
             bail!("--set {n}: `{bare}` only acts with {needs}; {who} it would change nothing");
         }
     }
@@ -826,7 +911,16 @@ pub fn check_request(req: &Request) -> Result<()> {
     for s in req.grid {
         parse_axis(s)?;
     }
-    refuse_ignored_sets(req.set, req.lffc, &format!("with --lffc {}", req.lffc))
+    // --set values reach the reference controller too (which does not learn)
+    refuse_ignored_sets(
+        req.set,
+        &[req.lffc],
+        &[req.base, req.reference],
+        &format!(
+            "with --base {}, --lffc {} and --reference {}",
+            req.base, req.lffc, req.reference
+        ),
+    )
 }
 
 /// `harness sweep`: check the grid, run it, print the table and write the files.
@@ -940,6 +1034,99 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("-n 3: without learning"), "{e}");
+    }
+
+    #[test]
+    fn every_controller_parameter_acts_as_its_description_says() {
+        let md = md();
+        let params: Vec<&ScalarVariable> = md
+            .variables()
+            .iter()
+            .filter(|v| v.causality() == Causality::Parameter)
+            .collect();
+        for v in &params {
+            let name = &v.name;
+            let a = acts(name).unwrap_or_else(|| panic!("`{name}` is not in ACTS"));
+            let d = v.description.as_deref().unwrap_or_default();
+            // "(lffc = 3, 4)" in a description lists the LFFCs it acts with
+            if let Some(i) = d.find("(lffc = ") {
+                let rest = &d[i + "(lffc = ".len()..];
+                let listed: Vec<i32> = rest[..rest.find(')').unwrap()]
+                    .split(", ")
+                    .map(|x| x.parse().unwrap())
+                    .collect();
+                assert!(
+                    matches!(a, Acts::Lffc(with) if with == listed.as_slice()),
+                    "{name}: {a:?} against {d}"
+                );
+            }
+            // "C2 decoupled loop ..." names the controller of a gain, and only of a gain
+            let named = (1..=3).find(|c| d.starts_with(&format!("{} ", CONTROLLER_NAMES[*c])));
+            let of = match a {
+                Acts::Controller(c) => Some(c as usize),
+                _ => None,
+            };
+            assert_eq!(named, of, "{name}: {d}");
+        }
+        // and no entry of ACTS matches nothing
+        for (p, _) in ACTS {
+            let hit = |n: &str| match p.strip_suffix('*') {
+                Some(prefix) => n.starts_with(prefix),
+                None => n == p,
+            };
+            assert!(
+                params.iter().any(|v| hit(&v.name)),
+                "{p} matches no parameter"
+            );
+        }
+    }
+
+    #[test]
+    fn a_setting_every_run_ignores_is_refused_naming_what_it_acts_with() {
+        let set = |n: &str| vec![(n.to_string(), "1".to_string())];
+        // learn --lffc L --base B --reference R: runs of [L] with controllers [B, R]
+        for (name, lffc, ctl, needle) in [
+            ("ilc_prox", 2, [1, 1], "--lffc 4 (index-optimal ILC)"),
+            ("q_tau", 0, [1, 1], "--lffc 1 or 2"),
+            ("gamma_Av_factor", 0, [1, 1], "--lffc 1 or 2"),
+            ("controller.forgetting", 3, [1, 1], "--lffc 1 or 2"),
+            ("ilc_q_TSH", 4, [1, 1], "--lffc 3 (norm-optimal ILC)"),
+            ("model_file", 2, [1, 1], "--lffc 3 or 4"),
+            ("bsn_dilation", 2, [1, 1], "--lffc 1 (BSN)"),
+            ("C2_TSH_Kp", 2, [1, 1], "C2 (controller = 2)"),
+            ("C2_D_N_TSH", 2, [3, 1], "C2 (controller = 2)"),
+            ("PIstar_Tsec_Ti", 2, [1, 2], "PI* (controller = 3)"),
+        ] {
+            let e = refuse_ignored_sets(&set(name), &[lffc], &ctl, "here")
+                .expect_err(name)
+                .to_string();
+            assert!(e.contains(&format!("only acts with {needle}; here")), "{e}");
+        }
+        for (name, lffc, ctl) in [
+            ("ilc_prox", 4, [1, 1]),
+            ("q_tau", 2, [1, 1]),
+            ("gamma_N_factor", 1, [1, 1]),
+            ("ilc_r_Av", 3, [1, 1]),
+            // the reference runs it
+            ("C2_TSH_Kp", 2, [1, 2]),
+            ("Av_nominal", 0, [3, 1]),
+            ("plant.factor_valve_cv", 0, [1, 1]),
+        ] {
+            assert!(
+                refuse_ignored_sets(&set(name), &[lffc], &ctl, "here").is_ok(),
+                "{name}"
+            );
+        }
+        // the grid's own: an LFFC the sweep does not run, a value learn refuses
+        refused(&["ilc_prox=1e-6,1e-3"], 2, &["only acts with --lffc 4"]);
+        refused(&["q_tau=0,5"], 0, &["only acts with --lffc 1 or 2"]);
+        refused(&["ilc_q_Tsec=1,2"], 4, &["only acts with --lffc 3"]);
+        assert!(grid(&["ilc_index_q_Tsec=0,0.3"], 4).is_ok());
+        let g = |spec: &str| Grid::parse(&[spec.to_string()], &md(), 2).unwrap();
+        let e = check_base(&g("PIstar_TSH_b=0.5,1"), 2, 2, 1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("a setting of PI*, which --base 2"), "{e}");
     }
 
     fn md() -> ModelDescription {
