@@ -659,6 +659,27 @@ fn a_setting_that_no_run_of_the_command_uses_is_refused_naming_what_it_acts_with
 }
 
 #[test]
+fn grid_and_set_values_outside_learns_ranges_are_refused() {
+    refused_before_anything_runs(&[
+        (
+            "sweep",
+            &["--grid", "gamma=0.1,2", "--dry-run"],
+            "--grid gamma: `2`: the learning gain must lie in 0 < gamma <= 1",
+        ),
+        (
+            "sweep",
+            &["--grid", "gamma=0,0.1", "--dry-run"],
+            "--grid gamma: `0`: the learning gain must lie in",
+        ),
+        (
+            "sweep",
+            &["--grid", "tau=0,5", "--set", "gamma=1.5", "--dry-run"],
+            "--set gamma: `1.5`: the learning gain must lie in",
+        ),
+    ]);
+}
+
+#[test]
 fn a_scenario_shorter_than_the_index_windows_is_refused_before_any_trial() {
     let dir = tempfile::tempdir().unwrap();
     let sc = dir.path().join("sc50.csv");

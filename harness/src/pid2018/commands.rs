@@ -325,16 +325,16 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         }
     }
     let gamma = req.gamma.unwrap_or(learning::DEFAULT_GAMMA);
-    if !(gamma > 0.0 && gamma <= 1.0) {
-        bail!("--gamma {gamma}: the learning gain must lie in 0 < gamma <= 1");
-    }
     let tau = req.tau.unwrap_or(learning::DEFAULT_TAU);
-    if !(tau.is_finite() && tau >= 0.0) {
-        bail!("--tau {tau}: the low-pass time constant must be a finite number of seconds >= 0");
-    }
     let bsn_m = req.bsn_m.unwrap_or(learning::DEFAULT_BSN_M);
-    if bsn_m < 1 {
-        bail!("--bsn-m {bsn_m}: the B-splines' half support must be at least one sample");
+    for (opt, name, x) in [
+        ("--gamma", "gamma", gamma),
+        ("--tau", "tau", tau),
+        ("--bsn-m", "bsn_m", f64::from(bsn_m)),
+    ] {
+        if let Some(why) = learning::out_of_range(name, x) {
+            bail!("{opt} {x}: {why}");
+        }
     }
     if controller == 3 {
         // the same PI* as the campaign's C5; --set values still win

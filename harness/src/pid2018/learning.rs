@@ -21,6 +21,20 @@ pub const DEFAULT_GAMMA: f64 = 0.1;
 pub const DEFAULT_TAU: f64 = 0.0;
 pub const DEFAULT_BSN_M: i32 = 9;
 
+/// Why `x` lies outside the range `learn` and `sweep` run `gamma`, `tau` or `bsn_m` in (None
+/// when within, and for any other name): one check for `learn`'s options and `sweep`'s
+/// `--grid` and `--set` values, narrower than the controller's min (gamma 0 learns nothing).
+pub fn out_of_range(name: &str, x: f64) -> Option<&'static str> {
+    match name {
+        "gamma" if !(x > 0.0 && x <= 1.0) => Some("the learning gain must lie in 0 < gamma <= 1"),
+        "tau" if !(x.is_finite() && x >= 0.0) => {
+            Some("the low-pass time constant must be a finite number of seconds >= 0")
+        }
+        "bsn_m" if x < 1.0 => Some("the B-splines' half support must be at least one sample"),
+        _ => None,
+    }
+}
+
 /// One controller and LFFC setting.
 #[derive(Debug, Clone, Serialize)]
 pub struct Arm {

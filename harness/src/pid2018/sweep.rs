@@ -127,6 +127,10 @@ fn value_of(v: &ScalarVariable, what: &str, text: &str) -> Result<Value> {
     if let Some(hi) = hi.filter(|hi| x > *hi) {
         bail!("{what} {name}: `{text}` is above the parameter's maximum {hi}");
     }
+    // as `learn --gamma` etc.: a value learn refuses is no arm of a sweep either
+    if let Some(why) = learning::out_of_range(name, x) {
+        bail!("{what} {name}: `{text}`: {why}");
+    }
     Ok(value)
 }
 
@@ -1127,6 +1131,30 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("a setting of PI*, which --base 2"), "{e}");
+    }
+
+    #[test]
+    fn grid_and_set_values_are_held_to_learns_ranges() {
+        refused(
+            &["gamma=0.1,2"],
+            2,
+            &["--grid gamma: `2`: the learning gain must lie in 0 < gamma <= 1"],
+        );
+        refused(&["gamma=0,0.1"], 1, &["`0`: the learning gain must lie in"]);
+        assert!(grid(&["gamma=0.5,1"], 2).is_ok());
+        let g = grid(&["tau=0,5"], 2).unwrap();
+        let set = vec![("gamma".to_string(), "1.5".to_string())];
+        let e = base_arm(1, 2, 2, &set, &md(), &g).unwrap_err().to_string();
+        assert!(
+            e.contains("--set gamma: `1.5`: the learning gain must lie in 0 < gamma <= 1"),
+            "{e}"
+        );
+        assert_eq!(
+            learning::out_of_range("bsn_m", 0.0),
+            Some("the B-splines' half support must be at least one sample")
+        );
+        assert!(learning::out_of_range("tau", f64::INFINITY).is_some());
+        assert_eq!(learning::out_of_range("q_tau", 1e9), None);
     }
 
     fn md() -> ModelDescription {
