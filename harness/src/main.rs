@@ -46,7 +46,8 @@ enum Cmd {
         /// their start values).
         #[arg(long)]
         input: Option<PathBuf>,
-        /// NAME=VALUE (NAME is `var` for one FMU, `component.var` in a system); repeatable.
+        /// NAME=VALUE (NAME is `var` for one FMU, `component.var` in a system); repeatable, each
+        /// NAME once.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Start time, s [default: the file's default experiment, else 0].
@@ -141,8 +142,8 @@ enum Cmd {
         /// [default: 9].
         #[arg(long)]
         bsn_m: Option<i32>,
-        /// Extra controller parameters NAME=VALUE; repeatable (one that neither the arm nor the
-        /// reference uses is refused).
+        /// Extra controller parameters NAME=VALUE; repeatable, each NAME once (one that neither
+        /// the arm nor the reference uses is refused).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Learning memory: resume from FILE when it exists and write the learned memory back
@@ -164,7 +165,8 @@ enum Cmd {
         /// the combinations are the cartesian product.
         #[arg(long = "grid", value_name = "NAME=V1,V2,...", required = true)]
         grid: Vec<String>,
-        /// Controller parameters NAME=VALUE for every combination and the reference; repeatable.
+        /// Controller parameters NAME=VALUE for every combination and the reference; repeatable,
+        /// each NAME once.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Write sweep.csv, sweep.json and j_iterations.svg here (default: print only); with

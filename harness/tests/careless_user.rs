@@ -680,6 +680,77 @@ fn grid_and_set_values_outside_learns_ranges_are_refused() {
 }
 
 #[test]
+fn a_parameter_given_twice_is_refused_naming_it() {
+    refused_before_anything_runs(&[
+        (
+            "learn",
+            &["--set", "C1_TSH_Kp=-1", "--set", "C1_TSH_Kp=-2"],
+            "--set C1_TSH_Kp: the parameter is given twice",
+        ),
+        (
+            "learn",
+            &["--set", "C1_TSH_Ti=9", "--set", "controller.C1_TSH_Ti=9"],
+            "--set C1_TSH_Ti: the parameter is given twice",
+        ),
+        (
+            "sweep",
+            &[
+                "--grid",
+                "tau=0,5",
+                "--set",
+                "q_tau=1",
+                "--set",
+                "q_tau=2",
+                "--dry-run",
+            ],
+            "--set q_tau: the parameter is given twice",
+        ),
+        (
+            "benchmark",
+            &["--quick", "--set", "C1_TSH_Kp=-1", "--set", "C1_TSH_Kp=-2"],
+            "--set C1_TSH_Kp: the parameter is given twice",
+        ),
+    ]);
+    // simulate and ssp-pack take no --plant/--controller options
+    let dir = tempfile::tempdir().unwrap();
+    let f = fmus();
+    let (plant, controller) = (f.plant.to_str().unwrap(), f.controller.to_str().unwrap());
+    let csv = dir.path().join("o.csv");
+    let ssp = dir.path().join("o.ssp");
+    for (args, target, needle) in [
+        (
+            vec!["simulate", plant, "--set", "Av=55", "--set", "Av=60", "-o"],
+            &csv,
+            "--set Av: the parameter is given twice",
+        ),
+        (
+            vec![
+                "ssp-pack",
+                "--pid2018",
+                "--plant",
+                plant,
+                "--controller",
+                controller,
+                "--param",
+                "controller.gamma=0.2",
+                "--param",
+                "controller.gamma=0.3",
+                "-o",
+            ],
+            &ssp,
+            "--param controller.gamma: the parameter is given twice",
+        ),
+    ] {
+        let mut all = args.clone();
+        all.push(target.to_str().unwrap());
+        let (ok, _, err) = common::harness(&all);
+        assert!(!ok, "{args:?} accepted");
+        assert!(last_line(&err).contains(needle), "{args:?}: {err}");
+        assert!(!target.exists(), "{args:?} wrote {}", target.display());
+    }
+}
+
+#[test]
 fn a_scenario_shorter_than_the_index_windows_is_refused_before_any_trial() {
     let dir = tempfile::tempdir().unwrap();
     let sc = dir.path().join("sc50.csv");

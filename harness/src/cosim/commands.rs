@@ -20,11 +20,34 @@ pub fn split_eq(s: &str) -> Result<(&str, &str)> {
         .ok_or_else(|| anyhow!("`{s}`: expected NAME=VALUE"))
 }
 
-/// The `--set NAME=VALUE` pairs of a command.
+/// The `--set NAME=VALUE` pairs of a command; a name given twice is refused.
 pub fn name_values(set: &[String]) -> Result<Vec<(String, String)>> {
-    set.iter()
+    name_values_by(set, |n| n)
+}
+
+/// As [`name_values`], with `same` mapping each name to the parameter it sets (two names of one
+/// parameter are that parameter twice).
+pub fn name_values_by(set: &[String], same: fn(&str) -> &str) -> Result<Vec<(String, String)>> {
+    let pairs: Vec<(String, String)> = set
+        .iter()
         .map(|s| split_eq(s).map(|(n, v)| (n.to_string(), v.to_string())))
-        .collect()
+        .collect::<Result<_>>()?;
+    refuse_twice("--set", pairs.iter().map(|(n, _)| same(n)))?;
+    Ok(pairs)
+}
+
+/// Refuse a parameter that `opt` gives twice: the run would take one of the values without a
+/// word, and the command line would say both.
+pub fn refuse_twice<S: AsRef<str>>(opt: &str, names: impl IntoIterator<Item = S>) -> Result<()> {
+    let mut seen = std::collections::HashSet::new();
+    for n in names {
+        let n = n.as_ref().to_string();
+        if seen.contains(&n) {
+            bail!("{opt} {n}: the parameter is given twice; give each parameter once");
+        }
+        seen.insert(n);
+    }
+    Ok(())
 }
 
 /// `harness info`: identity, capabilities and variables of an FMU, as printed.
@@ -174,9 +197,9 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
     inputs.extend(req.input.as_deref());
     util::check_output_file(&req.output, "--output", &inputs)?;
     let scenario = req.input.as_deref().map(Scenario::read).transpose()?;
+    let set = name_values(&req.set)?;
     let mut loaded = system::load(&req.file, scenario.clone())?;
-    for s in &req.set {
-        let (n, v) = split_eq(s)?;
+    for (n, v) in &set {
         loaded.master.set_text(n, v)?;
     }
     let start = req.start.or(loaded.start).unwrap_or(0.0);
@@ -325,7 +348,7 @@ pub fn parse_parameters(
     mds: &[(String, ModelDescription)],
     params: &[String],
 ) -> Result<Vec<ssp::Parameter>> {
-    params
+    let parsed: Vec<ssp::Parameter> = params
         .iter()
         .map(|p| {
             let (n, v) = split_eq(p)?;
@@ -355,7 +378,9 @@ pub fn parse_parameters(
             let value = Value::parse_as(ty, v).map_err(|m| anyhow!("--param {n}: {m}"))?;
             Ok(ssp::Parameter { target: e, value })
         })
-        .collect()
+        .collect::<Result<_>>()?;
+    refuse_twice("--param", parsed.iter().map(|p| p.target.to_string()))?;
+    Ok(parsed)
 }
 
 /// `harness ssp-pack` (generic): an SSP of the FMUs (`NAME=PATH`), connections

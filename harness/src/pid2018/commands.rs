@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 
-use crate::cosim::commands::{name_values, parse_parameters};
+use crate::cosim::commands::{name_values_by, parse_parameters};
 use crate::cosim::scenario::Scenario;
 use crate::cosim::ssp;
 use crate::cosim::system;
@@ -178,9 +178,9 @@ fn refuse_reserved(
     set: &[String],
     reserved: &[(&str, &str)],
 ) -> Result<Vec<(String, String)>> {
-    let pairs = name_values(set)?;
+    // `controller.X` reaches the same parameter as `X` (given both, it is given twice)
+    let pairs = name_values_by(set, pid2018::bare_name)?;
     for (n, _) in &pairs {
-        // `controller.X` reaches the same parameter as `X`
         let bare = pid2018::bare_name(n);
         let by = reserved
             .iter()
@@ -501,7 +501,7 @@ pub fn sweep(
     mode: &SweepMode,
 ) -> Result<()> {
     let shard = mode.shard.as_deref().map(shard::Shard::parse).transpose()?;
-    let set = name_values(set)?;
+    let set = name_values_by(set, pid2018::bare_name)?;
     let weights = inputs.weights()?;
     let offsets = inputs.scored_scenario()?;
     let scenario = inputs.scenario_path();
