@@ -751,6 +751,52 @@ fn a_parameter_given_twice_is_refused_naming_it() {
 }
 
 #[test]
+fn learn_without_learning_numbers_its_one_trial_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (ok, stdout, err) = run(
+        "learn",
+        &["--lffc", "0", "-n", "1", "--out", out.to_str().unwrap()],
+    );
+    assert!(ok, "{err}");
+    assert_eq!(printed_iterations(&stdout), [1], "{stdout}");
+    let files = names(&out);
+    assert!(
+        files.contains(&"iteration_01.csv".to_string())
+            && !files.contains(&"iteration_00.csv".to_string()),
+        "{files:?}"
+    );
+    // as the controller counts its trial
+    let it = controller_iterations(&out.join("iteration_01.csv"));
+    assert!(it.iter().all(|i| *i == 1.0), "{it:?}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("learn.json")).unwrap()).unwrap();
+    assert_eq!(json["iterations"][0]["iteration"], 1);
+}
+
+#[test]
+fn the_campaign_numbers_its_reference_controllers_0_and_its_learners_from_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (ok, _, err) = run("benchmark", &["--quick", "--out", out.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let files = names(&out);
+    for f in ["C1.csv", "C2.csv", "C3_iter01.csv", "C6_iter20.csv"] {
+        assert!(files.contains(&f.to_string()), "{f} not in {files:?}");
+    }
+    assert!(!files.iter().any(|f| f.starts_with("C1_iter")), "{files:?}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for r in json["runs"].as_array().unwrap() {
+        let (ctl, it) = (
+            r["controller"].as_str().unwrap(),
+            r["iteration"].as_u64().unwrap(),
+        );
+        assert_eq!(it == 0, ctl == "C1" || ctl == "C2", "{ctl} iteration {it}");
+    }
+}
+
+#[test]
 fn a_scenario_shorter_than_the_index_windows_is_refused_before_any_trial() {
     let dir = tempfile::tempdir().unwrap();
     let sc = dir.path().join("sc50.csv");

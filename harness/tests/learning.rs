@@ -71,7 +71,7 @@ fn check_arms(lp: &Loop) {
     let mut plain = arm("C1", 0);
     plain.iterations = 1;
     let c1 = run_arm(lp, &sc, &plain, |_| {}).unwrap();
-    assert_eq!(c1[0].iteration, 0);
+    assert_eq!(c1[0].iteration, 1);
     for name in [
         "plant.TSH",
         "plant.Tsec_evap_out",
@@ -296,8 +296,8 @@ fn learn_on_a_changed_plant_or_nominal_input_starts_on_its_reference() {
             harness::pid2018::indices::Weights::default(),
         )
         .unwrap();
-        // a fixed arm's one trial is iteration 0
-        let csv = Scenario::read(&dir.path().join("iteration_00.csv")).unwrap();
+        // learn numbers a fixed arm's one trial 1, as the controller counts it
+        let csv = Scenario::read(&dir.path().join("iteration_01.csv")).unwrap();
         let at0 = |name: &str| {
             let j = csv.column(name).unwrap_or_else(|| panic!("{name} missing"));
             csv.value(j, 0.0, false, false)

@@ -288,7 +288,14 @@ pub fn run(
     let (sc, steady) = lp.scenario_for(offsets, setup.common)?;
     let arms = arms(setup.pistar, setup.common);
     let outcomes = run_arms_partial(lp, &sc, &arms, parallel, progress)?;
-    let (results, failures): (Vec<_>, Vec<_>) = outcomes.into_iter().unzip();
+    let (mut results, failures): (Vec<Vec<TrialResult>>, Vec<_>) = outcomes.into_iter().unzip();
+    // the campaign numbers a controller that does not learn 0 (its trial is `C1.csv`, and
+    // `summary.json` says iteration 0), its learners from 1
+    for (arm, trials) in arms.iter().zip(&mut results) {
+        if arm.lffc == 0 {
+            trials.iter_mut().for_each(|t| t.iteration = 0);
+        }
+    }
     // the reference controllers must complete: every index is relative to them
     for (arm, f) in arms.iter().zip(&failures) {
         if let (Some(f), true) = (f, arm.lffc == 0) {

@@ -75,8 +75,8 @@ impl Arm {
 /// One trial's record.
 #[derive(Debug, Clone)]
 pub struct TrialResult {
-    /// 1-based, as the controller counts it (a resumed memory's trials + 1); 0 for an arm that
-    /// does not learn.
+    /// 1-based, as the controller counts it (a resumed memory's trials + 1); the campaign's
+    /// reference controllers (C1, C2) have 0 for their one trial.
     pub iteration: usize,
     /// Recorded outputs plus the scenario's columns (references, disturbances).
     pub table: Table,
@@ -416,9 +416,9 @@ fn run_trials(
             .and_then(|c| c.first())
             .map(|i| *i as usize);
         out.push(TrialResult {
-            iteration: if arm.lffc == 0 && arm.iterations <= 1 {
-                0
-            } else if arm.lffc != 0 {
+            // from 1 whether the arm learns or not (the campaign names its references' one
+            // trial 0 itself, see `campaign::run`)
+            iteration: if arm.lffc != 0 {
                 counted.unwrap_or(it + 1)
             } else {
                 it + 1
