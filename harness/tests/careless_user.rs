@@ -620,6 +620,216 @@ fn learning_options_out_of_range_or_ignored_by_the_lffc_and_plant_with_system_ar
     assert!(err.contains("cannot be used with"), "{err}");
 }
 
+/// Each command refuses its case, with `needle` in the message, and runs and writes nothing.
+fn refused_before_anything_runs(cases: &[(&str, &[&str], &str)]) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    for (cmd, args, needle) in cases {
+        let mut a = args.to_vec();
+        if matches!(*cmd, "learn" | "tune" | "benchmark") {
+            a.extend(["--out", o]);
+        }
+        let (ok, stdout, err) = run(cmd, &a);
+        assert!(!ok, "{cmd} {args:?} accepted: {stdout}");
+        assert!(last_line(&err).contains(needle), "{cmd} {args:?}: {err}");
+        assert!(stdout.is_empty(), "{cmd} {args:?} ran: {stdout}");
+        assert!(!out.exists(), "{cmd} {args:?} wrote {o}");
+    }
+}
+
+#[test]
+fn a_setting_that_no_run_of_the_command_uses_is_refused_naming_what_it_acts_with() {
+    refused_before_anything_runs(&[
+        (
+            "learn",
+            &["--lffc", "2", "--set", "ilc_prox=1e-3"],
+            "--set ilc_prox: `ilc_prox` only acts with --lffc 4 (index-optimal ILC); with \
+             --base 1, --lffc 2 and --reference 1 it would change nothing",
+        ),
+        (
+            "learn",
+            &["--lffc", "0", "--set", "q_tau=5"],
+            "--set q_tau: `q_tau` only acts with --lffc 1 or 2",
+        ),
+        (
+            "learn",
+            &["--lffc", "0", "--set", "gamma_Av_factor=3"],
+            "`gamma_Av_factor` only acts with --lffc 1 or 2",
+        ),
+        (
+            "learn",
+            &["--base", "1", "--set", "C2_TSH_Kp=5"],
+            "--set C2_TSH_Kp: `C2_TSH_Kp` only acts with C2 (controller = 2)",
+        ),
+        (
+            "sweep",
+            &["-n", "2", "--grid", "ilc_prox=1e-6,1e-3", "--dry-run"],
+            "--grid ilc_prox: `ilc_prox` only acts with --lffc 4",
+        ),
+        (
+            "sweep",
+            &[
+                "--grid",
+                "tau=0,5",
+                "--set",
+                "PIstar_TSH_Kp=-1",
+                "--dry-run",
+            ],
+            "--set PIstar_TSH_Kp: `PIstar_TSH_Kp` only acts with PI* (controller = 3)",
+        ),
+        (
+            "tune",
+            &["--set", "C2_TSH_Kp=5"],
+            "only acts with C2 (controller = 2); in `harness tune`",
+        ),
+        (
+            "robust",
+            &["--set", "ilc_q_TSH=1"],
+            "--set ilc_q_TSH: `ilc_q_TSH` only acts with --lffc 3 (norm-optimal ILC); in \
+             `harness robust`",
+        ),
+    ]);
+}
+
+#[test]
+fn grid_and_set_values_outside_learns_ranges_are_refused() {
+    refused_before_anything_runs(&[
+        (
+            "sweep",
+            &["--grid", "gamma=0.1,2", "--dry-run"],
+            "--grid gamma: `2`: the learning gain must lie in 0 < gamma <= 1",
+        ),
+        (
+            "sweep",
+            &["--grid", "gamma=0,0.1", "--dry-run"],
+            "--grid gamma: `0`: the learning gain must lie in",
+        ),
+        (
+            "sweep",
+            &["--grid", "tau=0,5", "--set", "gamma=1.5", "--dry-run"],
+            "--set gamma: `1.5`: the learning gain must lie in",
+        ),
+    ]);
+}
+
+#[test]
+fn a_parameter_given_twice_is_refused_naming_it() {
+    refused_before_anything_runs(&[
+        (
+            "learn",
+            &["--set", "C1_TSH_Kp=-1", "--set", "C1_TSH_Kp=-2"],
+            "--set C1_TSH_Kp: the parameter is given twice",
+        ),
+        (
+            "learn",
+            &["--set", "C1_TSH_Ti=9", "--set", "controller.C1_TSH_Ti=9"],
+            "--set C1_TSH_Ti: the parameter is given twice",
+        ),
+        (
+            "sweep",
+            &[
+                "--grid",
+                "tau=0,5",
+                "--set",
+                "q_tau=1",
+                "--set",
+                "q_tau=2",
+                "--dry-run",
+            ],
+            "--set q_tau: the parameter is given twice",
+        ),
+        (
+            "benchmark",
+            &["--quick", "--set", "C1_TSH_Kp=-1", "--set", "C1_TSH_Kp=-2"],
+            "--set C1_TSH_Kp: the parameter is given twice",
+        ),
+    ]);
+    // simulate and ssp-pack take no --plant/--controller options
+    let dir = tempfile::tempdir().unwrap();
+    let f = fmus();
+    let (plant, controller) = (f.plant.to_str().unwrap(), f.controller.to_str().unwrap());
+    let csv = dir.path().join("o.csv");
+    let ssp = dir.path().join("o.ssp");
+    for (args, target, needle) in [
+        (
+            vec!["simulate", plant, "--set", "Av=55", "--set", "Av=60", "-o"],
+            &csv,
+            "--set Av: the parameter is given twice",
+        ),
+        (
+            vec![
+                "ssp-pack",
+                "--pid2018",
+                "--plant",
+                plant,
+                "--controller",
+                controller,
+                "--param",
+                "controller.gamma=0.2",
+                "--param",
+                "controller.gamma=0.3",
+                "-o",
+            ],
+            &ssp,
+            "--param controller.gamma: the parameter is given twice",
+        ),
+    ] {
+        let mut all = args.clone();
+        all.push(target.to_str().unwrap());
+        let (ok, _, err) = common::harness(&all);
+        assert!(!ok, "{args:?} accepted");
+        assert!(last_line(&err).contains(needle), "{args:?}: {err}");
+        assert!(!target.exists(), "{args:?} wrote {}", target.display());
+    }
+}
+
+#[test]
+fn learn_without_learning_numbers_its_one_trial_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (ok, stdout, err) = run(
+        "learn",
+        &["--lffc", "0", "-n", "1", "--out", out.to_str().unwrap()],
+    );
+    assert!(ok, "{err}");
+    assert_eq!(printed_iterations(&stdout), [1], "{stdout}");
+    let files = names(&out);
+    assert!(
+        files.contains(&"iteration_01.csv".to_string())
+            && !files.contains(&"iteration_00.csv".to_string()),
+        "{files:?}"
+    );
+    // as the controller counts its trial
+    let it = controller_iterations(&out.join("iteration_01.csv"));
+    assert!(it.iter().all(|i| *i == 1.0), "{it:?}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("learn.json")).unwrap()).unwrap();
+    assert_eq!(json["iterations"][0]["iteration"], 1);
+}
+
+#[test]
+fn the_campaign_numbers_its_reference_controllers_0_and_its_learners_from_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (ok, _, err) = run("benchmark", &["--quick", "--out", out.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let files = names(&out);
+    for f in ["C1.csv", "C2.csv", "C3_iter01.csv", "C6_iter20.csv"] {
+        assert!(files.contains(&f.to_string()), "{f} not in {files:?}");
+    }
+    assert!(!files.iter().any(|f| f.starts_with("C1_iter")), "{files:?}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for r in json["runs"].as_array().unwrap() {
+        let (ctl, it) = (
+            r["controller"].as_str().unwrap(),
+            r["iteration"].as_u64().unwrap(),
+        );
+        assert_eq!(it == 0, ctl == "C1" || ctl == "C2", "{ctl} iteration {it}");
+    }
+}
+
 #[test]
 fn a_scenario_shorter_than_the_index_windows_is_refused_before_any_trial() {
     let dir = tempfile::tempdir().unwrap();

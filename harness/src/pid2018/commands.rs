@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 
-use crate::cosim::commands::{name_values, parse_parameters};
+use crate::cosim::commands::{name_values_by, parse_parameters};
 use crate::cosim::scenario::Scenario;
 use crate::cosim::ssp;
 use crate::cosim::system;
@@ -220,9 +220,9 @@ fn refuse_reserved(
     set: &[String],
     reserved: &[(&str, &str)],
 ) -> Result<Vec<(String, String)>> {
-    let pairs = name_values(set)?;
+    // `controller.X` reaches the same parameter as `X` (given both, it is given twice)
+    let pairs = name_values_by(set, pid2018::bare_name)?;
     for (n, _) in &pairs {
-        // `controller.X` reaches the same parameter as `X`
         let bare = pid2018::bare_name(n);
         let by = reserved
             .iter()
@@ -339,6 +339,13 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         reference,
     } = req.arm;
     let mut extra = refuse_reserved("learn", &req.set, &LEARN_SETS)?;
+    // --set values reach the reference controller too (which does not learn)
+    sweep::refuse_ignored_sets(
+        &extra,
+        &[lffc],
+        &[controller, reference],
+        &format!("with --base {controller}, --lffc {lffc} and --reference {reference}"),
+    )?;
     if iterations == 0 {
         bail!("-n 0: learning needs at least one iteration");
     }
@@ -352,7 +359,7 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         ("bsn_m", req.bsn_m.is_some()),
     ];
     for (name, _) in given.iter().filter(|(_, g)| *g) {
-        if let Some(needs) = crate::pid2018::sweep::needs_other_lffc(name, lffc) {
+        if let Some(needs) = sweep::needs_other_lffc(name, lffc) {
             bail!(
                 "--{}: `{name}` only acts with {needs}; with --lffc {lffc} it would change nothing",
                 name.replace('_', "-")
@@ -360,16 +367,16 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         }
     }
     let gamma = req.gamma.unwrap_or(learning::DEFAULT_GAMMA);
-    if !(gamma > 0.0 && gamma <= 1.0) {
-        bail!("--gamma {gamma}: the learning gain must lie in 0 < gamma <= 1");
-    }
     let tau = req.tau.unwrap_or(learning::DEFAULT_TAU);
-    if !(tau.is_finite() && tau >= 0.0) {
-        bail!("--tau {tau}: the low-pass time constant must be a finite number of seconds >= 0");
-    }
     let bsn_m = req.bsn_m.unwrap_or(learning::DEFAULT_BSN_M);
-    if bsn_m < 1 {
-        bail!("--bsn-m {bsn_m}: the B-splines' half support must be at least one sample");
+    for (opt, name, x) in [
+        ("--gamma", "gamma", gamma),
+        ("--tau", "tau", tau),
+        ("--bsn-m", "bsn_m", f64::from(bsn_m)),
+    ] {
+        if let Some(why) = learning::out_of_range(name, x) {
+            bail!("{opt} {x}: {why}");
+        }
     }
     if controller == 3 {
         // the same PI* as the campaign's C5; --set values still win
@@ -548,7 +555,7 @@ pub fn sweep(
     if let (Some(out), None) = (out, &shard) {
         inputs.check_out_folder(out, &[])?;
     }
-    let set = name_values(set)?;
+    let set = name_values_by(set, pid2018::bare_name)?;
     let weights = inputs.weights()?;
     let offsets = inputs.scored_scenario()?;
     let scenario = inputs.scenario_path();
@@ -590,7 +597,12 @@ pub fn tune(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Resu
 
 fn tune_into(inputs: &Inputs, max_iters: u64, out: &Path, set: &[String]) -> Result<()> {
     let common = refuse_reserved("tune", set, &TUNE_SETS)?;
-    crate::pid2018::sweep::refuse_ignored_sets(&common, 0, "in `harness tune` (no LFFC)")?;
+    sweep::refuse_ignored_sets(
+        &common,
+        &[0],
+        &[1, 3],
+        "in `harness tune` (C1 and PI*, no LFFC)",
+    )?;
     let given = inputs.paths();
     let given: Vec<&Path> = given.iter().map(PathBuf::as_path).collect();
     let (f, _keep) = inputs.fmus()?;
@@ -737,6 +749,12 @@ const ROBUST_SETS: [(&str, &str); 1] = [(
 pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
     let reserved: Vec<(&str, &str)> = CAMPAIGN_SETS.iter().chain(&ROBUST_SETS).copied().collect();
     let common = refuse_reserved("robust", &req.set, &reserved)?;
+    sweep::refuse_ignored_sets(
+        &common,
+        &[4],
+        &[1],
+        "in `harness robust` (C6: C1 with the index-optimal ILC, and C1)",
+    )?;
     if req.iterations < 2 {
         bail!(
             "-n {}: convergence needs at least two iterations",

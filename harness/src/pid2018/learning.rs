@@ -21,6 +21,20 @@ pub const DEFAULT_GAMMA: f64 = 0.1;
 pub const DEFAULT_TAU: f64 = 0.0;
 pub const DEFAULT_BSN_M: i32 = 9;
 
+/// Why `x` lies outside the range `learn` and `sweep` run `gamma`, `tau` or `bsn_m` in (None
+/// when within, and for any other name): one check for `learn`'s options and `sweep`'s
+/// `--grid` and `--set` values, narrower than the controller's min (gamma 0 learns nothing).
+pub fn out_of_range(name: &str, x: f64) -> Option<&'static str> {
+    match name {
+        "gamma" if !(x > 0.0 && x <= 1.0) => Some("the learning gain must lie in 0 < gamma <= 1"),
+        "tau" if !(x.is_finite() && x >= 0.0) => {
+            Some("the low-pass time constant must be a finite number of seconds >= 0")
+        }
+        "bsn_m" if x < 1.0 => Some("the B-splines' half support must be at least one sample"),
+        _ => None,
+    }
+}
+
 /// One controller and LFFC setting.
 #[derive(Debug, Clone, Serialize)]
 pub struct Arm {
@@ -61,8 +75,8 @@ impl Arm {
 /// One trial's record.
 #[derive(Debug, Clone)]
 pub struct TrialResult {
-    /// 1-based, as the controller counts it (a resumed memory's trials + 1); 0 for an arm that
-    /// does not learn.
+    /// 1-based, as the controller counts it (a resumed memory's trials + 1); the campaign's
+    /// reference controllers (C1, C2) have 0 for their one trial.
     pub iteration: usize,
     /// Recorded outputs plus the scenario's columns (references, disturbances).
     pub table: Table,
@@ -402,9 +416,9 @@ fn run_trials(
             .and_then(|c| c.first())
             .map(|i| *i as usize);
         out.push(TrialResult {
-            iteration: if arm.lffc == 0 && arm.iterations <= 1 {
-                0
-            } else if arm.lffc != 0 {
+            // from 1 whether the arm learns or not (the campaign names its references' one
+            // trial 0 itself, see `campaign::run`)
+            iteration: if arm.lffc != 0 {
                 counted.unwrap_or(it + 1)
             } else {
                 it + 1
