@@ -523,6 +523,8 @@ fn a_scenario_column_the_loop_does_not_take_is_refused_by_absolute_scenario_as_b
         assert!(!out.exists());
         let (ok, _, err) = run("learn", &["-n", "1", "--scenario", sc.to_str().unwrap()]);
         assert!(!ok && last_line(&err).contains(&needle), "{err}");
+        // refused before the warning that its constant references miss the ITAE windows
+        assert!(!err.contains("warning:"), "{err}");
     }
 }
 

@@ -158,6 +158,9 @@ fn scored(sc: Scenario, given: &str) -> Result<Scenario> {
              at least ({window} ends there)"
         );
     }
+    // the loop's refusal of a column it does not take comes before any warning about it
+    sc.check_columns(&pid2018::SYSTEM_INPUTS.map(|(c, _)| c))
+        .map_err(|e| anyhow!("{e}"))?;
     if let Some(why) = windows_off_the_steps(&sc) {
         eprintln!("warning: {given}: {why}");
     }
