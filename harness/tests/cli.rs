@@ -1282,3 +1282,44 @@ fn learn_help_states_the_defaults_learn_uses() {
         assert_eq!(stated, default, "{option}: {tail:.200}");
     }
 }
+
+#[test]
+fn simulate_refuses_a_set_on_an_input_the_run_drives() {
+    // The run overwrites a driven input at once: a value set on it only changes the
+    // initialization (a plant starting off its steady state), so it is refused.
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = write_ssp(dir.path(), &loop_system());
+    let input = dir.path().join("u.csv");
+    std::fs::write(&input, "time,u\n0,0\n1,1\n").unwrap();
+    let out = dir.path().join("out.csv");
+    let lag = lag_fmu();
+    let (s, i, o) = (
+        ssp.to_str().unwrap(),
+        input.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    let lag = lag.to_str().unwrap();
+    for (args, by) in [
+        (vec![s, "--set", "b.u=3"], "driven by a.y"),
+        (
+            vec![lag, "--input", i, "--set", "u=5"],
+            "the input file's column `u`",
+        ),
+    ] {
+        let mut all = vec!["simulate", "--stop", "1", "-o", o];
+        all.extend(&args);
+        let (ok, _, err) = harness(&all);
+        assert!(
+            !ok && err.contains(by) && err.contains("only change the initialization"),
+            "{args:?}: {err}"
+        );
+        assert!(!out.exists());
+    }
+    // an input nothing drives, and a parameter, are set as before
+    for args in [vec![lag, "--set", "u=5"], vec![s, "--set", "b.k=2"]] {
+        let mut all = vec!["simulate", "--stop", "1", "-o", o];
+        all.extend(&args);
+        let (ok, _, err) = harness(&all);
+        assert!(ok, "{args:?}: {err}");
+    }
+}

@@ -200,6 +200,14 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
     let set = name_values(&req.set)?;
     let mut loaded = system::load(&req.file, scenario.clone())?;
     for (n, v) in &set {
+        // the run would overwrite it at once; only the initialization would see it
+        if let Some(by) = loaded.master.driver(n)? {
+            bail!(
+                "--set {n}: the input is driven by {by} during the run, so a value here would only \
+                 change the initialization; drive it from the input file instead, or set what \
+                 drives it"
+            );
+        }
         loaded.master.set_text(n, v)?;
     }
     let start = req.start.or(loaded.start).unwrap_or(0.0);

@@ -743,6 +743,31 @@ impl Master {
         self.set_value_at(ui, e, value)
     }
 
+    /// What drives the input `unit.var` during the run (`other.y`, or the scenario column
+    /// `X`), None for a variable nothing drives. A value set on a driven input only seeds the
+    /// initialization, which the harness uses on purpose (a trial's nominal inputs).
+    pub fn driver(&self, name: &str) -> Result<Option<String>, MasterError> {
+        let e = Endpoint::parse(name);
+        let (ui, v) = self.lookup_settable(&e)?;
+        let index = self.units[ui]
+            .md
+            .variables()
+            .iter()
+            .position(|x| std::ptr::eq(x, v))
+            .map_or(0, |i| i as u32 + 1);
+        Ok(self.wiring[ui]
+            .in_ports
+            .iter()
+            .find(|(p, _)| p.index == index)
+            .map(|(_, src)| match src {
+                Source::Slot { slot, .. } => self.slot_names[*slot].clone(),
+                Source::External { column, .. } => match &self.scenario {
+                    Some(sc) => format!("the input file's column `{}`", sc.names[*column]),
+                    None => "the input file".to_string(),
+                },
+            }))
+    }
+
     /// Set `unit.var` to a typed value before the run (replaces an earlier setting).
     pub fn set(&mut self, name: &str, value: Value) -> Result<(), MasterError> {
         let e = Endpoint::parse(name);
