@@ -350,8 +350,8 @@ struct FmuArgs {
     #[arg(long, default_value = CONTROLLER_FMU)]
     controller: PathBuf,
     /// Take the plant and controller FMUs from this SSP (components `plant`, `controller`;
-    /// default: --plant and --controller, which it excludes). Only the FMUs: an SSP binding
-    /// beyond ssp-pack --pid2018's defaults is refused (give it as --set).
+    /// default: --plant and --controller, which it excludes). Only the FMUs: an SSP whose
+    /// components, wiring or bindings differ from ssp-pack --pid2018's is refused.
     #[arg(long, conflicts_with_all = ["plant", "controller"])]
     system: Option<PathBuf>,
     /// Scenario with reference offsets (default scenarios/standard.csv).

@@ -1115,6 +1115,63 @@ fn an_ssp_binding_the_scoring_commands_would_not_apply_is_refused_and_a_driven_i
     assert!(ok, "{err}");
     let (ok, _, err) = common::harness(&["learn", "--system", ssp.to_str().unwrap(), "-n", "1"]);
     assert!(ok, "{err}");
+    // other wiring, or a third component: learn ran the standard loop without a word
+    let lag = f.plant.with_file_name("FirstOrderLag.fmu");
+    let (p, c, l) = (
+        format!("plant={}", f.plant.display()),
+        format!("controller={}", f.controller.display()),
+        format!("sensor={}", lag.display()),
+    );
+    let loop_links = [
+        "Tsec_evap_out_ref=controller.Tsec_evap_out_ref",
+        "TSH_ref=controller.TSH_ref",
+        "Tc_sec_in=plant.Tc_sec_in",
+        "Te_sec_in=plant.Te_sec_in",
+        "plant.Tsec_evap_out=controller.Tsec_evap_out",
+    ];
+    let swapped = [
+        "controller.Av=plant.N",
+        "controller.N=plant.Av",
+        "plant.TSH=controller.TSH",
+    ];
+    let sensed = [
+        "controller.Av=plant.Av",
+        "controller.N=plant.N",
+        "plant.TSH=sensor.u",
+        "sensor.y=controller.TSH",
+    ];
+    for (name, fmus, links, why) in [
+        (
+            "swapped.ssp",
+            vec![&p, &c],
+            &swapped[..],
+            "connects controller.Av -> plant.N",
+        ),
+        (
+            "sensed.ssp",
+            vec![&p, &c, &l],
+            &sensed[..],
+            "components are [controller, plant, sensor]",
+        ),
+    ] {
+        let ssp = dir.path().join(name);
+        let mut args = vec![
+            "ssp-pack".to_string(),
+            "-o".into(),
+            ssp.display().to_string(),
+        ];
+        for f in fmus {
+            args.extend(["--fmu".to_string(), f.clone()]);
+        }
+        for link in loop_links.iter().chain(links) {
+            args.extend(["--connect".to_string(), link.to_string()]);
+        }
+        let (ok, _, err) = common::harness(&args);
+        assert!(ok, "{name}: {err}");
+        let (ok, _, err) =
+            common::harness(&["learn", "--system", ssp.to_str().unwrap(), "-n", "1"]);
+        assert!(!ok && last_line(&err).contains(why), "{name}: {err}");
+    }
     // inputs a connection drives: a binding would only set a start value
     for (param, by) in [
         ("plant.Av=50", "driven by controller.Av"),

@@ -53,14 +53,23 @@ impl Inputs {
             ));
         };
         let s = ssp::Ssp::open(sys)?;
-        // These commands take only the FMUs from the SSP and set the parameters themselves: a
-        // binding beyond the shipped defaults would be ignored without a word.
+        // These commands run the PID2018 loop with the SSP's FMUs and set the parameters
+        // themselves: other wiring, another component or a binding beyond the shipped defaults
+        // would be ignored without a word.
+        if let Some(why) = not_the_pid2018_loop(&s.system) {
+            bail!(
+                "--system {}: {why}; this command runs the PID2018 loop of `ssp-pack --pid2018` \
+                 with the SSP's two FMUs only (run this system with `harness simulate`)",
+                sys.display()
+            );
+        }
         let defaults = pid2018::default_parameters();
         if let Some(b) = s.system.parameters.iter().find(|b| !defaults.contains(b)) {
             bail!(
                 "--system {}: binds {} = {}, which this command does not apply (it takes the \
-                 FMUs from the SSP and sets their parameters itself); give it as --set {}={}, \
-                 or run the SSP with `harness simulate`, which applies its bindings",
+                 FMUs from the SSP and sets their parameters itself); give it on the command \
+                 line instead (--set {}={}, or the option that decides it, such as --base or \
+                 --lffc), or run the SSP with `harness simulate`, which applies its bindings",
                 sys.display(),
                 b.target,
                 b.value,
@@ -165,6 +174,44 @@ fn scored(sc: Scenario, given: &str) -> Result<Scenario> {
         eprintln!("warning: {given}: {why}");
     }
     Ok(sc)
+}
+
+/// How `system` differs from the loop `ssp-pack --pid2018` writes (its two components and
+/// their connections, unscaled), None when it is that loop.
+fn not_the_pid2018_loop(system: &ssp::System) -> Option<String> {
+    let mut names: Vec<&str> = system.components.iter().map(|c| c.name.as_str()).collect();
+    names.sort_unstable();
+    if names != [pid2018::CONTROLLER, pid2018::PLANT] {
+        return Some(format!(
+            "its components are [{}], not `{}` and `{}`",
+            names.join(", "),
+            pid2018::PLANT,
+            pid2018::CONTROLLER
+        ));
+    }
+    let mut want: Vec<(String, String)> = pid2018::LINKS
+        .iter()
+        .chain(&pid2018::SYSTEM_INPUTS)
+        .chain(&pid2018::SYSTEM_OUTPUTS)
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
+    for c in &system.connections {
+        let pair = (c.start.to_string(), c.end.to_string());
+        match want.iter().position(|w| *w == pair) {
+            Some(i) if c.factor == 1.0 && c.offset == 0.0 => {
+                want.swap_remove(i);
+            }
+            Some(_) => return Some(format!("it scales the connection {} -> {}", pair.0, pair.1)),
+            None => {
+                return Some(format!(
+                    "it connects {} -> {}, which the loop does not",
+                    pair.0, pair.1
+                ));
+            }
+        }
+    }
+    want.first()
+        .map(|(a, b)| format!("it lacks the connection {a} -> {b}"))
 }
 
 /// Where a scenario's reference steps are not where the indices' ITAE windows start (spec §3
