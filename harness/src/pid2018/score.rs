@@ -96,6 +96,8 @@ pub enum ScoreError {
     },
     #[error("--column `{0}`: expected ROLE=NAME with ROLE one of y1, y2, u1, u2, r1, r2")]
     BadColumnOption(String),
+    #[error("--column {0}: {1}")]
+    ColumnOptionClash(String, &'static str),
     #[error("{path}: row {row}, column `{column}`: `{text}` is not a finite number")]
     NotNumeric {
         path: String,
@@ -185,7 +187,8 @@ pub struct Run {
 
 /// Parse `ROLE=NAME` options.
 pub fn column_options(opts: &[String]) -> Result<Vec<(Role, String)>, ScoreError> {
-    opts.iter()
+    let pairs: Vec<(Role, String)> = opts
+        .iter()
         .map(|o| {
             let (k, v) = o
                 .split_once('=')
@@ -197,7 +200,33 @@ pub fn column_options(opts: &[String]) -> Result<Vec<(Role, String)>, ScoreError
             }
             Ok((role, v.trim().to_string()))
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    // one column per role and one role per column: either clash would score another signal
+    // than the command line says
+    for (i, (role, name)) in pairs.iter().enumerate() {
+        let shown = || format!("{}={name}", role.key());
+        if name == "time" {
+            return Err(ScoreError::ColumnOptionClash(
+                shown(),
+                "`time` is the time axis, not a signal",
+            ));
+        }
+        for (r, n) in &pairs[..i] {
+            if r == role {
+                return Err(ScoreError::ColumnOptionClash(
+                    shown(),
+                    "the role is given twice; give each role once",
+                ));
+            }
+            if n == name {
+                return Err(ScoreError::ColumnOptionClash(
+                    shown(),
+                    "the column is given to another role too",
+                ));
+            }
+        }
+    }
+    Ok(pairs)
 }
 
 /// The header column for `role`: the user's choice, else the one named after the variable
@@ -695,6 +724,16 @@ mod tests {
         assert!(e.contains("no column `speed`"), "{e}");
         for bad in ["u3=x", "u1", "u1="] {
             assert!(column_options(&[bad.into()]).is_err(), "{bad}");
+        }
+        // the last of two roles won, and one column could feed two roles
+        for (pair, why) in [
+            (["u1=controller.Av", "u1=controller.N"], "the role is given twice"),
+            (["u1=controller.N", "u2=controller.N"], "given to another role too"),
+            (["u1=time", "u2=controller.N"], "the time axis"),
+        ] {
+            let opts: Vec<String> = pair.iter().map(|s| s.to_string()).collect();
+            let e = column_options(&opts).unwrap_err().to_string();
+            assert!(e.contains(why), "{pair:?}: {e}");
         }
     }
 
