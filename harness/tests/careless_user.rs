@@ -1182,3 +1182,44 @@ fn an_ssp_binding_the_scoring_commands_would_not_apply_is_refused_and_a_driven_i
         assert!(!ssp.exists());
     }
 }
+
+#[test]
+fn a_sweep_dry_run_refuses_what_the_run_would_and_makes_no_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("sc.csv");
+    std::fs::write(
+        &sc,
+        std::fs::read(harness::pid2018::standard_scenario_path()).unwrap(),
+    )
+    .unwrap();
+    let s = sc.to_str().unwrap();
+    let grid = ["-n", "2", "--grid", "gamma=0.05,0.1", "--dry-run"];
+    for (more, why) in [
+        (vec!["--shard", "0/2"], "give --out FILE for the part file"),
+        (
+            vec!["--shard", "0/2", "--scenario", s, "--out", s],
+            "is the input",
+        ),
+    ] {
+        let mut args = grid.to_vec();
+        args.extend(more);
+        let (ok, out, err) = run("sweep", &args);
+        assert!(
+            !ok && last_line(&err).contains(why),
+            "{args:?}: {out} {err}"
+        );
+    }
+    // a folder the run would make is not made by the dry run
+    let part = dir.path().join("new/sub/p.json");
+    let folder = dir.path().join("new2/sub");
+    for more in [
+        vec!["--shard", "0/2", "--out", part.to_str().unwrap()],
+        vec!["--out", folder.to_str().unwrap()],
+    ] {
+        let mut args = grid.to_vec();
+        args.extend(more);
+        let (ok, _, err) = run("sweep", &args);
+        assert!(ok, "{args:?}: {err}");
+    }
+    assert!(!dir.path().join("new").exists() && !dir.path().join("new2").exists());
+}

@@ -623,7 +623,14 @@ pub fn sweep(
     };
     let label = scenario.display().to_string();
     match shard {
-        _ if mode.dry_run => shard::cli_plan(&f, req, shard),
+        _ if mode.dry_run => shard::cli_plan(
+            shard::Inputs {
+                fmus: &f,
+                scenario: &scenario,
+            },
+            req,
+            shard,
+        ),
         Some(s) => {
             let files = shard::Inputs {
                 fmus: &f,

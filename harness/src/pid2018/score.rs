@@ -727,8 +727,14 @@ mod tests {
         }
         // the last of two roles won, and one column could feed two roles
         for (pair, why) in [
-            (["u1=controller.Av", "u1=controller.N"], "the role is given twice"),
-            (["u1=controller.N", "u2=controller.N"], "given to another role too"),
+            (
+                ["u1=controller.Av", "u1=controller.N"],
+                "the role is given twice",
+            ),
+            (
+                ["u1=controller.N", "u2=controller.N"],
+                "given to another role too",
+            ),
             (["u1=time", "u2=controller.N"], "the time axis"),
         ] {
             let opts: Vec<String> = pair.iter().map(|s| s.to_string()).collect();

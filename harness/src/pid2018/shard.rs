@@ -312,17 +312,27 @@ impl Inputs<'_> {
 
 /// `harness sweep --dry-run`: check everything a run would (the grid, the FMUs, `--out`, the
 /// shard), run nothing, and print the plan as one line of JSON.
-pub fn cli_plan(fmus: &Fmus, req: Request, shard: Option<Shard>) -> Result<()> {
+pub fn cli_plan(inputs: Inputs, req: Request, shard: Option<Shard>) -> Result<()> {
     sweep::check_request(&req)?;
+    let fmus = inputs.fmus;
     let lp = Loop::open(fmus)?;
     let (grid, setup) = sweep::prepare(&lp, &req)?;
     let arms = sweep::arms(&grid, &setup).len();
+    // as the run checks them, without making the folders the run would make
+    let made_by_the_run = |p: &Path| {
+        p.parent()
+            .is_some_and(|d| !d.as_os_str().is_empty() && !d.exists())
+    };
     match (shard, req.out) {
         (Some(s), out) => {
             check_count(s, arms, grid.count())?;
-            out.map(|o| part_target(o, &[&fmus.plant, &fmus.controller]))
-                .transpose()?;
+            let out =
+                out.ok_or_else(|| anyhow!("--shard {s}: give --out FILE for the part file"))?;
+            if !made_by_the_run(out) {
+                part_target(out, &[&fmus.plant, &fmus.controller, inputs.scenario])?;
+            }
         }
+        (None, Some(dir)) if made_by_the_run(dir) => {}
         (None, Some(dir)) => drop(Staged::new(dir, "--out", sweep::MARKER)?),
         (None, None) => {}
     }
