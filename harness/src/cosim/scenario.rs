@@ -96,12 +96,13 @@ impl Scenario {
             return Err(ScenarioError::Empty("no header".into()));
         }
         let first = header.get(0).unwrap_or_default();
-        if first != "time" {
+        // `Time`, as Simulink and Dymola write it, is the same axis
+        if !first.eq_ignore_ascii_case("time") {
             return Err(ScenarioError::NoTime(first.to_string()));
         }
         let names: Vec<String> = header.iter().skip(1).map(str::to_string).collect();
         for (i, n) in names.iter().enumerate() {
-            if n.is_empty() || n == "time" || names[..i].contains(n) {
+            if n.is_empty() || n.eq_ignore_ascii_case("time") || names[..i].contains(n) {
                 return Err(ScenarioError::Duplicate(n.clone()));
             }
         }
@@ -309,6 +310,12 @@ mod tests {
         assert!(matches!(
             Scenario::parse("t,u\n0,1\n"),
             Err(ScenarioError::NoTime(_))
+        ));
+        // Simulink's and Dymola's header
+        assert_eq!(Scenario::parse("Time,u\n0,1\n").unwrap().names, ["u"]);
+        assert!(matches!(
+            Scenario::parse("time,TIME\n0,1\n"),
+            Err(ScenarioError::Duplicate(_))
         ));
         assert!(matches!(
             Scenario::parse("time,u,u\n0,1,1\n"),

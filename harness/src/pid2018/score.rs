@@ -304,7 +304,8 @@ pub fn parse_run(
         .map(str::to_string)
         .collect();
     let first = header.first().cloned().unwrap_or_default();
-    if first != "time" {
+    // `Time`, as Simulink and Dymola write it, is the same axis
+    if !first.eq_ignore_ascii_case("time") {
         return Err(ScoreError::NoTime {
             path: path.into(),
             found: first,
@@ -788,6 +789,8 @@ mod tests {
     fn bad_files_are_refused_with_the_row() {
         let e = run("t,TSH\n0,1\n").unwrap_err().to_string();
         assert!(e.contains("first column must be `time`"), "{e}");
+        // Simulink's and Dymola's `Time` is the time axis
+        assert!(run("Time,Tsec_evap_out,TSH,Av,N\n0,1,1,1,1\n1,1,1,1,1\n").is_ok());
         let e = run("time,Tsec_evap_out,TSH,Av,N\n0,0,0,0,0\n1,0,nan,0,0\n")
             .unwrap_err()
             .to_string();
