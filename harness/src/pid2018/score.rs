@@ -453,6 +453,32 @@ fn sample_rows(path: &str, time: &[f64], ts: f64) -> Result<Vec<usize>, ScoreErr
     Ok(rows)
 }
 
+/// Inputs a run takes outside the plant's limits (Av 10-100 %, N 30-50 Hz), by more than 1 %
+/// of the range: most likely a column in other units (a valve fraction, rpm), whose IAVU would
+/// score as something it is not.
+pub fn off_the_input_limits(trial: &Trial) -> Vec<String> {
+    let names = [("u1", "Av", "%"), ("u2", "N", "Hz")];
+    trial
+        .u
+        .iter()
+        .zip(crate::pid2018::INPUT_LIMITS)
+        .zip(names)
+        .filter_map(|((u, (lo, hi)), (role, name, unit))| {
+            let margin = 0.01 * (hi - lo);
+            let (min, max) = u
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+            (min < lo - margin || max > hi + margin).then(|| {
+                format!(
+                    "{role} ({name}) runs over [{min}, {max}] {unit}, outside the plant's \
+                     {lo}-{hi} {unit}: is the column in other units? IAVU{} would measure it as it is",
+                    &role[1..]
+                )
+            })
+        })
+        .collect()
+}
+
 /// A trial read from a file (or run) reaches the end of the indices' last window.
 fn covers_the_windows(path: &str, trial: &Trial) -> Result<(), ScoreError> {
     let end = trial.time.last().copied().unwrap_or(f64::NEG_INFINITY);
@@ -625,6 +651,9 @@ pub fn cli_score(
     };
     covers_the_windows(&run_path.display().to_string(), &run.trial)?;
     covers_the_windows(&ref_label, &ref_trial)?;
+    for line in off_the_input_limits(&run.trial) {
+        eprintln!("warning: {}: {line}", run_path.display());
+    }
     let s = score(&run.trial, &ref_trial, &w)?;
     let used: Vec<String> = Role::ALL
         .iter()
@@ -783,6 +812,21 @@ mod tests {
         assert_eq!(r.trial.r[0], [-22.0, -22.0, -22.5, -22.5]);
         assert_eq!(r.trial.r[1], [14.0, 14.0, 15.0, 15.0]);
         assert!(r.columns[4].is_none() && r.columns[5].is_none());
+    }
+
+    #[test]
+    fn inputs_outside_the_plants_limits_are_named() {
+        // a valve as a fraction (0.49 for 49 %), a speed in range
+        let r = run("time,Tsec_evap_out,TSH,Av,N\n0,1,1,0.49,36\n1,1,1,0.5,37\n").unwrap();
+        let w = off_the_input_limits(&r.trial);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].starts_with("u1 (Av) runs over [0.49, 0.5] %") && w[0].contains("10-100"),
+            "{w:?}"
+        );
+        // on the limits, and within 1 % of the range past them: nothing to say
+        let r = run("time,Tsec_evap_out,TSH,Av,N\n0,1,1,10,30\n1,1,1,100.5,50.1\n").unwrap();
+        assert!(off_the_input_limits(&r.trial).is_empty());
     }
 
     #[test]
