@@ -248,3 +248,41 @@ fn failed_combinations_are_a_shards_results_and_the_merge_fails_when_none_comple
     assert!(err.contains("no combination completed"), "{err}");
     assert!(!out.exists(), "nothing written");
 }
+
+#[test]
+fn parts_made_with_the_scenario_spelled_two_ways_merge_and_another_scenario_does_not() {
+    // Nodes of a cluster may name one file by two paths; the merge compares its checksum.
+    let dir = tempfile::tempdir().unwrap();
+    let standard = harness::pid2018::standard_scenario_path();
+    let copy = dir.path().join("copy.csv");
+    std::fs::copy(&standard, &copy).unwrap();
+    let part = |k: usize, sc: &Path, name: &str| {
+        let p = dir.path().join(name);
+        let (ok, _, err) = run(
+            &args("tau=0,5"),
+            &[
+                "--scenario",
+                sc.to_str().unwrap(),
+                "--shard",
+                &format!("{k}/2"),
+                "--out",
+                p.to_str().unwrap(),
+            ],
+        );
+        assert!(ok, "{err}");
+        p
+    };
+    let a = part(0, &standard, "a.json");
+    let b = part(1, &copy, "b.json");
+    let (ok, _, err) = merge(&[&a, &b], &dir.path().join("merged"));
+    assert!(ok, "{err}");
+    // the same path, another file: refused by its checksum
+    let mut text = std::fs::read_to_string(&standard).unwrap();
+    text = text.replacen("\n1200,", "\n1200.0,", 1);
+    std::fs::write(&copy, text).unwrap();
+    let c = part(1, &copy, "c.json");
+    refused(
+        merge(&[&a, &c], &dir.path().join("merged2")),
+        "inputs.scenario",
+    );
+}

@@ -498,11 +498,17 @@ fn merge(paths: &[PathBuf]) -> Result<(Sweep, String, f64)> {
     let parts: Vec<Part> = paths.iter().map(|p| read_part(p)).collect::<Result<_>>()?;
     let (first, name) = (&parts[0], paths[0].display());
     for (p, path) in parts.iter().zip(paths).skip(1) {
-        if p.sweep != first.sweep {
+        // the scenario is compared by its checksum: the path may be spelled another way on
+        // another node (absolute, relative), the file being the same
+        let theirs = Identity {
+            scenario: first.sweep.scenario.clone(),
+            ..p.sweep.clone()
+        };
+        if theirs != first.sweep {
             bail!(
                 "{}: a part of another sweep than {name} (they differ in {})",
                 path.display(),
-                differing(&first.sweep, &p.sweep)
+                differing(&first.sweep, &theirs)
             );
         }
         if (p.shards, p.arms) != (first.shards, first.arms) {
