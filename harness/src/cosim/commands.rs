@@ -216,6 +216,17 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
         .step
         .or(loaded.step)
         .unwrap_or(((stop - start) / 500.0).max(1e-9));
+    if let Some(sc) = &scenario
+        && let Some(t) = off_grid_event(sc, start, stop, step)
+    {
+        // fmpy shortens its step to meet an event; this master holds its grid
+        eprintln!(
+            "warning: --input {}: the step at t = {t} s falls between communication points \
+             (every {step} s from {start} s), so it takes effect at the next one; give a \
+             --step that divides the event times",
+            req.input.as_deref().unwrap_or(Path::new("")).display()
+        );
+    }
     let opts = Options {
         start,
         stop,
@@ -321,6 +332,19 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
         names.len()
     );
     Ok(())
+}
+
+/// The first step of `sc` (two rows at one time) inside (start, stop) that is not on the grid
+/// start + k step.
+fn off_grid_event(sc: &Scenario, start: f64, stop: f64, step: f64) -> Option<f64> {
+    sc.time
+        .windows(2)
+        .filter(|w| w[0] == w[1] && w[0] > start && w[0] < stop)
+        .map(|w| w[0])
+        .find(|&t| {
+            let k = (t - start) / step;
+            (k - k.round()).abs() > 1e-9 * k.abs().max(1.0)
+        })
 }
 
 /// Why an input's references may be wrong, when they look like offsets: a column `X_ref` that
@@ -468,6 +492,15 @@ mod tests {
 
     fn hint(input: &Scenario, y0: f64) -> Option<String> {
         offsets_hint(input, &["plant.TSH".into()], &[y0])
+    }
+
+    #[test]
+    fn an_input_step_between_communication_points_is_found() {
+        let sc = Scenario::parse("time,u\n0,0\n0.3,0\n0.3,1\n1,1\n1,2\n2,2\n").unwrap();
+        assert_eq!(off_grid_event(&sc, 0.0, 2.0, 0.25), Some(0.3));
+        // on the grid (0.3 = 3 x 0.1, within rounding), or outside the run
+        assert_eq!(off_grid_event(&sc, 0.0, 2.0, 0.1), None);
+        assert_eq!(off_grid_event(&sc, 0.5, 2.0, 0.25), None);
     }
 
     #[test]
