@@ -167,7 +167,10 @@ fn scored(sc: Scenario, given: &str) -> Result<Scenario> {
              at least ({window} ends there)"
         );
     }
-    // the loop's refusal of a column it does not take comes before any warning about it
+    // the loop's refusals of a missing reference and of a column it does not take, in that
+    // order, come before any warning about the scenario
+    let refs = pid2018::REFERENCE_OFFSETS.map(|(name, _)| (name, 0.0));
+    sc.with_offsets(&refs).map_err(|e| anyhow!("{e}"))?;
     sc.check_columns(&pid2018::SYSTEM_INPUTS.map(|(c, _)| c))
         .map_err(|e| anyhow!("{e}"))?;
     if let Some(why) = windows_off_the_steps(&sc) {
