@@ -56,8 +56,8 @@ enum Cmd {
         /// Stop time, s [default: the file's default experiment, else start + 1].
         #[arg(long)]
         stop: Option<f64>,
-        /// Communication step size, s [default: the file's default experiment, else
-        /// (stop - start) / 500].
+        /// Communication step size, s [default: the FMU's default experiment (for an SSP, the
+        /// smallest of its FMUs' default steps), else (stop - start) / 500].
         #[arg(long)]
         step: Option<f64>,
         /// Master algorithm: each FMU sees its inputs of this step (gauss-seidel) or of the
