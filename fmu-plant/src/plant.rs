@@ -29,9 +29,6 @@ pub struct Plant {
     /// Charge drift of the integrator's own results, before `project_charge` corrects it.
     #[serde(skip)]
     pub charge_drift: ChargeDrift,
-    /// The last zone switch, with TSH on either side of it (a diagnostic).
-    #[serde(skip)]
-    pub last_switch: Option<SwitchEvent>,
     /// The cycle evaluated at the end of the last step, for the outputs read after it (the
     /// glycol transport and the FMU's getters would otherwise evaluate the same state twice).
     #[serde(skip)]
@@ -75,15 +72,6 @@ const CHARGE_RETRIES: u32 = 3;
 /// The tightest tolerance a retry goes to.
 const TOL_MIN: f64 = crate::params::TOL_RANGE.0;
 
-/// One evaporator zone switch: when, which way, and the output TSH (K) at the switching state
-/// in the old mode and at the state it was mapped to in the new one (the same instant).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SwitchEvent {
-    pub time: f64,
-    pub to_flooded: bool,
-    pub tsh: [f64; 2],
-}
-
 /// What one try of `Plant::step` changes, for a retry to start again from.
 #[derive(Debug, Clone)]
 struct TryState {
@@ -93,7 +81,6 @@ struct TryState {
     mode: Mode,
     switches: u64,
     charge_drift: ChargeDrift,
-    last_switch: Option<SwitchEvent>,
 }
 
 /// A step that did not reach its end.
@@ -280,7 +267,6 @@ impl Plant {
             glycol: Transport::default(),
             stats: Stats::default(),
             charge_drift: ChargeDrift::default(),
-            last_switch: None,
             last: None,
         }
     }
@@ -393,7 +379,6 @@ impl Plant {
             mode: self.mode,
             switches: self.switches,
             charge_drift: self.charge_drift,
-            last_switch: self.last_switch,
         }
     }
 
@@ -408,7 +393,6 @@ impl Plant {
         self.switches = s.switches;
         self.charge_drift = s.charge_drift;
         self.charge_drift.retries = retries;
-        self.last_switch = s.last_switch;
     }
 
     /// One try of `step` at relative tolerance `tol` (all but the glycol's advance, which `step`
@@ -470,7 +454,7 @@ impl Plant {
             let mut switched = false;
             if switch_due(&p, &x, self.mode) {
                 match switch_zones(&p, &u, &x, self.mode) {
-                    Ok(Some((xn, mode, tsh))) => {
+                    Ok(Some((xn, mode))) => {
                         switches_here += 1;
                         if switches_here > 8 {
                             return Err(StepFailure {
@@ -487,11 +471,6 @@ impl Plant {
                         switched = true;
                         self.mode = mode;
                         self.switches += 1;
-                        self.last_switch = Some(SwitchEvent {
-                            time: self.time,
-                            to_flooded: mode.evap_flooded,
-                            tsh,
-                        });
                         // A new zone layout: other equations, so a new Jacobian, and restart the
                         // step-size search small.
                         self.solver.forget_jacobian();
@@ -719,17 +698,16 @@ fn evap_storage(
 
 /// The state in the other evaporator mode holding the same refrigerant mass and internal energy
 /// in the evaporator (so the charge is conserved across the switch) and the same wall energy, by
-/// Newton on two states of the new zone layout, with TSH before and after. None when the other
-/// mode has no consistent state here yet (the switch is tried again after the next step).
+/// Newton on two states of the new zone layout. None when the other mode has no consistent
+/// state here yet (the switch is tried again after the next step).
 fn switch_zones(
     p: &Params,
     u: &Inputs,
     x: &StateVector,
     mode: Mode,
-) -> Result<Option<(StateVector, Mode, [f64; 2])>, String> {
-    let e0 = cycle::evaluate(p, u, x, mode)
+) -> Result<Option<(StateVector, Mode)>, String> {
+    let (m0, u0) = evap_storage(p, u, x, mode)
         .map_err(|e| format!("zone switch: storage at the switching state: {e}"))?;
-    let (m0, u0) = (e0.evap.mass, e0.evap.energy);
     let l = p.evap.length;
     let target = Mode {
         evap_flooded: !mode.evap_flooded,
@@ -777,17 +755,10 @@ fn switch_zones(
     xn[cols[0]] = v[0];
     xn[cols[1]] = v[1];
     // Accept only a state that does not call for the opposite switch at once.
-    if switch_due(p, &xn, target) {
+    if switch_due(p, &xn, target) || cycle::derivatives(p, u, &xn, target).is_err() {
         return Ok(None);
     }
-    let Ok(e1) = cycle::evaluate(p, u, &xn, target) else {
-        return Ok(None);
-    };
-    if cycle::derivatives_of(p, &xn, &e1).is_err() {
-        return Ok(None);
-    }
-    let tsh = [cycle::outputs(&e0).tsh, cycle::outputs(&e1).tsh];
-    Ok(Some((xn, target, tsh)))
+    Ok(Some((xn, target)))
 }
 
 /// Eigenvalues (re, im) of the Jacobian of dx/dt at the plant's state and inputs, by central

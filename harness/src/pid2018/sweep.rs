@@ -188,8 +188,9 @@ pub enum Acts {
 /// controller FMU uses them (`Parameters::law` in `fmu-controller/src/fmu.rs`,
 /// `LearningMemory::learn_from` in its `memory.rs`): gamma, its factors, `q_tau` and
 /// `forgetting` enter only the update of BSN and LPF (the ILCs learn from the error through
-/// their model); `trial_length`, `memory_file` and `learn` only a run that learns. A test holds it to the modelDescription: every parameter
-/// classified, and the `(lffc = N)` and controller each description names.
+/// their model); `trial_length`, `memory_file` and `learn` only a run that learns. A test
+/// holds it to the modelDescription: every parameter classified, and the `(lffc = N)` and
+/// controller each description names.
 pub const ACTS: [(&str, Acts); 25] = [
     ("controller", Acts::Always),
     ("lffc", Acts::Always),
