@@ -286,3 +286,17 @@ fn parts_made_with_the_scenario_spelled_two_ways_merge_and_another_scenario_does
         "inputs.scenario",
     );
 }
+
+#[test]
+fn a_merge_into_the_folder_that_holds_its_parts_is_refused_and_the_parts_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = shard(dir.path(), "tau=0,5", 0, 2);
+    let b = shard(dir.path(), "tau=0,5", 1, 2);
+    // a previous merge's marker makes the folder replaceable: the parts would go with it
+    std::fs::write(dir.path().join("sweep.json"), "{\"combinations\": []}").unwrap();
+    refused(
+        merge(&[&a, &b], dir.path()),
+        "replacing the folder would delete",
+    );
+    assert!(a.exists() && b.exists());
+}

@@ -600,6 +600,11 @@ pub fn cli_merge(parts: &[PathBuf], out: Option<&Path>) -> Result<()> {
     if parts.is_empty() {
         bail!("give the part files (harness sweep --shard K/N --out FILE writes them)");
     }
+    if let Some(dir) = out {
+        // replacing the folder would delete parts kept in it
+        let given: Vec<(&Path, &str)> = parts.iter().map(|p| (p.as_path(), "the part")).collect();
+        crate::cosim::util::check_output_folder(dir, "--out", &given)?;
+    }
     let staged = out
         .map(|dir| Staged::new(dir, "--out", sweep::MARKER))
         .transpose()?;
