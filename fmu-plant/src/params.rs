@@ -142,6 +142,12 @@ pub struct Numerics {
     /// refuse) is half of `flood_fraction`, below `min_zone_fraction`, which the other zones keep.
     pub flood_fraction: f64,
     pub dry_quality: f64,
+    /// How far past a switching threshold a step may end before the integrator takes it back
+    /// and shortens it to land on the threshold, as a share of the threshold's distance from
+    /// the dew point (0.1: outlet quality within 3e-5 of `dry_quality`, about 0.005 K). Without
+    /// it the switch came wherever the step past the threshold ended: a fast closing (65 -> 61 %)
+    /// carried the flooded outlet to 0.18 K, which the new superheated zone took back in 0.05 s.
+    pub switch_overshoot: f64,
 }
 
 /// All parameters.
@@ -288,6 +294,7 @@ impl Params {
                 pseudo_wall_tracking: 2.0,
                 flood_fraction: 0.0002,
                 dry_quality: 1.0003,
+                switch_overshoot: 0.1,
             },
         }
     }
@@ -507,6 +514,12 @@ impl Params {
                 self.numerics.dry_quality,
                 "1",
                 "a flooded evaporator dries out above this outlet quality (hysteresis, near the dew point)",
+            ),
+            r(
+                "numerics.switch_overshoot",
+                self.numerics.switch_overshoot,
+                "1",
+                "a switch is located to within this share of its threshold's distance from the dew point",
             ),
         ]
     }

@@ -67,8 +67,11 @@ pub struct ChargeDrift {
 /// run, replayed: summed over the 1200 steps 3.6e-6 without retries, 3.0e-7 with this budget,
 /// at 3.5 % of the steps retried).
 pub const CHARGE_DRIFT_BUDGET: f64 = 1.0e-9;
-/// Tries of a step after the first, each at a tenth of the last one's tolerance.
-const CHARGE_RETRIES: u32 = 3;
+/// Tries of a step after the first, each at a tenth of the last one's tolerance: from the
+/// default 1e-6 down to 1e-10. With three (to 1e-9) one step of the envelope runs, a valve
+/// opened from 20 to 90 % (seed 25, once its switches were located), kept 1.6e-8; at 1e-10 it
+/// keeps 9.9e-10.
+const CHARGE_RETRIES: u32 = 4;
 /// The tightest tolerance a retry goes to.
 const TOL_MIN: f64 = crate::params::TOL_RANGE.0;
 
@@ -420,7 +423,7 @@ impl Plant {
                     last_eval = Some((*x, e.charge(), e.charge_gradient()));
                     Ok(d)
                 },
-                |x: &StateVector| switch_due(&p, x, mode),
+                |x: &StateVector| switch_function(&p, x, mode),
                 &mut x,
                 dt - done,
                 &mut self.solver,
@@ -672,17 +675,28 @@ pub fn project_charge(
     Ok(())
 }
 
-/// Whether the state has reached a zone-switching surface of its mode.
-fn switch_due(p: &Params, x: &StateVector, mode: Mode) -> bool {
+/// The zone-switching function of the state's mode: >= 0 where a switch is due, 1 at the
+/// overshoot the integrator accepts (`switch_overshoot`), NaN where it cannot be evaluated (no
+/// switch then).
+fn switch_function(p: &Params, x: &StateVector, mode: Mode) -> f64 {
     let n = &p.numerics;
     if mode.evap_flooded {
         match fluid::saturation(x[ix::E_P]) {
-            Ok(sat) => (x[ix::E_H] - sat.h_f) / (sat.h_g - sat.h_f) >= n.dry_quality,
-            Err(_) => false,
+            Ok(sat) => {
+                let quality = (x[ix::E_H] - sat.h_f) / (sat.h_g - sat.h_f);
+                (quality - n.dry_quality) / (n.switch_overshoot * (n.dry_quality - 1.0))
+            }
+            Err(_) => f64::NAN,
         }
     } else {
-        1.0 - x[ix::E_L1] / p.evap.length < n.flood_fraction
+        let share = 1.0 - x[ix::E_L1] / p.evap.length;
+        (n.flood_fraction - share) / (n.switch_overshoot * n.flood_fraction)
     }
+}
+
+/// Whether the state has reached a zone-switching surface of its mode.
+fn switch_due(p: &Params, x: &StateVector, mode: Mode) -> bool {
+    switch_function(p, x, mode) >= 0.0
 }
 
 /// Evaporator mass and internal energy at a state.

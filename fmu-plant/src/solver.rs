@@ -54,6 +54,9 @@ pub struct Stats {
     pub jacobians: u64,
     /// Single Jacobian columns re-evaluated (one right-hand side each, included in `rhs`).
     pub columns: u64,
+    /// Accepted tries taken back and shortened to land on a switching surface (their work is
+    /// in `rhs`).
+    pub located: u64,
 }
 
 /// Settings of the error control.
@@ -431,10 +434,17 @@ const STIFF_ERROR_FACTOR: f64 = 2.0;
 const JAC_REFRESH: f64 = 0.3;
 /// ... until the part of that error the remaining columns explain is below this fraction.
 const JAC_TARGET: f64 = 0.09;
+/// Tries to land one step on a switching surface before the overshoot is accepted (regula
+/// falsi on a smooth g converges in two or three).
+const EVENT_TRIES: u32 = 8;
 
 /// Integrates dx/dt = f(x) over [0, span] with error control by the W-method ROS34PW2,
-/// stopping early after the first accepted step whose state satisfies `stop` (a zone switch is
-/// due). Returns the time reached. `mem` carries the step-size guesses and the Jacobian
+/// stopping early after the first accepted step where the switching function `event` is >= 0
+/// (a zone switch is due; NaN counts as not due). Returns the time reached. `event` is scaled
+/// by the caller so that 1 is the overshoot it accepts: a step that starts with event < 0 and
+/// ends beyond 1 is taken back and shortened by regula falsi until it ends in [0, 1]
+/// (`EVENT_TRIES` tries at most, after which the overshoot is kept), so that the switch is
+/// made at the surface and not wherever the step ended. `mem` carries the step-size guesses and the Jacobian
 /// approximation from call to call, so a restored copy of `mem` and x continues exactly as an
 /// uninterrupted run; `scale` sets the finite-difference increments of the Jacobian.
 ///
@@ -449,7 +459,7 @@ const JAC_TARGET: f64 = 0.09;
 #[allow(clippy::too_many_arguments)]
 pub fn ros34pw2<const N: usize, E: Clone>(
     mut f: impl FnMut(&SVector<f64, N>) -> Result<SVector<f64, N>, E>,
-    mut stop: impl FnMut(&SVector<f64, N>) -> bool,
+    mut event: impl FnMut(&SVector<f64, N>) -> f64,
     x: &mut SVector<f64, N>,
     span: f64,
     mem: &mut Memory<N>,
@@ -477,6 +487,11 @@ where
     // Which Jacobian columns were evaluated at the current point.
     let mut fresh = [false; N];
     let mut last_error: Option<E> = None;
+    // The switching function at x, and while a crossing is being located the try that
+    // overshot it: (its size from x, g at its end).
+    let mut g0 = event(x);
+    let mut overshoot: Option<(f64, f64)> = None;
+    let mut event_tries = 0;
     while t < span {
         if mem.jac.is_none() {
             let j = jacobian(&mut f, x, &f0, scale, stats).map_err(in_jacobian(t))?;
@@ -508,7 +523,9 @@ where
         }
         let remaining = span - t;
         // Stretch slightly to land exactly on the end instead of leaving a sliver.
-        let (hs, last) = if hh >= remaining * (1.0 - 1e-12) || hh * 1.1 >= remaining {
+        // (Not while locating a crossing, which would stretch back to the overshoot.)
+        let stretch = overshoot.is_none() && hh * 1.1 >= remaining;
+        let (hs, last) = if hh >= remaining * (1.0 - 1e-12) || stretch {
             (remaining, true)
         } else {
             (hh, false)
@@ -568,6 +585,19 @@ where
                 continue;
             }
         };
+        let g1 = event(&xn);
+        if g0 < 0.0 && g1 > 1.0 && event_tries < EVENT_TRIES {
+            // Crossed the surface by more than the accepted overshoot: the same step again,
+            // shortened to where g, linear in the step, is 0.5.
+            let h = hs * (0.5 - g0) / (g1 - g0);
+            if h >= tol.h_min && h < hs {
+                event_tries += 1;
+                stats.located += 1;
+                overshoot = Some((hs, g1));
+                hh = h;
+                continue;
+            }
+        }
         let dx = xn - *x;
         let residual = fx - f0 - *jac * dx;
         // NaN or infinite counts as large.
@@ -597,11 +627,24 @@ where
         } else {
             proposal
         };
+        if let Some((h_over, g_over)) = overshoot {
+            if g1 < 0.0 && event_tries < EVENT_TRIES {
+                // Short of the surface: the bracket's far end is still ahead, so the next
+                // step aims at it by regula falsi.
+                let rest = h_over - hs;
+                let h = rest * (0.5 - g1) / (g_over - g1);
+                overshoot = Some((rest, g_over));
+                hh = h.max(tol.h_min).min(hh);
+            } else {
+                overshoot = None;
+            }
+        }
+        g0 = g1;
         if first {
             mem.h_first = hh;
             first = false;
         }
-        if stop(x) {
+        if g1 >= 0.0 {
             mem.h = hh;
             return Ok(t);
         }
@@ -940,7 +983,7 @@ mod tests {
         };
         let (mut x, mut mem, mut st) = (W::new(0.0), Memory::new(1e-2), Stats::default());
         let sc = W::new(1.0);
-        let e = ros34pw2(f, |_| false, &mut x, 3.0, &mut mem, &tol, &sc, &mut st).unwrap_err();
+        let e = ros34pw2(f, |_| -1.0, &mut x, 3.0, &mut mem, &tol, &sc, &mut st).unwrap_err();
         assert!((e.t_reached - 2.0).abs() < 1e-2, "{}", e.t_reached);
         assert!(st.steps > 10 && st.rejected >= 1, "{st:?}");
         assert_eq!(e.error, None, "{}", e.message);
@@ -961,7 +1004,7 @@ mod tests {
             let mut st = Stats::default();
             for _ in 0..5 {
                 let sc = V::new(1.0, 1.0);
-                ros34pw2(f, |_| false, &mut x, 1.0, &mut mem, &tol, &sc, &mut st).unwrap();
+                ros34pw2(f, |_| -1.0, &mut x, 1.0, &mut mem, &tol, &sc, &mut st).unwrap();
             }
             let t = 5.0f64;
             let x0 = (-t).exp();
@@ -978,6 +1021,53 @@ mod tests {
         assert!(st.steps < 1000, "{st:?}");
         // A linear problem: one Jacobian, never refreshed.
         assert_eq!((st.jacobians, st.columns), (1, 0), "{st:?}");
+    }
+
+    /// A step that crosses the switching surface by more than the accepted overshoot is taken
+    /// back and shortened: the integration stops with g in [0, 1], at the crossing time of the
+    /// exact solution to within the overshoot, and a switching function already >= 0 or NaN at
+    /// the start is not located.
+    #[test]
+    fn a_crossing_of_the_switching_surface_is_located() {
+        // x0' = 2 - x0 from 0: x0 = 2 (1 - e^-t), which reaches 1 at t = ln 2 with slope 1.
+        let f = |x: &V| -> Result<V, ()> { Ok(V::new(2.0 - x[0], -x[1])) };
+        let tol = Tolerance {
+            rtol: 1e-8,
+            atol: V::new(1e-10, 1e-10),
+            h_min: 1e-12,
+        };
+        let sc = V::new(1.0, 1.0);
+        let overshoot = 1e-6;
+        let g = |x: &V| (x[0] - 1.0) / overshoot;
+        let run = |event: &dyn Fn(&V) -> f64, x0: f64| {
+            let mut x = V::new(x0, 1.0);
+            // A large first step, as the plant's would be after a slow stretch.
+            let mut mem = Memory::new(0.5);
+            let mut st = Stats::default();
+            let t = ros34pw2(f, event, &mut x, 3.0, &mut mem, &tol, &sc, &mut st).unwrap();
+            (t, x, st)
+        };
+        let (t, x, st) = run(&g, 0.0);
+        assert!((0.0..=1.0).contains(&g(&x)), "stopped at g {}", g(&x));
+        let exact = 2f64.ln();
+        assert!(
+            t >= exact - 1e-7 && t <= exact + overshoot + 1e-7,
+            "stopped at t {t}, crossing at {exact} ({st:?})"
+        );
+        assert!(st.located > 0, "{st:?}");
+        // The state agrees with the exact solution at the time returned: the shortened steps
+        // are ordinary steps.
+        let x0 = 2.0 * (1.0 - (-t).exp());
+        assert!((x[0] - x0).abs() < 1e-6, "x0 {} against {x0}", x[0]);
+        // Already past the surface at the start: one accepted step, no location.
+        let (t, _, st) = run(&g, 1.0);
+        assert!(
+            t > 0.0 && t < 3.0 && st.steps == 1 && st.located == 0,
+            "{t} {st:?}"
+        );
+        // Not evaluable: never due, the whole span.
+        let (t, _, st) = run(&|_: &V| f64::NAN, 0.0);
+        assert!(t == 3.0 && st.located == 0, "{t} {st:?}");
     }
 
     /// Stiff and nonlinear (Robertson's chemistry), for the Jacobian policy.
@@ -997,7 +1087,7 @@ mod tests {
         };
         let sc = SVector::<f64, 3>::new(1.0, 1e-4, 1.0);
         for &span in spans {
-            ros34pw2(robertson, |_| false, x, span, mem, &tol, &sc, st).unwrap();
+            ros34pw2(robertson, |_| -1.0, x, span, mem, &tol, &sc, st).unwrap();
         }
     }
 
@@ -1032,7 +1122,7 @@ mod tests {
         let sc = SVector::<f64, 3>::new(1.0, 1e-4, 1.0);
         ros34pw2(
             robertson,
-            |_| false,
+            |_| -1.0,
             &mut xr,
             40.001,
             &mut mr,
@@ -1076,11 +1166,11 @@ mod tests {
         let mut st = Stats::default();
         let (mut xa, mut ma) = (V::new(2.0, 0.0), Memory::new(1e-3));
         for _ in 0..8 {
-            ros34pw2(f, |_| false, &mut xa, 0.5, &mut ma, &tol, &sc, &mut st).unwrap();
+            ros34pw2(f, |_| -1.0, &mut xa, 0.5, &mut ma, &tol, &sc, &mut st).unwrap();
         }
         let (mut xb, mut mb) = (V::new(2.0, 0.0), Memory::new(1e-3));
         for _ in 0..4 {
-            ros34pw2(f, |_| false, &mut xb, 0.5, &mut mb, &tol, &sc, &mut st).unwrap();
+            ros34pw2(f, |_| -1.0, &mut xb, 0.5, &mut mb, &tol, &sc, &mut st).unwrap();
         }
         // A copy through postcard (the FMU's serialisation) and a plain clone.
         let bytes = postcard::to_allocvec(&mb).unwrap();
@@ -1089,9 +1179,9 @@ mod tests {
         let mut md = mb.clone();
         let mut xd = xb;
         for _ in 0..4 {
-            ros34pw2(f, |_| false, &mut xb, 0.5, &mut mb, &tol, &sc, &mut st).unwrap();
-            ros34pw2(f, |_| false, &mut xc, 0.5, &mut mc, &tol, &sc, &mut st).unwrap();
-            ros34pw2(f, |_| false, &mut xd, 0.5, &mut md, &tol, &sc, &mut st).unwrap();
+            ros34pw2(f, |_| -1.0, &mut xb, 0.5, &mut mb, &tol, &sc, &mut st).unwrap();
+            ros34pw2(f, |_| -1.0, &mut xc, 0.5, &mut mc, &tol, &sc, &mut st).unwrap();
+            ros34pw2(f, |_| -1.0, &mut xd, 0.5, &mut md, &tol, &sc, &mut st).unwrap();
         }
         let bits = |x: &V, m: &Memory<2>| {
             (
@@ -1117,7 +1207,7 @@ mod tests {
             if k == 4 {
                 me.forget_jacobian();
             }
-            ros34pw2(f, |_| false, &mut xe, 0.5, &mut me, &tol, &sc, &mut st).unwrap();
+            ros34pw2(f, |_| -1.0, &mut xe, 0.5, &mut me, &tol, &sc, &mut st).unwrap();
         }
         assert_ne!(xe.map(f64::to_bits), xa.map(f64::to_bits));
         // A Jacobian of the wrong size is refused.

@@ -1,6 +1,7 @@
 //! Physics of the calibrated plant: steady state, conservation, signs, time constants, numerics.
 
 use fmu_plant::cycle::{self, Mode, StateVector};
+use fmu_plant::fluid;
 use fmu_plant::params::{Inputs, Params, T_ZERO_CELSIUS};
 use fmu_plant::plant::{ChargeDrift, Plant, design_guess, open_loop_poles, steady_state};
 
@@ -834,6 +835,42 @@ fn tsh_is_continuous_across_the_zone_switch_in_both_directions() {
         jump.abs() < 0.1,
         "TSH jumps by {jump:+.4} K at the dry-out switch"
     );
+}
+
+/// A fast closing from a flooded steady state (65 -> 61 %) dries the evaporator out within
+/// seconds, and TSH then rises. The switch is made where the outlet quality reaches
+/// `dry_quality` (the integrator locates it), so TSH falls at most by the flooded outlet's
+/// superheat at that quality, which the new superheated zone relaxes from. Switching wherever
+/// the step past the threshold ended carried the outlet to 0.18 K first (a fall of 0.16 K at
+/// 0.05 s communication steps, 0.084 K at 0.01 s).
+#[test]
+fn a_fast_dry_out_switches_at_the_threshold() {
+    for dt in [0.05f64, 0.01] {
+        let mut plant = nominal_plant();
+        plant.inputs.av = 65.0;
+        for _ in 0..600 {
+            plant.step(1.0).unwrap();
+        }
+        assert!(plant.mode.evap_flooded);
+        plant.inputs.av = 61.0;
+        let dry = plant.params.numerics.dry_quality;
+        let (mut prev, mut fall, mut band) = (plant.outputs().unwrap().tsh, 0.0f64, 0.0f64);
+        for _ in 0..(5.0 / dt).round() as usize {
+            plant.step(dt).unwrap();
+            let o = plant.outputs().unwrap();
+            let sat = fluid::saturation(o.pe).unwrap();
+            let h = sat.h_f + dry * (sat.h_g - sat.h_f);
+            band = band.max(sat.vapour_t(h).unwrap() - sat.t);
+            fall = fall.max(prev - o.tsh);
+            prev = o.tsh;
+        }
+        println!("dt {dt} s: TSH fell by {fall:.4} K at most, threshold superheat {band:.4} K");
+        assert!(!plant.mode.evap_flooded, "dried out within 5 s");
+        assert!(
+            fall <= band,
+            "dt {dt} s: TSH fell by {fall:.4} K, more than the {band:.4} K of the threshold"
+        );
+    }
 }
 
 /// Inside the band where either zone layout could hold, the steady state does not depend on
