@@ -100,7 +100,8 @@ enum Cmd {
         #[arg(long = "fmu", value_name = "NAME=PATH")]
         fmus: Vec<String>,
         /// FROM=TO: `comp.out=comp.in`, `sysinput=comp.in` or `comp.out=sysoutput` (generic
-        /// mode); repeatable.
+        /// mode); repeatable. Checked as `simulate` checks them: an output into an input of
+        /// its type, a system input into an input or a tunable parameter.
         #[arg(long = "connect", value_name = "FROM=TO")]
         connect: Vec<String>,
         /// comp.var=VALUE parameter values; repeatable (added to the preset's).

@@ -1207,6 +1207,136 @@ fn ssp_pack_refuses_what_it_would_write_wrong_or_drop() {
     }
 }
 
+/// ssp-pack refuses, before writing anything, a connection `simulate` would not run, and for
+/// the reason `simulate` gives when it meets the same connection in an SSP made by hand: an
+/// end that is a parameter, an Integer output into a Real input, a system input into a fixed
+/// String parameter.
+#[test]
+fn ssp_pack_refuses_the_connections_simulate_refuses_for_simulates_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let lag = lag_fmu();
+    let controller = common::fmus().controller;
+    let out = d.join("s.ssp");
+    let csv = d.join("o.csv");
+    let input = d.join("r.csv");
+    std::fs::write(&input, "time,r\n0,1\n1,1\n").unwrap();
+    let conn = |ty: Type, name: &str, kind: Kind| Connector {
+        name: name.into(),
+        kind,
+        ty: Some(ty),
+    };
+    let comp = |name: &str, src: &str, connectors: Vec<Connector>| Component {
+        name: name.into(),
+        source: format!("resources/{src}"),
+        connectors,
+    };
+    let link = |a: &str, b: &str| Connection {
+        start: Endpoint::parse(a),
+        end: Endpoint::parse(b),
+        factor: 1.0,
+        offset: 0.0,
+    };
+    let system = |connectors, components, connections| System {
+        name: "S".into(),
+        connectors,
+        components,
+        connections,
+        parameters: vec![],
+        start_time: Some(0.0),
+        stop_time: Some(1.0),
+    };
+    let lag_comp = |n: &str, cs| comp(n, "FirstOrderLag.fmu", cs);
+    let cases: Vec<(Vec<String>, System, Vec<PathBuf>, &str)> = vec![
+        (
+            vec![
+                format!("a={}", lag.display()),
+                format!("b={}", lag.display()),
+                "a.y=b.k".into(),
+            ],
+            system(
+                vec![],
+                vec![
+                    lag_comp("a", vec![real("y", Kind::Output)]),
+                    lag_comp("b", vec![real("k", Kind::Parameter)]),
+                ],
+                vec![link("a.y", "b.k")],
+            ),
+            vec![lag.clone(), lag.clone()],
+            "connection a.y -> b.k: `b.k` is not an input (its causality is Parameter)",
+        ),
+        (
+            vec![
+                format!("c={}", controller.display()),
+                format!("a={}", lag.display()),
+                "c.iteration=a.u".into(),
+            ],
+            system(
+                vec![],
+                vec![
+                    comp(
+                        "c",
+                        "PidLffcController.fmu",
+                        vec![conn(Type::Integer, "iteration", Kind::Output)],
+                    ),
+                    lag_comp("a", vec![real("u", Kind::Input)]),
+                ],
+                vec![link("c.iteration", "a.u")],
+            ),
+            vec![controller.clone(), lag.clone()],
+            "connection c.iteration -> a.u: types Integer and Real do not match",
+        ),
+        (
+            vec![format!("a={}", lag.display()), "r=a.label".into()],
+            system(
+                vec![conn(Type::String, "r", Kind::Input)],
+                vec![lag_comp(
+                    "a",
+                    vec![conn(Type::String, "label", Kind::Parameter)],
+                )],
+                vec![link("r", "a.label")],
+            ),
+            vec![lag.clone()],
+            "`a.label` is not an input (its causality is Parameter, variability Fixed",
+        ),
+    ];
+    for (args, sys, fmus, needle) in cases {
+        let mut a = vec![
+            "ssp-pack".to_string(),
+            "-o".into(),
+            out.display().to_string(),
+        ];
+        for x in &args {
+            let opt = if x.contains("=") && !x.contains(".fmu") {
+                "--connect"
+            } else {
+                "--fmu"
+            };
+            a.push(opt.into());
+            a.push(x.clone());
+        }
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        assert_fails(&a, &[needle]);
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+        // the same system in an SSP made without the FMUs at hand: simulate refuses it for the
+        // same reason
+        let hand = d.join("hand.ssp");
+        ssp::write(&hand, &sys, &fmus).unwrap();
+        let (h, c, i) = (
+            hand.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            input.to_str().unwrap(),
+        );
+        // the system input acts once an input file drives it
+        let mut sim = vec!["simulate", h, "-o", c];
+        if !sys.connectors.is_empty() {
+            sim.extend(["--input", i]);
+        }
+        assert_fails(&sim, &[needle]);
+        assert!(!csv.exists());
+    }
+}
+
 #[test]
 fn simulate_times_that_are_not_finite_unrepresentable_or_inconsistent_are_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();

@@ -3,6 +3,7 @@
 
 use fmi2::model_description::{BaseType, Causality, ModelDescription};
 
+use crate::cosim::master;
 use crate::cosim::ssp::{
     self, Component, Connection, Connector, Endpoint, Kind, Parameter, System,
 };
@@ -79,12 +80,24 @@ pub fn describe(
         components[i].connectors.push(c);
         Ok(())
     };
+    // each end as `add` found it
+    let variable = |ep: &Endpoint| {
+        comps
+            .iter()
+            .find(|(n, _, _)| Some(n) == ep.element.as_ref())
+            .and_then(|(_, md, _)| md.variable(&ep.connector))
+            .expect("added")
+    };
     let mut connections = Vec::new();
     let mut sys_connectors = Vec::new();
     for (a, b) in links {
         let (s, e) = (Endpoint::parse(a), Endpoint::parse(b));
         add(&mut components, &s)?;
         add(&mut components, &e)?;
+        // the master's rule: what it would refuse to run is not written
+        if let Some(why) = master::link_refusal(&s, variable(&s), &e, variable(&e)) {
+            return Err(why);
+        }
         connections.push(Connection {
             start: s,
             end: e,
@@ -95,6 +108,10 @@ pub fn describe(
     for (sys_in, b) in inputs {
         let e = Endpoint::parse(b);
         add(&mut components, &e)?;
+        // an input file's column drives it, as the master allows
+        if let Some(why) = master::drive_refusal(&e, variable(&e)) {
+            return Err(format!("connection {sys_in} -> {e}: {why}"));
+        }
         let ty = components
             .iter()
             .flat_map(|c| c.connectors.iter().map(move |k| (c, k)))

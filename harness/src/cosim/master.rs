@@ -194,6 +194,63 @@ pub fn settable(v: &fmi2::model_description::ScalarVariable) -> bool {
     }
 }
 
+/// Whether the master runs a connection from `fv` (`from`) to `tv` (`to`) between units: an
+/// output to an input of the same type, not String. `None`, or the reason, which names the
+/// connection. `ssp-pack` applies the same rule, so that it writes no system `simulate` refuses.
+pub fn link_refusal(
+    from: &Endpoint,
+    fv: &fmi2::model_description::ScalarVariable,
+    to: &Endpoint,
+    tv: &fmi2::model_description::ScalarVariable,
+) -> Option<String> {
+    let why = if fv.causality() != Causality::Output {
+        format!(
+            "`{from}` is not an output (its causality is {:?})",
+            fv.causality()
+        )
+    } else if tv.causality() != Causality::Input {
+        format!(
+            "`{to}` is not an input (its causality is {:?})",
+            tv.causality()
+        )
+    } else if fv.base_type() != tv.base_type() || fv.base_type() == BaseType::String {
+        format!(
+            "types {} and {} do not match (a connection joins an output and an input of one \
+             type, not String)",
+            fv.base_type(),
+            tv.base_type()
+        )
+    } else {
+        return None;
+    };
+    Some(format!("connection {from} -> {to}: {why}"))
+}
+
+/// Whether an input file's column may drive `tv` (`to`) during the run: an input or a tunable
+/// parameter (FMI 2.0 lets a master set nothing else while stepping), not String. `None`, or
+/// the reason. `ssp-pack` applies it to the system's inputs.
+pub fn drive_refusal(
+    to: &Endpoint,
+    tv: &fmi2::model_description::ScalarVariable,
+) -> Option<String> {
+    let drivable = tv.causality() == Causality::Input
+        || (tv.causality() == Causality::Parameter && tv.variability() == Variability::Tunable);
+    if !drivable {
+        Some(format!(
+            "`{to}` is not an input (its causality is {:?}, variability {:?}; an input file \
+             drives inputs and tunable parameters)",
+            tv.causality(),
+            tv.variability()
+        ))
+    } else if tv.base_type() == BaseType::String {
+        Some(format!(
+            "`{to}` is a String input, which an input file cannot drive"
+        ))
+    } else {
+        None
+    }
+}
+
 /// Recorded results: `time` and one column per recorded variable.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Table {
@@ -476,7 +533,10 @@ impl Master {
             return Err(cfg("two units have the same name".into()));
         }
         let single = units.len() == 1;
-        let find = |e: &Endpoint| -> Result<(usize, Port, Causality, Variability), MasterError> {
+        let find = |e: &Endpoint| -> Result<
+            (usize, Port, &fmi2::model_description::ScalarVariable),
+            MasterError,
+        > {
             let ui = match &e.element {
                 Some(n) => *unit_index
                     .get(n.as_str())
@@ -508,8 +568,7 @@ impl Master {
                     ty: base_type_of(v),
                     index: i as u32 + 1,
                 },
-                v.causality(),
-                v.variability(),
+                v,
             ))
         };
         // one slot per output of every unit (Real, Integer, Boolean)
@@ -570,25 +629,10 @@ impl Master {
             Ok(())
         };
         for l in links {
-            let (fu, fp, fc, _) = find(&l.from)?;
-            let (tu, tp, tc, _) = find(&l.to)?;
-            if fc != Causality::Output {
-                return Err(cfg(format!(
-                    "connection {} -> {}: `{}` is not an output",
-                    l.from, l.to, l.from
-                )));
-            }
-            if tc != Causality::Input {
-                return Err(cfg(format!(
-                    "connection {} -> {}: `{}` is not an input",
-                    l.from, l.to, l.to
-                )));
-            }
-            if fp.ty != tp.ty || fp.ty == BaseType::String {
-                return Err(cfg(format!(
-                    "connection {} -> {}: types {} and {} do not match",
-                    l.from, l.to, fp.ty, tp.ty
-                )));
+            let (fu, fp, fv) = find(&l.from)?;
+            let (tu, tp, tv) = find(&l.to)?;
+            if let Some(why) = link_refusal(&l.from, fv, &l.to, tv) {
+                return Err(cfg(why));
             }
             let slot = slot_of[&(fu, fp.index)];
             add_input(
@@ -617,24 +661,15 @@ impl Master {
                 let Some(column) = sc.column(&r.column) else {
                     continue;
                 };
-                let (ui, port, c, var) = find(&r.to)?;
-                // FMI 2.0 lets a master set only inputs and tunable parameters while stepping.
-                let drivable = c == Causality::Input
-                    || (c == Causality::Parameter && var == Variability::Tunable);
-                if !drivable {
-                    return Err(cfg(format!(
-                        "scenario column `{}`: `{}` is not an input",
-                        r.column, r.to
-                    )));
-                }
-                if port.ty == BaseType::String {
-                    return Err(cfg(format!(
-                        "scenario column `{}`: String inputs cannot be driven",
-                        r.column
-                    )));
+                let (ui, port, v) = find(&r.to)?;
+                if let Some(why) = drive_refusal(&r.to, v) {
+                    return Err(cfg(format!("scenario column `{}`: {why}", r.column)));
                 }
                 let discrete = port.ty != BaseType::Real
-                    || matches!(var, Variability::Discrete | Variability::Tunable);
+                    || matches!(
+                        v.variability(),
+                        Variability::Discrete | Variability::Tunable
+                    );
                 add_input(
                     ui,
                     port,
