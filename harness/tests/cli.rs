@@ -933,6 +933,33 @@ fn the_streamed_csv_is_the_in_memory_table_byte_for_byte() {
     assert_eq!(std::fs::read_to_string(&out).unwrap(), r.table.to_csv());
 }
 
+/// The controller alone, as fmpy 0.3.32 writes it (`simulate_fmu(..., stop_time=3,
+/// output_interval=1)` then `write_csv`: these bytes): its Integer output `iteration` is `1`,
+/// not `1.0`.
+#[test]
+fn simulate_writes_an_integer_output_as_fmpy_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ctl.csv");
+    let controller = common::fmus().controller;
+    let (ok, _, err) = harness(&[
+        "simulate",
+        controller.to_str().unwrap(),
+        "--stop",
+        "3",
+        "--step",
+        "1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let fmpy = "\"time\",\"Av\",\"N\",\"Av_fb\",\"N_fb\",\"Av_ff\",\"N_ff\",\"iteration\"\n\
+                0.0,48.79,36.45,0.0,0.0,0.0,0.0,1\n\
+                1.0,48.79,36.45,0.0,0.0,0.0,0.0,1\n\
+                2.0,48.79,36.45,0.0,0.0,0.0,0.0,1\n\
+                3.0,48.79,36.45,0.0,0.0,0.0,0.0,1\n";
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), fmpy);
+}
+
 #[test]
 fn an_interrupted_simulate_leaves_the_previous_file_and_nothing_beside_it() {
     let dir = tempfile::tempdir().unwrap();

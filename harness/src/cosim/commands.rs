@@ -287,7 +287,7 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
             free as f64 / 1e9
         );
     }
-    let mut csv = CsvStream::create(output, &names)?;
+    let mut csv = CsvStream::create(output, &names, loaded.master.recorded_types())?;
     let r = match loaded.master.run_into(&opts, &mut csv) {
         Ok(r) => r,
         Err(e) => {

@@ -257,6 +257,9 @@ pub struct Table {
     pub names: Vec<String>,
     pub time: Vec<f64>,
     pub columns: Vec<Vec<f64>>,
+    /// Each column's type, for the CSV (an Integer is written `1`, a Boolean `True`); a column
+    /// beyond the list is Real.
+    pub types: Vec<BaseType>,
 }
 
 impl Table {
@@ -267,13 +270,14 @@ impl Table {
             .map(|i| self.columns[i].as_slice())
     }
 
-    /// CSV as fmpy's `write_csv` writes it: quoted names, `time` first, shortest round-trip
-    /// decimal for every value.
+    /// CSV as fmpy's `write_csv` writes it: quoted names, `time` first, a Real as the shortest
+    /// round-trip decimal, an Integer without a fraction, a Boolean `True` or `False`.
     pub fn to_csv(&self) -> String {
         let mut s = String::with_capacity(self.time.len() * (self.names.len() + 1) * 20);
         csv_header(&self.names, &mut s);
+        let types = column_types(&self.types, self.columns.len());
         for (i, t) in self.time.iter().enumerate() {
-            csv_row(*t, self.columns.iter().map(|c| c[i]), &mut s);
+            csv_row(*t, self.columns.iter().map(|c| c[i]), &types, &mut s);
         }
         s
     }
@@ -301,11 +305,25 @@ fn csv_header(names: &[String], s: &mut String) {
     s.push('\n');
 }
 
-/// `{:?}` is the shortest round-trip decimal, as Python's `str` gives.
-fn csv_row(t: f64, values: impl Iterator<Item = f64>, s: &mut String) {
+/// `types` for `n` columns, Real beyond the list.
+fn column_types(types: &[BaseType], n: usize) -> Vec<BaseType> {
+    (0..n)
+        .map(|j| types.get(j).copied().unwrap_or(BaseType::Real))
+        .collect()
+}
+
+/// A row as fmpy's `write_csv` writes it, which is Python's `str` of each NumPy value: the
+/// shortest round-trip decimal of a float64 (`{:?}`), an int32 as an integer, a bool as `True`
+/// or `False`.
+fn csv_row(t: f64, values: impl Iterator<Item = f64>, types: &[BaseType], s: &mut String) {
     let _ = write!(s, "{t:?}");
-    for v in values {
-        let _ = write!(s, ",{v:?}");
+    for (v, ty) in values.zip(types) {
+        let _ = match ty {
+            // the value of an fmi2Integer: exact in an f64
+            BaseType::Integer if v.is_finite() => write!(s, ",{}", v as i64),
+            BaseType::Boolean => write!(s, ",{}", if v != 0.0 { "True" } else { "False" }),
+            _ => write!(s, ",{v:?}"),
+        };
     }
     s.push('\n');
 }
@@ -331,17 +349,24 @@ impl Recorder for Table {
 pub struct CsvStream {
     out: std::io::BufWriter<crate::cosim::util::AtomicFile>,
     path: std::path::PathBuf,
+    types: Vec<BaseType>,
     line: String,
     rows: u64,
     first: Option<Vec<f64>>,
 }
 
 impl CsvStream {
-    pub fn create(path: &std::path::Path, names: &[String]) -> Result<CsvStream, MasterError> {
+    /// `types` are the columns' types (see [`Table::types`]; [`Master::recorded_types`]).
+    pub fn create(
+        path: &std::path::Path,
+        names: &[String],
+        types: &[BaseType],
+    ) -> Result<CsvStream, MasterError> {
         let file = crate::cosim::util::AtomicFile::create(path).map_err(|e| io_error(path, e))?;
         let mut s = CsvStream {
             out: std::io::BufWriter::with_capacity(1 << 16, file),
             path: path.to_path_buf(),
+            types: column_types(types, names.len()),
             line: String::new(),
             rows: 0,
             first: None,
@@ -384,7 +409,7 @@ impl Recorder for CsvStream {
         if self.first.is_none() {
             self.first = Some(values.to_vec());
         }
-        csv_row(t, values.iter().copied(), &mut self.line);
+        csv_row(t, values.iter().copied(), &self.types, &mut self.line);
         self.rows += 1;
         self.write_line()
     }
@@ -451,6 +476,8 @@ pub struct Master {
     settings: Vec<Setting>,
     /// Names of the recorded slots (all outputs of all units).
     slot_names: Vec<String>,
+    /// Their types.
+    slot_types: Vec<BaseType>,
     values: Vec<f64>,
     scenario: Option<Scenario>,
     order: Vec<usize>,
@@ -574,6 +601,7 @@ impl Master {
         // one slot per output of every unit (Real, Integer, Boolean)
         let mut wiring: Vec<Wiring> = units.iter().map(|_| Wiring::default()).collect();
         let mut slot_names = Vec::new();
+        let mut slot_types = Vec::new();
         let mut slot_of: HashMap<(usize, u32), usize> = HashMap::new();
         for (ui, u) in units.iter().enumerate() {
             for (i, v) in u.md.variables().iter().enumerate() {
@@ -582,6 +610,7 @@ impl Master {
                     continue;
                 }
                 let slot = slot_names.len();
+                slot_types.push(ty);
                 slot_names.push(if single {
                     v.name.clone()
                 } else {
@@ -694,6 +723,7 @@ impl Master {
             wiring,
             settings: Vec::new(),
             slot_names,
+            slot_types,
             values: vec![0.0; n_slots],
             scenario,
             order: Vec::new(),
@@ -739,6 +769,11 @@ impl Master {
     /// Names of the recorded variables, in column order.
     pub fn recorded_names(&self) -> &[String] {
         &self.slot_names
+    }
+
+    /// Types of the recorded variables, in column order.
+    pub fn recorded_types(&self) -> &[BaseType] {
+        &self.slot_types
     }
 
     /// The Gauss-Seidel order (unit names).
@@ -1421,6 +1456,7 @@ impl Master {
             names: self.slot_names.clone(),
             time: Vec::with_capacity(cap),
             columns: vec![Vec::with_capacity(cap); self.slot_names.len()],
+            types: self.slot_types.clone(),
         };
         match self.run_into(opts, &mut table) {
             Ok(r) => Ok(RunResult {

@@ -1089,3 +1089,108 @@ fn a_call_returning_fmi2_warning_is_a_slave_warning() {
     assert!(w[0].message.contains("noSuchCategory"), "{}", w[0].message);
     assert!(s.take_warnings().is_empty(), "taken once");
 }
+
+/// A slave whose outputs count the steps: an Integer `n` (0, 1, 2, ...), a Boolean `odd`
+/// (n odd) and a Real `half` (n / 2).
+struct Counter(i32);
+
+impl Slave for Counter {
+    fn setup_experiment(&mut self, _: Option<f64>, _: f64, _: Option<f64>) -> Result<(), String> {
+        Ok(())
+    }
+    fn enter_initialization_mode(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn exit_initialization_mode(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn set_real(&mut self, _: &[u32], _: &[f64]) -> Result<(), String> {
+        Ok(())
+    }
+    fn get_real(&mut self, _: &[u32], v: &mut [f64]) -> Result<(), String> {
+        v.fill(self.0 as f64 / 2.0);
+        Ok(())
+    }
+    fn set_integer(&mut self, _: &[u32], _: &[i32]) -> Result<(), String> {
+        Ok(())
+    }
+    fn get_integer(&mut self, _: &[u32], v: &mut [i32]) -> Result<(), String> {
+        v.fill(self.0 - 1);
+        Ok(())
+    }
+    fn set_boolean(&mut self, _: &[u32], _: &[bool]) -> Result<(), String> {
+        Ok(())
+    }
+    fn get_boolean(&mut self, _: &[u32], v: &mut [bool]) -> Result<(), String> {
+        v.fill(self.0 % 2 == 1);
+        Ok(())
+    }
+    fn set_string(&mut self, _: &[u32], _: &[&str]) -> Result<(), String> {
+        Ok(())
+    }
+    fn do_step(&mut self, _: f64, _: f64) -> Result<StepStatus, String> {
+        self.0 += 1;
+        Ok(StepStatus::Ok)
+    }
+    fn save_state(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn restore_state(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn terminate(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn reset(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// fmpy 0.3.32's `write_csv` writes `str()` of each NumPy value: an int32 as `1`, a bool as
+/// `True`/`False` (its output for these values, checked with fmpy: `0.0,1,True`); the file
+/// and the in-memory table say the same.
+#[test]
+fn integer_and_boolean_outputs_are_written_as_fmpy_writes_them() {
+    const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Counter" guid="{counter}">
+  <CoSimulation modelIdentifier="Counter" canHandleVariableCommunicationStepSize="true"/>
+  <TypeDefinitions>
+    <SimpleType name="Mode"><Enumeration><Item name="a" value="-1"/><Item name="b" value="0"/><Item name="c" value="1"/></Enumeration></SimpleType>
+  </TypeDefinitions>
+  <ModelVariables>
+    <ScalarVariable name="n" valueReference="1" causality="output" variability="discrete" initial="calculated"><Integer/></ScalarVariable>
+    <ScalarVariable name="odd" valueReference="1" causality="output" variability="discrete" initial="calculated"><Boolean/></ScalarVariable>
+    <ScalarVariable name="half" valueReference="1" causality="output" variability="discrete" initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="mode" valueReference="2" causality="output" variability="discrete" initial="calculated"><Enumeration declaredType="Mode"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="1" dependencies=""/><Unknown index="2" dependencies=""/><Unknown index="3" dependencies=""/><Unknown index="4" dependencies=""/></Outputs>
+  </ModelStructure>
+</fmiModelDescription>"#;
+    let unit = || Unit {
+        name: "c".into(),
+        md: md(XML),
+        slave: Box::new(Counter(0)),
+    };
+    let opts = Options {
+        stop: 2.0,
+        step: 1.0,
+        ..Default::default()
+    };
+    let want = "\"time\",\"n\",\"odd\",\"half\",\"mode\"\n\
+                0.0,-1,False,0.0,-1\n\
+                1.0,0,True,0.5,0\n\
+                2.0,1,False,1.0,1\n";
+    let r = Master::new(vec![unit()], &[], &[], None)
+        .unwrap()
+        .run(&opts)
+        .unwrap();
+    assert_eq!(r.table.to_csv(), want);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("out.csv");
+    let mut m = Master::new(vec![unit()], &[], &[], None).unwrap();
+    let mut csv = CsvStream::create(&p, m.recorded_names(), m.recorded_types()).unwrap();
+    m.run_into(&opts, &mut csv).unwrap();
+    csv.commit().unwrap();
+    assert_eq!(std::fs::read_to_string(&p).unwrap(), want);
+}

@@ -422,6 +422,7 @@ pub(crate) mod tests {
                 names: names.iter().map(|s| s.to_string()).collect(),
                 time,
                 columns,
+                types: Vec::new(),
             },
             signals,
             absolute,
