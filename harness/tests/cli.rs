@@ -225,6 +225,74 @@ fn single_fmu_with_input_file_and_set() {
     assert!((y[8] - expect).abs() < 1e-12, "{} vs {expect}", y[8]);
 }
 
+/// FirstOrderLag's Boolean `hold` (a tunable parameter: an input file drives it) from an input
+/// file in words: y rises as k u (1 - exp(-t / T)) until `hold` turns TRUE at t = 1 s, then
+/// stays. A Boolean column takes nothing but true, false, 1 and 0, a Real one no words.
+#[test]
+fn an_input_file_drives_a_boolean_with_true_and_false() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.csv");
+    std::fs::write(
+        &input,
+        "time,u,hold\n0,1,false\n1,1,False\n1,1,TRUE\n2,1,true\n",
+    )
+    .unwrap();
+    let out = dir.path().join("o.csv");
+    let lag = lag_fmu();
+    let sim = |input: &Path| {
+        harness(&[
+            "simulate",
+            lag.to_str().unwrap(),
+            "--input",
+            input.to_str().unwrap(),
+            "--stop",
+            "2",
+            "--step",
+            "0.5",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+    };
+    let (ok, _, err) = sim(&input);
+    assert!(ok, "{err}");
+    let (names, rows) = read_csv(&out);
+    let y = col(&names, &rows, "y");
+    // k = 2, T = 0.5 s
+    let rise = |t: f64| 2.0 * (1.0 - (-t / 0.5f64).exp());
+    for (i, want) in [0.0, rise(0.5), rise(1.0), rise(1.0), rise(1.0)]
+        .into_iter()
+        .enumerate()
+    {
+        assert!(
+            (y[i] - want).abs() < 1e-12,
+            "y at {} s: {} vs {want}",
+            i as f64 * 0.5,
+            y[i]
+        );
+    }
+    std::fs::remove_file(&out).unwrap();
+    for (text, needle) in [
+        (
+            "time,u,hold\n0,1,0\n1,1,yes\n",
+            "row 3, column `hold`: `yes` is not a finite number",
+        ),
+        (
+            "time,u,hold\n0,1,0\n1,1,2\n",
+            "row 3, column `hold`: `2` is not a boolean (true, false, 1 or 0)",
+        ),
+        (
+            "time,u,hold\n0,true,0\n",
+            "row 2, column `u`: `true` is not a finite number (true and false are for Boolean",
+        ),
+    ] {
+        let bad = dir.path().join("bad.csv");
+        std::fs::write(&bad, text).unwrap();
+        let (ok, _, err) = sim(&bad);
+        assert!(!ok && err.contains(needle), "{text:?}: {err}");
+        assert!(!out.exists(), "{text:?} wrote {}", out.display());
+    }
+}
+
 #[test]
 fn fmu_failing_mid_run_stops_with_name_time_and_log() {
     let dir = tempfile::tempdir().unwrap();

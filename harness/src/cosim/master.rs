@@ -251,6 +251,16 @@ pub fn drive_refusal(
     }
 }
 
+/// Why column `j` of `sc` cannot drive an input of type `ty` (true/false in a column of a Real
+/// or Integer input, anything but 0, 1, true and false in a Boolean one's).
+fn column_type_refusal(
+    sc: &Scenario,
+    j: usize,
+    ty: BaseType,
+) -> Option<crate::cosim::scenario::ScenarioError> {
+    sc.type_refusal(j, ty == BaseType::Boolean, ty == BaseType::Integer)
+}
+
 /// Recorded results: `time` and one column per recorded variable.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Table {
@@ -694,6 +704,9 @@ impl Master {
                 if let Some(why) = drive_refusal(&r.to, v) {
                     return Err(cfg(format!("scenario column `{}`: {why}", r.column)));
                 }
+                if let Some(e) = column_type_refusal(sc, column, port.ty) {
+                    return Err(cfg(e.to_string()));
+                }
                 let discrete = port.ty != BaseType::Real
                     || matches!(
                         v.variability(),
@@ -793,6 +806,15 @@ impl Master {
                 "new scenario has columns {:?}, the master was wired for {:?}",
                 scenario.names, old.names
             )));
+        }
+        for w in &self.wiring {
+            for (p, src) in &w.in_ports {
+                if let Source::External { column, .. } = src
+                    && let Some(e) = column_type_refusal(&scenario, *column, p.ty)
+                {
+                    return Err(MasterError::Config(e.to_string()));
+                }
+            }
         }
         self.scenario = Some(scenario);
         Ok(())

@@ -652,11 +652,11 @@ fn a_non_finite_output_stops_the_run() {
             offset: 0.0,
         }],
         // an infinite input gives an infinite output after the first step
-        Some(Scenario {
-            names: vec!["u".into()],
-            time: vec![0.0, 1.0],
-            columns: vec![vec![f64::INFINITY, f64::INFINITY]],
-        }),
+        Some(Scenario::new(
+            vec!["u".into()],
+            vec![0.0, 1.0],
+            vec![vec![f64::INFINITY, f64::INFINITY]],
+        )),
     )
     .unwrap();
     let e = m
@@ -1193,4 +1193,90 @@ fn integer_and_boolean_outputs_are_written_as_fmpy_writes_them() {
     m.run_into(&opts, &mut csv).unwrap();
     csv.commit().unwrap();
     assert_eq!(std::fs::read_to_string(&p).unwrap(), want);
+}
+
+/// A Boolean input's column takes true/false in any case besides 1/0, and nothing else; the
+/// words are refused for a Real or Integer input. Each refusal names the column and the row.
+#[test]
+fn a_boolean_input_takes_true_and_false_and_other_inputs_refuse_them() {
+    const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Flags" guid="{flags}">
+  <CoSimulation modelIdentifier="Flags"/>
+  <ModelVariables>
+    <ScalarVariable name="on" valueReference="1" causality="input" variability="discrete"><Boolean start="false"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="2" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="n" valueReference="3" causality="input" variability="discrete"><Integer start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="4" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="4" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="4" dependencies=""/></InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>"#;
+    let route = |c: &str| InputRoute {
+        column: c.into(),
+        to: crate::cosim::ssp::Endpoint::parse(c),
+        factor: 1.0,
+        offset: 0.0,
+    };
+    let master = |text: &str, tr: &Arc<Mutex<Vec<String>>>| {
+        let sc = Scenario::parse(text).unwrap();
+        let routes: Vec<InputRoute> = sc.names.iter().map(|n| route(n)).collect();
+        Master::new(vec![recorded(XML, tr)], &[], &routes, Some(sc))
+    };
+    let tr = trace();
+    let mut m = master("time,on\n0,TRUE\n1,true\n1,False\n2,0\n3,1\n", &tr).unwrap();
+    m.run(&Options {
+        stop: 4.0,
+        step: 1.0,
+        ..Default::default()
+    })
+    .unwrap();
+    let seen: Vec<String> = tr
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|s| s.starts_with("Boolean 1 "))
+        .cloned()
+        .collect();
+    // twice in the initialization (t = 0), then before the steps at t = 0, 1 (the value after
+    // the event), 2 and 3
+    let (t, f) = ("Boolean 1 true", "Boolean 1 false");
+    assert_eq!(seen, [t, t, t, f, f, t]);
+    for (text, needle) in [
+        (
+            "time,on\n0,1\n1,2\n",
+            "row 3, column `on`: `2` is not a boolean (true, false, 1 or 0)",
+        ),
+        (
+            "time,on\n0,0.5\n",
+            "row 2, column `on`: `0.5` is not a boolean",
+        ),
+        (
+            "time,u\n0,0\n1,true\n",
+            "row 3, column `u`: `true` is not a finite number (true and false are for Boolean \
+             inputs, and `u` drives a Real input)",
+        ),
+        (
+            "time,n\n0,FALSE\n",
+            "row 2, column `n`: `FALSE` is not a finite number (true and false are for Boolean \
+             inputs, and `n` drives an Integer input)",
+        ),
+    ] {
+        let e = master(text, &trace()).err().expect(text).to_string();
+        assert!(e.contains(needle), "{text:?}: {e}");
+    }
+    // nor in a scenario that replaces the first
+    let mut m = master("time,u\n0,0\n", &trace()).unwrap();
+    let e = m
+        .set_scenario(Scenario::parse("time,u\n0,True\n").unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("row 2, column `u`: `True` is not a finite number"),
+        "{e}"
+    );
+    // anything else is no number or boolean when read
+    let e = Scenario::parse("time,on\n0,yes\n").unwrap_err().to_string();
+    assert!(e.contains("row 2, column `on`: `yes`"), "{e}");
 }

@@ -5,7 +5,10 @@
 //! lookup reproduces fmpy 0.3.32's `Input.interpolate` (`fmpy/simulation.py`) branch by branch,
 //! including its `math.isclose` (relative 1e-9) and its choice of the value after an event in
 //! co-simulation, so a scenario gives the same inputs under our master and under fmpy.
-//! Discrete and tunable inputs hold the previous row's value, as fmpy does.
+//! Discrete and tunable inputs hold the previous row's value, as fmpy does. A Boolean input's
+//! column takes `true` and `false` (any case) besides 1 and 0, and nothing else; the words are
+//! read as 1 and 0, and refused for any other input once the master knows the inputs' types
+//! ([`Scenario::type_refusal`]).
 //!
 //! The `csv` crate reads the file (quoted headers as fmpy writes them).
 //!
@@ -29,6 +32,26 @@ pub enum ScenarioError {
     Duplicate(String),
     #[error("scenario: row {row}, column `{column}`: `{text}` is not a finite number")]
     NotNumeric {
+        row: usize,
+        column: String,
+        text: String,
+    },
+    #[error(
+        "scenario: row {row}, column `{column}`: `{text}` is not a finite number (true and false \
+         are for Boolean inputs, and `{column}` drives {ty} input)"
+    )]
+    WordNotBoolean {
+        row: usize,
+        column: String,
+        text: String,
+        /// `a Real` or `an Integer`.
+        ty: String,
+    },
+    #[error(
+        "scenario: row {row}, column `{column}`: `{text}` is not a boolean (true, false, 1 or \
+         0), and `{column}` drives a Boolean input"
+    )]
+    NotBoolean {
         row: usize,
         column: String,
         text: String,
@@ -63,6 +86,11 @@ pub struct Scenario {
     pub time: Vec<f64>,
     /// `columns[j][i]` = value of `names[j]` at `time[i]`.
     pub columns: Vec<Vec<f64>>,
+    /// The row number of each `time[i]` in the file, for messages (empty: not read from a file).
+    rows: Vec<usize>,
+    /// Per column, the first cell that held `true` or `false` (read as 1 and 0): (its index in
+    /// `time`, its text). Only a Boolean input takes them ([`Scenario::type_refusal`]).
+    words: Vec<Option<(usize, String)>>,
 }
 
 /// Python's `math.isclose` with its defaults (rel_tol 1e-9, abs_tol 0).
@@ -71,6 +99,18 @@ fn isclose(a: f64, b: f64) -> bool {
 }
 
 impl Scenario {
+    /// A table made in code (`columns[j][i]` = value of `names[j]` at `time[i]`).
+    pub fn new(names: Vec<String>, time: Vec<f64>, columns: Vec<Vec<f64>>) -> Scenario {
+        let words = vec![None; names.len()];
+        Scenario {
+            names,
+            time,
+            columns,
+            rows: Vec::new(),
+            words,
+        }
+    }
+
     pub fn read(path: &Path) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
             path: path.display().to_string(),
@@ -108,6 +148,8 @@ impl Scenario {
         }
         let mut time = Vec::new();
         let mut columns = vec![Vec::new(); names.len()];
+        let mut rows = Vec::new();
+        let mut words = vec![None; names.len()];
         for (i, rec) in rdr.records().enumerate() {
             let row = i + 2; // 1-based line number, header is line 1
             let rec = rec.map_err(|e| ScenarioError::Csv(e.to_string()))?;
@@ -121,16 +163,24 @@ impl Scenario {
                     expected: header.len(),
                 });
             }
+            let i = time.len();
             for (j, field) in rec.iter().enumerate() {
-                let v: f64 = field
-                    .parse()
-                    .ok()
-                    .filter(|v: &f64| v.is_finite())
-                    .ok_or_else(|| ScenarioError::NotNumeric {
-                        row,
-                        column: header.get(j).unwrap_or_default().to_string(),
-                        text: field.to_string(),
-                    })?;
+                let number = field.parse().ok().filter(|v: &f64| v.is_finite());
+                // a Boolean's words, kept to refuse them for other inputs
+                let word = match field.to_ascii_lowercase().as_str() {
+                    _ if j == 0 || number.is_some() => None,
+                    "true" => Some(1.0),
+                    "false" => Some(0.0),
+                    _ => None,
+                };
+                if word.is_some() && words[j - 1].is_none() {
+                    words[j - 1] = Some((i, field.to_string()));
+                }
+                let v: f64 = number.or(word).ok_or_else(|| ScenarioError::NotNumeric {
+                    row,
+                    column: header.get(j).unwrap_or_default().to_string(),
+                    text: field.to_string(),
+                })?;
                 if j == 0 {
                     if let Some(prev) = time.last().copied()
                         && v < prev
@@ -138,6 +188,7 @@ impl Scenario {
                         return Err(ScenarioError::Unsorted { row, t: v, prev });
                     }
                     time.push(v);
+                    rows.push(row);
                 } else {
                     columns[j - 1].push(v);
                 }
@@ -150,6 +201,33 @@ impl Scenario {
             names,
             time,
             columns,
+            rows,
+            words,
+        })
+    }
+
+    /// Why column `j` cannot drive an input of its type (`boolean`: a Boolean input, else a
+    /// Real or Integer one, `integer` saying which): a Boolean takes 0, 1, true and false, the
+    /// others numbers only. The error names the column and the first row at fault.
+    pub fn type_refusal(&self, j: usize, boolean: bool, integer: bool) -> Option<ScenarioError> {
+        let row = |i: usize| self.rows.get(i).copied().unwrap_or(i + 2);
+        let column = self.names[j].clone();
+        if boolean {
+            let i = self.columns[j]
+                .iter()
+                .position(|v| *v != 0.0 && *v != 1.0)?;
+            return Some(ScenarioError::NotBoolean {
+                row: row(i),
+                column,
+                text: self.columns[j][i].to_string(),
+            });
+        }
+        let (i, text) = self.words.get(j)?.clone()?;
+        Some(ScenarioError::WordNotBoolean {
+            row: row(i),
+            column,
+            text,
+            ty: if integer { "an Integer" } else { "a Real" }.into(),
         })
     }
 
