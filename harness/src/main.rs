@@ -47,7 +47,7 @@ enum Cmd {
         #[arg(long)]
         input: Option<PathBuf>,
         /// NAME=VALUE (NAME is `var` for one FMU, `component.var` in a system); repeatable, each
-        /// NAME once.
+        /// variable once (one FMU's `var` and `Model.var` are one).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Start time, s [default: the file's default experiment, else 0].

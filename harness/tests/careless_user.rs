@@ -751,6 +751,8 @@ fn a_parameter_given_twice_is_refused_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let f = fmus();
     let (plant, controller) = (f.plant.to_str().unwrap(), f.controller.to_str().unwrap());
+    let lag = f.plant.with_file_name("FirstOrderLag.fmu");
+    let lag = lag.to_str().unwrap();
     let csv = dir.path().join("o.csv");
     let ssp = dir.path().join("o.ssp");
     for (args, target, needle) in [
@@ -758,6 +760,34 @@ fn a_parameter_given_twice_is_refused_naming_it() {
             vec!["simulate", plant, "--set", "Av=55", "--set", "Av=60", "-o"],
             &csv,
             "--set Av: the parameter is given twice",
+        ),
+        // one FMU's `var` and `Model.var` are one parameter
+        (
+            vec![
+                "simulate",
+                lag,
+                "--set",
+                "k=1",
+                "--set",
+                "FirstOrderLag.k=2",
+                "-o",
+            ],
+            &csv,
+            "--set k: the parameter is given twice, as `k` and `FirstOrderLag.k`, which set one \
+             variable; give each parameter once",
+        ),
+        (
+            vec![
+                "simulate",
+                lag,
+                "--set",
+                "FirstOrderLag.T=1",
+                "--set",
+                "T=2",
+                "-o",
+            ],
+            &csv,
+            "--set FirstOrderLag.T: the parameter is given twice, as `FirstOrderLag.T` and `T`",
         ),
         (
             vec![

@@ -32,20 +32,38 @@ pub fn name_values_by(set: &[String], same: fn(&str) -> &str) -> Result<Vec<(Str
         .iter()
         .map(|s| split_eq(s).map(|(n, v)| (n.to_string(), v.to_string())))
         .collect::<Result<_>>()?;
-    refuse_twice("--set", pairs.iter().map(|(n, _)| same(n)))?;
+    refuse_twice_as("--set", pairs.iter().map(|(n, _)| (same(n), n.as_str())))?;
     Ok(pairs)
 }
 
 /// Refuse a parameter that `opt` gives twice: the run would take one of the values without a
 /// word, and the command line would say both.
 pub fn refuse_twice<S: AsRef<str>>(opt: &str, names: impl IntoIterator<Item = S>) -> Result<()> {
-    let mut seen = std::collections::HashSet::new();
-    for n in names {
-        let n = n.as_ref().to_string();
-        if seen.contains(&n) {
-            bail!("{opt} {n}: the parameter is given twice; give each parameter once");
+    let names: Vec<S> = names.into_iter().collect();
+    refuse_twice_as(opt, names.iter().map(|n| (n.as_ref(), n.as_ref())))
+}
+
+/// As [`refuse_twice`], each name given with the variable it sets (`key`): two names of one
+/// variable (`X` and `controller.X`, `var` and `Model.var`) are that variable twice, and the
+/// message names both spellings.
+pub fn refuse_twice_as<'a, K: Eq + std::hash::Hash>(
+    opt: &str,
+    names: impl IntoIterator<Item = (K, &'a str)>,
+) -> Result<()> {
+    let mut seen = std::collections::HashMap::new();
+    for (key, given) in names {
+        match seen.get(&key) {
+            Some(&first) if first == given => {
+                bail!("{opt} {given}: the parameter is given twice; give each parameter once")
+            }
+            Some(&first) => bail!(
+                "{opt} {first}: the parameter is given twice, as `{first}` and `{given}`, which \
+                 set one variable; give each parameter once"
+            ),
+            None => {
+                seen.insert(key, given);
+            }
         }
-        seen.insert(n);
     }
     Ok(())
 }
@@ -199,6 +217,13 @@ fn simulate_into(req: &Simulate, wrote: &mut bool) -> Result<()> {
     let scenario = req.input.as_deref().map(Scenario::read).transpose()?;
     let set = name_values(&req.set)?;
     let mut loaded = system::load(&req.file, scenario.clone())?;
+    // `var` and `Model.var` of one FMU (or two aliases) set one variable: given both, it is
+    // given twice, and one value would be lost without a word
+    let targets = set
+        .iter()
+        .map(|(n, _)| Ok((loaded.master.setting_target(n)?, n.as_str())))
+        .collect::<Result<Vec<_>>>()?;
+    refuse_twice_as("--set", targets)?;
     for (n, v) in &set {
         // the run would overwrite it at once; only the initialization would see it
         if let Some(by) = loaded.master.driver(n)? {

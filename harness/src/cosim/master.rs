@@ -860,6 +860,14 @@ impl Master {
             }))
     }
 
+    /// The variable a setting of `unit.var` (or `var` for a single unit) reaches: (unit, base
+    /// type, value reference), which two names share when they set one variable (`var` and
+    /// `Model.var` of a single unit, or aliases). An error for a name that cannot be set.
+    pub fn setting_target(&self, name: &str) -> Result<(usize, BaseType, u32), MasterError> {
+        let (ui, v) = self.lookup_settable(&Endpoint::parse(name))?;
+        Ok((ui, base_type_of(v), v.value_reference))
+    }
+
     /// Set `unit.var` to a typed value before the run (replaces an earlier setting).
     pub fn set(&mut self, name: &str, value: Value) -> Result<(), MasterError> {
         let e = Endpoint::parse(name);
