@@ -47,7 +47,7 @@ enum Cmd {
         #[arg(long)]
         input: Option<PathBuf>,
         /// NAME=VALUE (NAME is `var` for one FMU, `component.var` in a system); repeatable, each
-        /// NAME once.
+        /// variable once (one FMU's `var` and `Model.var` are one).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Start time, s [default: the file's default experiment, else 0].
@@ -100,7 +100,8 @@ enum Cmd {
         #[arg(long = "fmu", value_name = "NAME=PATH")]
         fmus: Vec<String>,
         /// FROM=TO: `comp.out=comp.in`, `sysinput=comp.in` or `comp.out=sysoutput` (generic
-        /// mode); repeatable.
+        /// mode); repeatable. Checked as `simulate` checks them: an output into an input of
+        /// its type, a system input into an input or a tunable parameter.
         #[arg(long = "connect", value_name = "FROM=TO")]
         connect: Vec<String>,
         /// comp.var=VALUE parameter values; repeatable (added to the preset's).

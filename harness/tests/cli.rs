@@ -225,6 +225,74 @@ fn single_fmu_with_input_file_and_set() {
     assert!((y[8] - expect).abs() < 1e-12, "{} vs {expect}", y[8]);
 }
 
+/// FirstOrderLag's Boolean `hold` (a tunable parameter: an input file drives it) from an input
+/// file in words: y rises as k u (1 - exp(-t / T)) until `hold` turns TRUE at t = 1 s, then
+/// stays. A Boolean column takes nothing but true, false, 1 and 0, a Real one no words.
+#[test]
+fn an_input_file_drives_a_boolean_with_true_and_false() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.csv");
+    std::fs::write(
+        &input,
+        "time,u,hold\n0,1,false\n1,1,False\n1,1,TRUE\n2,1,true\n",
+    )
+    .unwrap();
+    let out = dir.path().join("o.csv");
+    let lag = lag_fmu();
+    let sim = |input: &Path| {
+        harness(&[
+            "simulate",
+            lag.to_str().unwrap(),
+            "--input",
+            input.to_str().unwrap(),
+            "--stop",
+            "2",
+            "--step",
+            "0.5",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+    };
+    let (ok, _, err) = sim(&input);
+    assert!(ok, "{err}");
+    let (names, rows) = read_csv(&out);
+    let y = col(&names, &rows, "y");
+    // k = 2, T = 0.5 s
+    let rise = |t: f64| 2.0 * (1.0 - (-t / 0.5f64).exp());
+    for (i, want) in [0.0, rise(0.5), rise(1.0), rise(1.0), rise(1.0)]
+        .into_iter()
+        .enumerate()
+    {
+        assert!(
+            (y[i] - want).abs() < 1e-12,
+            "y at {} s: {} vs {want}",
+            i as f64 * 0.5,
+            y[i]
+        );
+    }
+    std::fs::remove_file(&out).unwrap();
+    for (text, needle) in [
+        (
+            "time,u,hold\n0,1,0\n1,1,yes\n",
+            "row 3, column `hold`: `yes` is not a finite number",
+        ),
+        (
+            "time,u,hold\n0,1,0\n1,1,2\n",
+            "row 3, column `hold`: `2` is not a boolean (true, false, 1 or 0)",
+        ),
+        (
+            "time,u,hold\n0,true,0\n",
+            "row 2, column `u`: `true` is not a finite number (true and false are for Boolean",
+        ),
+    ] {
+        let bad = dir.path().join("bad.csv");
+        std::fs::write(&bad, text).unwrap();
+        let (ok, _, err) = sim(&bad);
+        assert!(!ok && err.contains(needle), "{text:?}: {err}");
+        assert!(!out.exists(), "{text:?} wrote {}", out.display());
+    }
+}
+
 #[test]
 fn fmu_failing_mid_run_stops_with_name_time_and_log() {
     let dir = tempfile::tempdir().unwrap();
@@ -933,6 +1001,33 @@ fn the_streamed_csv_is_the_in_memory_table_byte_for_byte() {
     assert_eq!(std::fs::read_to_string(&out).unwrap(), r.table.to_csv());
 }
 
+/// The controller alone, as fmpy 0.3.32 writes it (`simulate_fmu(..., stop_time=3,
+/// output_interval=1)` then `write_csv`: these bytes): its Integer output `iteration` is `1`,
+/// not `1.0`.
+#[test]
+fn simulate_writes_an_integer_output_as_fmpy_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ctl.csv");
+    let controller = common::fmus().controller;
+    let (ok, _, err) = harness(&[
+        "simulate",
+        controller.to_str().unwrap(),
+        "--stop",
+        "3",
+        "--step",
+        "1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let fmpy = "\"time\",\"Av\",\"N\",\"Av_fb\",\"N_fb\",\"Av_ff\",\"N_ff\",\"iteration\"\n\
+                0.0,48.79,36.45,0.0,0.0,0.0,0.0,1\n\
+                1.0,48.79,36.45,0.0,0.0,0.0,0.0,1\n\
+                2.0,48.79,36.45,0.0,0.0,0.0,0.0,1\n\
+                3.0,48.79,36.45,0.0,0.0,0.0,0.0,1\n";
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), fmpy);
+}
+
 #[test]
 fn an_interrupted_simulate_leaves_the_previous_file_and_nothing_beside_it() {
     let dir = tempfile::tempdir().unwrap();
@@ -1204,6 +1299,136 @@ fn ssp_pack_refuses_what_it_would_write_wrong_or_drop() {
         let (ok, _, err) = harness(&a);
         assert!(!ok && err.contains(needle), "{args:?}: {err}");
         assert!(!out.exists(), "{args:?} wrote {o}");
+    }
+}
+
+/// ssp-pack refuses, before writing anything, a connection `simulate` would not run, and for
+/// the reason `simulate` gives when it meets the same connection in an SSP made by hand: an
+/// end that is a parameter, an Integer output into a Real input, a system input into a fixed
+/// String parameter.
+#[test]
+fn ssp_pack_refuses_the_connections_simulate_refuses_for_simulates_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let lag = lag_fmu();
+    let controller = common::fmus().controller;
+    let out = d.join("s.ssp");
+    let csv = d.join("o.csv");
+    let input = d.join("r.csv");
+    std::fs::write(&input, "time,r\n0,1\n1,1\n").unwrap();
+    let conn = |ty: Type, name: &str, kind: Kind| Connector {
+        name: name.into(),
+        kind,
+        ty: Some(ty),
+    };
+    let comp = |name: &str, src: &str, connectors: Vec<Connector>| Component {
+        name: name.into(),
+        source: format!("resources/{src}"),
+        connectors,
+    };
+    let link = |a: &str, b: &str| Connection {
+        start: Endpoint::parse(a),
+        end: Endpoint::parse(b),
+        factor: 1.0,
+        offset: 0.0,
+    };
+    let system = |connectors, components, connections| System {
+        name: "S".into(),
+        connectors,
+        components,
+        connections,
+        parameters: vec![],
+        start_time: Some(0.0),
+        stop_time: Some(1.0),
+    };
+    let lag_comp = |n: &str, cs| comp(n, "FirstOrderLag.fmu", cs);
+    let cases: Vec<(Vec<String>, System, Vec<PathBuf>, &str)> = vec![
+        (
+            vec![
+                format!("a={}", lag.display()),
+                format!("b={}", lag.display()),
+                "a.y=b.k".into(),
+            ],
+            system(
+                vec![],
+                vec![
+                    lag_comp("a", vec![real("y", Kind::Output)]),
+                    lag_comp("b", vec![real("k", Kind::Parameter)]),
+                ],
+                vec![link("a.y", "b.k")],
+            ),
+            vec![lag.clone(), lag.clone()],
+            "connection a.y -> b.k: `b.k` is not an input (its causality is Parameter)",
+        ),
+        (
+            vec![
+                format!("c={}", controller.display()),
+                format!("a={}", lag.display()),
+                "c.iteration=a.u".into(),
+            ],
+            system(
+                vec![],
+                vec![
+                    comp(
+                        "c",
+                        "PidLffcController.fmu",
+                        vec![conn(Type::Integer, "iteration", Kind::Output)],
+                    ),
+                    lag_comp("a", vec![real("u", Kind::Input)]),
+                ],
+                vec![link("c.iteration", "a.u")],
+            ),
+            vec![controller.clone(), lag.clone()],
+            "connection c.iteration -> a.u: types Integer and Real do not match",
+        ),
+        (
+            vec![format!("a={}", lag.display()), "r=a.label".into()],
+            system(
+                vec![conn(Type::String, "r", Kind::Input)],
+                vec![lag_comp(
+                    "a",
+                    vec![conn(Type::String, "label", Kind::Parameter)],
+                )],
+                vec![link("r", "a.label")],
+            ),
+            vec![lag.clone()],
+            "`a.label` is not an input (its causality is Parameter, variability Fixed",
+        ),
+    ];
+    for (args, sys, fmus, needle) in cases {
+        let mut a = vec![
+            "ssp-pack".to_string(),
+            "-o".into(),
+            out.display().to_string(),
+        ];
+        for x in &args {
+            let opt = if x.contains("=") && !x.contains(".fmu") {
+                "--connect"
+            } else {
+                "--fmu"
+            };
+            a.push(opt.into());
+            a.push(x.clone());
+        }
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        assert_fails(&a, &[needle]);
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+        // the same system in an SSP made without the FMUs at hand: simulate refuses it for the
+        // same reason
+        let hand = d.join("hand.ssp");
+        ssp::write(&hand, &sys, &fmus).unwrap();
+        let (h, c, i) = (
+            hand.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            input.to_str().unwrap(),
+        );
+        // the system input acts once an input file drives it
+        let mut sim = vec!["simulate", h, "-o", c];
+        if !sys.connectors.is_empty() {
+            sim.extend(["--input", i]);
+        }
+        assert_fails(&sim, &[needle]);
+        assert!(!csv.exists());
     }
 }
 

@@ -194,12 +194,82 @@ pub fn settable(v: &fmi2::model_description::ScalarVariable) -> bool {
     }
 }
 
+/// Whether the master runs a connection from `fv` (`from`) to `tv` (`to`) between units: an
+/// output to an input of the same type, not String. `None`, or the reason, which names the
+/// connection. `ssp-pack` applies the same rule, so that it writes no system `simulate` refuses.
+pub fn link_refusal(
+    from: &Endpoint,
+    fv: &fmi2::model_description::ScalarVariable,
+    to: &Endpoint,
+    tv: &fmi2::model_description::ScalarVariable,
+) -> Option<String> {
+    let why = if fv.causality() != Causality::Output {
+        format!(
+            "`{from}` is not an output (its causality is {:?})",
+            fv.causality()
+        )
+    } else if tv.causality() != Causality::Input {
+        format!(
+            "`{to}` is not an input (its causality is {:?})",
+            tv.causality()
+        )
+    } else if fv.base_type() != tv.base_type() || fv.base_type() == BaseType::String {
+        format!(
+            "types {} and {} do not match (a connection joins an output and an input of one \
+             type, not String)",
+            fv.base_type(),
+            tv.base_type()
+        )
+    } else {
+        return None;
+    };
+    Some(format!("connection {from} -> {to}: {why}"))
+}
+
+/// Whether an input file's column may drive `tv` (`to`) during the run: an input or a tunable
+/// parameter (FMI 2.0 lets a master set nothing else while stepping), not String. `None`, or
+/// the reason. `ssp-pack` applies it to the system's inputs.
+pub fn drive_refusal(
+    to: &Endpoint,
+    tv: &fmi2::model_description::ScalarVariable,
+) -> Option<String> {
+    let drivable = tv.causality() == Causality::Input
+        || (tv.causality() == Causality::Parameter && tv.variability() == Variability::Tunable);
+    if !drivable {
+        Some(format!(
+            "`{to}` is not an input (its causality is {:?}, variability {:?}; an input file \
+             drives inputs and tunable parameters)",
+            tv.causality(),
+            tv.variability()
+        ))
+    } else if tv.base_type() == BaseType::String {
+        Some(format!(
+            "`{to}` is a String input, which an input file cannot drive"
+        ))
+    } else {
+        None
+    }
+}
+
+/// Why column `j` of `sc` cannot drive an input of type `ty` (true/false in a column of a Real
+/// or Integer input, anything but 0, 1, true and false in a Boolean one's).
+fn column_type_refusal(
+    sc: &Scenario,
+    j: usize,
+    ty: BaseType,
+) -> Option<crate::cosim::scenario::ScenarioError> {
+    sc.type_refusal(j, ty == BaseType::Boolean, ty == BaseType::Integer)
+}
+
 /// Recorded results: `time` and one column per recorded variable.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Table {
     pub names: Vec<String>,
     pub time: Vec<f64>,
     pub columns: Vec<Vec<f64>>,
+    /// Each column's type, for the CSV (an Integer is written `1`, a Boolean `True`); a column
+    /// beyond the list is Real.
+    pub types: Vec<BaseType>,
 }
 
 impl Table {
@@ -210,13 +280,14 @@ impl Table {
             .map(|i| self.columns[i].as_slice())
     }
 
-    /// CSV as fmpy's `write_csv` writes it: quoted names, `time` first, shortest round-trip
-    /// decimal for every value.
+    /// CSV as fmpy's `write_csv` writes it: quoted names, `time` first, a Real as the shortest
+    /// round-trip decimal, an Integer without a fraction, a Boolean `True` or `False`.
     pub fn to_csv(&self) -> String {
         let mut s = String::with_capacity(self.time.len() * (self.names.len() + 1) * 20);
         csv_header(&self.names, &mut s);
+        let types = column_types(&self.types, self.columns.len());
         for (i, t) in self.time.iter().enumerate() {
-            csv_row(*t, self.columns.iter().map(|c| c[i]), &mut s);
+            csv_row(*t, self.columns.iter().map(|c| c[i]), &types, &mut s);
         }
         s
     }
@@ -244,11 +315,25 @@ fn csv_header(names: &[String], s: &mut String) {
     s.push('\n');
 }
 
-/// `{:?}` is the shortest round-trip decimal, as Python's `str` gives.
-fn csv_row(t: f64, values: impl Iterator<Item = f64>, s: &mut String) {
+/// `types` for `n` columns, Real beyond the list.
+fn column_types(types: &[BaseType], n: usize) -> Vec<BaseType> {
+    (0..n)
+        .map(|j| types.get(j).copied().unwrap_or(BaseType::Real))
+        .collect()
+}
+
+/// A row as fmpy's `write_csv` writes it, which is Python's `str` of each NumPy value: the
+/// shortest round-trip decimal of a float64 (`{:?}`), an int32 as an integer, a bool as `True`
+/// or `False`.
+fn csv_row(t: f64, values: impl Iterator<Item = f64>, types: &[BaseType], s: &mut String) {
     let _ = write!(s, "{t:?}");
-    for v in values {
-        let _ = write!(s, ",{v:?}");
+    for (v, ty) in values.zip(types) {
+        let _ = match ty {
+            // the value of an fmi2Integer: exact in an f64
+            BaseType::Integer if v.is_finite() => write!(s, ",{}", v as i64),
+            BaseType::Boolean => write!(s, ",{}", if v != 0.0 { "True" } else { "False" }),
+            _ => write!(s, ",{v:?}"),
+        };
     }
     s.push('\n');
 }
@@ -274,17 +359,24 @@ impl Recorder for Table {
 pub struct CsvStream {
     out: std::io::BufWriter<crate::cosim::util::AtomicFile>,
     path: std::path::PathBuf,
+    types: Vec<BaseType>,
     line: String,
     rows: u64,
     first: Option<Vec<f64>>,
 }
 
 impl CsvStream {
-    pub fn create(path: &std::path::Path, names: &[String]) -> Result<CsvStream, MasterError> {
+    /// `types` are the columns' types (see [`Table::types`]; [`Master::recorded_types`]).
+    pub fn create(
+        path: &std::path::Path,
+        names: &[String],
+        types: &[BaseType],
+    ) -> Result<CsvStream, MasterError> {
         let file = crate::cosim::util::AtomicFile::create(path).map_err(|e| io_error(path, e))?;
         let mut s = CsvStream {
             out: std::io::BufWriter::with_capacity(1 << 16, file),
             path: path.to_path_buf(),
+            types: column_types(types, names.len()),
             line: String::new(),
             rows: 0,
             first: None,
@@ -327,7 +419,7 @@ impl Recorder for CsvStream {
         if self.first.is_none() {
             self.first = Some(values.to_vec());
         }
-        csv_row(t, values.iter().copied(), &mut self.line);
+        csv_row(t, values.iter().copied(), &self.types, &mut self.line);
         self.rows += 1;
         self.write_line()
     }
@@ -394,6 +486,8 @@ pub struct Master {
     settings: Vec<Setting>,
     /// Names of the recorded slots (all outputs of all units).
     slot_names: Vec<String>,
+    /// Their types.
+    slot_types: Vec<BaseType>,
     values: Vec<f64>,
     scenario: Option<Scenario>,
     order: Vec<usize>,
@@ -476,7 +570,10 @@ impl Master {
             return Err(cfg("two units have the same name".into()));
         }
         let single = units.len() == 1;
-        let find = |e: &Endpoint| -> Result<(usize, Port, Causality, Variability), MasterError> {
+        let find = |e: &Endpoint| -> Result<
+            (usize, Port, &fmi2::model_description::ScalarVariable),
+            MasterError,
+        > {
             let ui = match &e.element {
                 Some(n) => *unit_index
                     .get(n.as_str())
@@ -508,13 +605,13 @@ impl Master {
                     ty: base_type_of(v),
                     index: i as u32 + 1,
                 },
-                v.causality(),
-                v.variability(),
+                v,
             ))
         };
         // one slot per output of every unit (Real, Integer, Boolean)
         let mut wiring: Vec<Wiring> = units.iter().map(|_| Wiring::default()).collect();
         let mut slot_names = Vec::new();
+        let mut slot_types = Vec::new();
         let mut slot_of: HashMap<(usize, u32), usize> = HashMap::new();
         for (ui, u) in units.iter().enumerate() {
             for (i, v) in u.md.variables().iter().enumerate() {
@@ -523,6 +620,7 @@ impl Master {
                     continue;
                 }
                 let slot = slot_names.len();
+                slot_types.push(ty);
                 slot_names.push(if single {
                     v.name.clone()
                 } else {
@@ -570,25 +668,10 @@ impl Master {
             Ok(())
         };
         for l in links {
-            let (fu, fp, fc, _) = find(&l.from)?;
-            let (tu, tp, tc, _) = find(&l.to)?;
-            if fc != Causality::Output {
-                return Err(cfg(format!(
-                    "connection {} -> {}: `{}` is not an output",
-                    l.from, l.to, l.from
-                )));
-            }
-            if tc != Causality::Input {
-                return Err(cfg(format!(
-                    "connection {} -> {}: `{}` is not an input",
-                    l.from, l.to, l.to
-                )));
-            }
-            if fp.ty != tp.ty || fp.ty == BaseType::String {
-                return Err(cfg(format!(
-                    "connection {} -> {}: types {} and {} do not match",
-                    l.from, l.to, fp.ty, tp.ty
-                )));
+            let (fu, fp, fv) = find(&l.from)?;
+            let (tu, tp, tv) = find(&l.to)?;
+            if let Some(why) = link_refusal(&l.from, fv, &l.to, tv) {
+                return Err(cfg(why));
             }
             let slot = slot_of[&(fu, fp.index)];
             add_input(
@@ -617,24 +700,18 @@ impl Master {
                 let Some(column) = sc.column(&r.column) else {
                     continue;
                 };
-                let (ui, port, c, var) = find(&r.to)?;
-                // FMI 2.0 lets a master set only inputs and tunable parameters while stepping.
-                let drivable = c == Causality::Input
-                    || (c == Causality::Parameter && var == Variability::Tunable);
-                if !drivable {
-                    return Err(cfg(format!(
-                        "scenario column `{}`: `{}` is not an input",
-                        r.column, r.to
-                    )));
+                let (ui, port, v) = find(&r.to)?;
+                if let Some(why) = drive_refusal(&r.to, v) {
+                    return Err(cfg(format!("scenario column `{}`: {why}", r.column)));
                 }
-                if port.ty == BaseType::String {
-                    return Err(cfg(format!(
-                        "scenario column `{}`: String inputs cannot be driven",
-                        r.column
-                    )));
+                if let Some(e) = column_type_refusal(sc, column, port.ty) {
+                    return Err(cfg(e.to_string()));
                 }
                 let discrete = port.ty != BaseType::Real
-                    || matches!(var, Variability::Discrete | Variability::Tunable);
+                    || matches!(
+                        v.variability(),
+                        Variability::Discrete | Variability::Tunable
+                    );
                 add_input(
                     ui,
                     port,
@@ -659,6 +736,7 @@ impl Master {
             wiring,
             settings: Vec::new(),
             slot_names,
+            slot_types,
             values: vec![0.0; n_slots],
             scenario,
             order: Vec::new(),
@@ -706,6 +784,11 @@ impl Master {
         &self.slot_names
     }
 
+    /// Types of the recorded variables, in column order.
+    pub fn recorded_types(&self) -> &[BaseType] {
+        &self.slot_types
+    }
+
     /// The Gauss-Seidel order (unit names).
     pub fn order(&self) -> Vec<&str> {
         self.order
@@ -723,6 +806,15 @@ impl Master {
                 "new scenario has columns {:?}, the master was wired for {:?}",
                 scenario.names, old.names
             )));
+        }
+        for w in &self.wiring {
+            for (p, src) in &w.in_ports {
+                if let Source::External { column, .. } = src
+                    && let Some(e) = column_type_refusal(&scenario, *column, p.ty)
+                {
+                    return Err(MasterError::Config(e.to_string()));
+                }
+            }
         }
         self.scenario = Some(scenario);
         Ok(())
@@ -766,6 +858,14 @@ impl Master {
                     None => "the input file".to_string(),
                 },
             }))
+    }
+
+    /// The variable a setting of `unit.var` (or `var` for a single unit) reaches: (unit, base
+    /// type, value reference), which two names share when they set one variable (`var` and
+    /// `Model.var` of a single unit, or aliases). An error for a name that cannot be set.
+    pub fn setting_target(&self, name: &str) -> Result<(usize, BaseType, u32), MasterError> {
+        let (ui, v) = self.lookup_settable(&Endpoint::parse(name))?;
+        Ok((ui, base_type_of(v), v.value_reference))
     }
 
     /// Set `unit.var` to a typed value before the run (replaces an earlier setting).
@@ -1386,6 +1486,7 @@ impl Master {
             names: self.slot_names.clone(),
             time: Vec::with_capacity(cap),
             columns: vec![Vec::with_capacity(cap); self.slot_names.len()],
+            types: self.slot_types.clone(),
         };
         match self.run_into(opts, &mut table) {
             Ok(r) => Ok(RunResult {

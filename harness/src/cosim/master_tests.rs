@@ -652,11 +652,11 @@ fn a_non_finite_output_stops_the_run() {
             offset: 0.0,
         }],
         // an infinite input gives an infinite output after the first step
-        Some(Scenario {
-            names: vec!["u".into()],
-            time: vec![0.0, 1.0],
-            columns: vec![vec![f64::INFINITY, f64::INFINITY]],
-        }),
+        Some(Scenario::new(
+            vec!["u".into()],
+            vec![0.0, 1.0],
+            vec![vec![f64::INFINITY, f64::INFINITY]],
+        )),
     )
     .unwrap();
     let e = m
@@ -1088,4 +1088,195 @@ fn a_call_returning_fmi2_warning_is_a_slave_warning() {
     assert_eq!(w[0].call, "fmi2SetDebugLogging");
     assert!(w[0].message.contains("noSuchCategory"), "{}", w[0].message);
     assert!(s.take_warnings().is_empty(), "taken once");
+}
+
+/// A slave whose outputs count the steps: an Integer `n` (0, 1, 2, ...), a Boolean `odd`
+/// (n odd) and a Real `half` (n / 2).
+struct Counter(i32);
+
+impl Slave for Counter {
+    fn setup_experiment(&mut self, _: Option<f64>, _: f64, _: Option<f64>) -> Result<(), String> {
+        Ok(())
+    }
+    fn enter_initialization_mode(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn exit_initialization_mode(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn set_real(&mut self, _: &[u32], _: &[f64]) -> Result<(), String> {
+        Ok(())
+    }
+    fn get_real(&mut self, _: &[u32], v: &mut [f64]) -> Result<(), String> {
+        v.fill(self.0 as f64 / 2.0);
+        Ok(())
+    }
+    fn set_integer(&mut self, _: &[u32], _: &[i32]) -> Result<(), String> {
+        Ok(())
+    }
+    fn get_integer(&mut self, _: &[u32], v: &mut [i32]) -> Result<(), String> {
+        v.fill(self.0 - 1);
+        Ok(())
+    }
+    fn set_boolean(&mut self, _: &[u32], _: &[bool]) -> Result<(), String> {
+        Ok(())
+    }
+    fn get_boolean(&mut self, _: &[u32], v: &mut [bool]) -> Result<(), String> {
+        v.fill(self.0 % 2 == 1);
+        Ok(())
+    }
+    fn set_string(&mut self, _: &[u32], _: &[&str]) -> Result<(), String> {
+        Ok(())
+    }
+    fn do_step(&mut self, _: f64, _: f64) -> Result<StepStatus, String> {
+        self.0 += 1;
+        Ok(StepStatus::Ok)
+    }
+    fn save_state(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn restore_state(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn terminate(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn reset(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// fmpy 0.3.32's `write_csv` writes `str()` of each NumPy value: an int32 as `1`, a bool as
+/// `True`/`False` (its output for these values, checked with fmpy: `0.0,1,True`); the file
+/// and the in-memory table say the same.
+#[test]
+fn integer_and_boolean_outputs_are_written_as_fmpy_writes_them() {
+    const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Counter" guid="{counter}">
+  <CoSimulation modelIdentifier="Counter" canHandleVariableCommunicationStepSize="true"/>
+  <TypeDefinitions>
+    <SimpleType name="Mode"><Enumeration><Item name="a" value="-1"/><Item name="b" value="0"/><Item name="c" value="1"/></Enumeration></SimpleType>
+  </TypeDefinitions>
+  <ModelVariables>
+    <ScalarVariable name="n" valueReference="1" causality="output" variability="discrete" initial="calculated"><Integer/></ScalarVariable>
+    <ScalarVariable name="odd" valueReference="1" causality="output" variability="discrete" initial="calculated"><Boolean/></ScalarVariable>
+    <ScalarVariable name="half" valueReference="1" causality="output" variability="discrete" initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="mode" valueReference="2" causality="output" variability="discrete" initial="calculated"><Enumeration declaredType="Mode"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="1" dependencies=""/><Unknown index="2" dependencies=""/><Unknown index="3" dependencies=""/><Unknown index="4" dependencies=""/></Outputs>
+  </ModelStructure>
+</fmiModelDescription>"#;
+    let unit = || Unit {
+        name: "c".into(),
+        md: md(XML),
+        slave: Box::new(Counter(0)),
+    };
+    let opts = Options {
+        stop: 2.0,
+        step: 1.0,
+        ..Default::default()
+    };
+    let want = "\"time\",\"n\",\"odd\",\"half\",\"mode\"\n\
+                0.0,-1,False,0.0,-1\n\
+                1.0,0,True,0.5,0\n\
+                2.0,1,False,1.0,1\n";
+    let r = Master::new(vec![unit()], &[], &[], None)
+        .unwrap()
+        .run(&opts)
+        .unwrap();
+    assert_eq!(r.table.to_csv(), want);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("out.csv");
+    let mut m = Master::new(vec![unit()], &[], &[], None).unwrap();
+    let mut csv = CsvStream::create(&p, m.recorded_names(), m.recorded_types()).unwrap();
+    m.run_into(&opts, &mut csv).unwrap();
+    csv.commit().unwrap();
+    assert_eq!(std::fs::read_to_string(&p).unwrap(), want);
+}
+
+/// A Boolean input's column takes true/false in any case besides 1/0, and nothing else; the
+/// words are refused for a Real or Integer input. Each refusal names the column and the row.
+#[test]
+fn a_boolean_input_takes_true_and_false_and_other_inputs_refuse_them() {
+    const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Flags" guid="{flags}">
+  <CoSimulation modelIdentifier="Flags"/>
+  <ModelVariables>
+    <ScalarVariable name="on" valueReference="1" causality="input" variability="discrete"><Boolean start="false"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="2" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="n" valueReference="3" causality="input" variability="discrete"><Integer start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="4" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="4" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="4" dependencies=""/></InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>"#;
+    let route = |c: &str| InputRoute {
+        column: c.into(),
+        to: crate::cosim::ssp::Endpoint::parse(c),
+        factor: 1.0,
+        offset: 0.0,
+    };
+    let master = |text: &str, tr: &Arc<Mutex<Vec<String>>>| {
+        let sc = Scenario::parse(text).unwrap();
+        let routes: Vec<InputRoute> = sc.names.iter().map(|n| route(n)).collect();
+        Master::new(vec![recorded(XML, tr)], &[], &routes, Some(sc))
+    };
+    let tr = trace();
+    let mut m = master("time,on\n0,TRUE\n1,true\n1,False\n2,0\n3,1\n", &tr).unwrap();
+    m.run(&Options {
+        stop: 4.0,
+        step: 1.0,
+        ..Default::default()
+    })
+    .unwrap();
+    let seen: Vec<String> = tr
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|s| s.starts_with("Boolean 1 "))
+        .cloned()
+        .collect();
+    // twice in the initialization (t = 0), then before the steps at t = 0, 1 (the value after
+    // the event), 2 and 3
+    let (t, f) = ("Boolean 1 true", "Boolean 1 false");
+    assert_eq!(seen, [t, t, t, f, f, t]);
+    for (text, needle) in [
+        (
+            "time,on\n0,1\n1,2\n",
+            "row 3, column `on`: `2` is not a boolean (true, false, 1 or 0)",
+        ),
+        (
+            "time,on\n0,0.5\n",
+            "row 2, column `on`: `0.5` is not a boolean",
+        ),
+        (
+            "time,u\n0,0\n1,true\n",
+            "row 3, column `u`: `true` is not a finite number (true and false are for Boolean \
+             inputs, and `u` drives a Real input)",
+        ),
+        (
+            "time,n\n0,FALSE\n",
+            "row 2, column `n`: `FALSE` is not a finite number (true and false are for Boolean \
+             inputs, and `n` drives an Integer input)",
+        ),
+    ] {
+        let e = master(text, &trace()).err().expect(text).to_string();
+        assert!(e.contains(needle), "{text:?}: {e}");
+    }
+    // nor in a scenario that replaces the first
+    let mut m = master("time,u\n0,0\n", &trace()).unwrap();
+    let e = m
+        .set_scenario(Scenario::parse("time,u\n0,True\n").unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("row 2, column `u`: `True` is not a finite number"),
+        "{e}"
+    );
+    // anything else is no number or boolean when read
+    let e = Scenario::parse("time,on\n0,yes\n").unwrap_err().to_string();
+    assert!(e.contains("row 2, column `on`: `yes`"), "{e}");
 }
