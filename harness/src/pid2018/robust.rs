@@ -110,20 +110,34 @@ impl Iteration {
     }
 }
 
+/// A plant's steady state at the nominal inputs and what the scenario asks of it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Steady {
+    /// The steady outputs (Tsec_evap_out in degC, TSH in K).
+    pub outputs: (f64, f64),
+    /// The lowest TSH reference the scenario asks of this plant (its steady TSH plus the
+    /// scenario's lowest offset), K: at or below 0 no superheat meets it.
+    pub lowest_tsh_reference: f64,
+}
+
+/// C1's run on a plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct C1Run {
+    /// Its tracking-error 2-norms.
+    pub e_norm: [f64; 2],
+    /// Seconds its inputs spent on a limit (saturation that is the plant's and the scenario's,
+    /// not the learning's).
+    pub on_limits: [f64; 2],
+}
+
 /// What one plant gave.
 #[derive(Debug, Clone)]
 pub struct Outcome {
     pub perturbation: Perturbation,
-    /// This plant's steady outputs at the nominal inputs.
-    pub steady: (f64, f64),
-    /// The lowest TSH reference the scenario asks of this plant (its steady TSH plus the
-    /// scenario's lowest offset), K: at or below 0 no superheat meets it.
-    pub lowest_tsh_reference: f64,
-    /// C1's tracking-error 2-norms on this plant.
-    pub c1_e_norm: [f64; 2],
-    /// Seconds C1's inputs spent on a limit on this plant (saturation that is the plant's and
-    /// the scenario's, not the learning's).
-    pub c1_on_limits: [f64; 2],
+    /// None: the plant has no steady state at the nominal inputs (or refused the scenario).
+    pub steady: Option<Steady>,
+    /// None: C1 completed no trial (or never ran).
+    pub c1: Option<C1Run>,
     pub iterations: Vec<Iteration>,
     /// Why the plant's run stopped early (it has no steady state, C1 failed, or a C6 trial
     /// did).
@@ -135,10 +149,8 @@ impl Outcome {
     fn failed(p: &Perturbation, why: String) -> Outcome {
         Outcome {
             perturbation: p.clone(),
-            steady: (f64::NAN, f64::NAN),
-            lowest_tsh_reference: f64::NAN,
-            c1_e_norm: [f64::NAN; 2],
-            c1_on_limits: [f64::NAN; 2],
+            steady: None,
+            c1: None,
             iterations: Vec::new(),
             failure: Some(why),
         }
@@ -150,29 +162,29 @@ impl Outcome {
         [a, b, a.hypot(b)]
     }
 
-    /// The largest ratio of one iteration's error 2-norm to the one before: `[e1, e2, e]`.
-    pub fn max_rise(&self) -> [f64; 3] {
-        [0, 1, 2].map(|c| {
-            self.iterations
-                .windows(2)
-                .map(|w| Self::norms(&w[1])[c] / Self::norms(&w[0])[c])
-                .fold(f64::NAN, f64::max)
+    /// The largest ratio of one iteration's error 2-norm to the one before: `[e1, e2, e]`
+    /// (None with fewer than two iterations).
+    pub fn max_rise(&self) -> Option<[f64; 3]> {
+        (self.iterations.len() >= 2).then(|| {
+            [0, 1, 2].map(|c| {
+                self.iterations
+                    .windows(2)
+                    .map(|w| Self::norms(&w[1])[c] / Self::norms(&w[0])[c])
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
         })
     }
 
-    /// The last iteration's error 2-norm over the first's: `[e1, e2, e]`.
-    pub fn last_share(&self) -> [f64; 3] {
-        [0, 1, 2].map(
-            |c| match (self.iterations.first(), self.iterations.last()) {
-                (Some(f), Some(l)) => Self::norms(l)[c] / Self::norms(f)[c],
-                _ => f64::NAN,
-            },
-        )
+    /// The last iteration's error 2-norm over the first's: `[e1, e2, e]` (None without
+    /// iterations).
+    pub fn last_share(&self) -> Option<[f64; 3]> {
+        let (f, l) = (self.iterations.first()?, self.iterations.last()?);
+        Some([0, 1, 2].map(|c| Self::norms(l)[c] / Self::norms(f)[c]))
     }
 
     /// Whether the scenario asks this plant for a superheat no steady state has (at or below 0).
     pub fn reference_unreachable(&self) -> bool {
-        self.lowest_tsh_reference <= 0.0
+        self.steady.is_some_and(|s| s.lowest_tsh_reference <= 0.0)
     }
 
     pub fn last_j(&self) -> Option<f64> {
@@ -183,7 +195,9 @@ impl Outcome {
     /// completed, each norm never rose by more than [`MAX_RISE`] and ended below
     /// [`MAX_LAST_SHARE`] of its first, J <= [`J_TARGET`].
     fn passes_on(&self, iterations: usize, channels: &[usize]) -> bool {
-        let (r, l) = (self.max_rise(), self.last_share());
+        let (Some(r), Some(l)) = (self.max_rise(), self.last_share()) else {
+            return false;
+        };
         self.failure.is_none()
             && self.iterations.len() == iterations
             && channels
@@ -253,13 +267,13 @@ pub fn run(
         };
         let c1_arm = with(&learning::reference_arm(1, &c6.extra), "C1");
         let (c1, f1) = learning::run_arm_partial(lp, &sc, &c1_arm, |_| {})?;
-        let lowest_tsh_reference = lowest_tsh_reference(&sc, steady.1);
         let mut out = Outcome {
             perturbation: p.clone(),
-            steady,
-            lowest_tsh_reference,
-            c1_e_norm: [f64::NAN; 2],
-            c1_on_limits: [f64::NAN; 2],
+            steady: Some(Steady {
+                outputs: steady,
+                lowest_tsh_reference: lowest_tsh_reference(&sc, steady.1),
+            }),
+            c1: None,
             iterations: Vec::new(),
             failure: None,
         };
@@ -267,8 +281,10 @@ pub fn run(
             out.failure = Some(f1.unwrap_or_else(|| "C1 completed no trial".into()));
             return Ok(out);
         };
-        out.c1_e_norm = c1.signals.error_norms();
-        out.c1_on_limits = c1.signals.seconds_on_limits(&INPUT_LIMITS);
+        out.c1 = Some(C1Run {
+            e_norm: c1.signals.error_norms(),
+            on_limits: c1.signals.seconds_on_limits(&INPUT_LIMITS),
+        });
         let arm = with(c6, "C6");
         let (trials, failure) =
             learning::run_arm_partial(lp, &sc, &arm, |i| progress(&p.label, i))?;
@@ -319,30 +335,34 @@ impl Study {
                     .map_or("-".into(), |i| format!("{:.4}", i.j))
             };
             let last = o.last_j().map_or("-".into(), |j| format!("{j:.4}"));
-            let (r, l) = (o.max_rise(), o.last_share());
-            let unreachable = if o.reference_unreachable() {
-                format!(
+            // what a plant without a steady state, C1 or iterations lacks is shown as "-"
+            let three = |v: Option<[f64; 3]>| {
+                v.map_or("-".into(), |v| {
+                    format!("{:.3}, {:.3}, {:.3}", v[0], v[1], v[2])
+                })
+            };
+            let unreachable = match o.steady {
+                Some(st) if o.reference_unreachable() => format!(
                     " (the scenario asks TSH {:.2} K of this plant: no superheat at or below 0 K \
                      exists)",
-                    o.lowest_tsh_reference
-                )
-            } else {
-                String::new()
+                    st.lowest_tsh_reference
+                ),
+                _ => String::new(),
             };
             let verdict = |ok: bool| match (&o.failure, ok) {
                 (Some(f), _) => format!("no{unreachable}: {f}"),
                 (None, true) => "yes".to_string(),
                 (None, false) => format!("no{unreachable}"),
             };
-            // a plant without a steady state has no outputs and references to show
-            let (steady, lowest) = if o.steady.0.is_nan() {
-                ("-".to_string(), "-".to_string())
-            } else {
+            let (steady, lowest) = o.steady.map_or(("-".into(), "-".into()), |st| {
                 (
-                    format!("{:.3} degC, {:.3} K", o.steady.0, o.steady.1),
-                    format!("{:.2} K", o.lowest_tsh_reference),
+                    format!("{:.3} degC, {:.3} K", st.outputs.0, st.outputs.1),
+                    format!("{:.2} K", st.lowest_tsh_reference),
                 )
-            };
+            });
+            let c1_limit = o.c1.map_or("-".into(), |c| {
+                format!("{:.0}", c.on_limits[0] + c.on_limits[1])
+            });
             let limit = o
                 .iterations
                 .iter()
@@ -350,17 +370,12 @@ impl Study {
                 .fold(0.0, f64::max);
             let _ = writeln!(
                 s,
-                "| {} | {steady} | {lowest} | {} | {} | {last} | {:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3} | {:.0}, {limit:.0} | {} | {} |",
+                "| {} | {steady} | {lowest} | {} | {} | {last} | {} | {} | {c1_limit}, {limit:.0} | {} | {} |",
                 o.perturbation.label,
                 j_at(1),
                 j_at(10),
-                r[0],
-                r[1],
-                r[2],
-                l[0],
-                l[1],
-                l[2],
-                o.c1_on_limits[0] + o.c1_on_limits[1],
+                three(o.max_rise()),
+                three(o.last_share()),
                 verdict(o.passes(self.iterations)),
                 verdict(o.passes_stacked(self.iterations)),
             );
@@ -379,11 +394,13 @@ impl Study {
                     "factors": o.perturbation.factors.iter()
                         .map(|(n, v)| (n.to_string(), json!(v)))
                         .collect::<serde_json::Map<_, _>>(),
-                    "steady_outputs": {"Tsec_evap_out": o.steady.0, "TSH": o.steady.1},
-                    "lowest_tsh_reference": o.lowest_tsh_reference,
+                    "steady_outputs": o.steady.map(|st| {
+                        json!({"Tsec_evap_out": st.outputs.0, "TSH": st.outputs.1})
+                    }),
+                    "lowest_tsh_reference": o.steady.map(|st| st.lowest_tsh_reference),
                     "reference_unreachable": o.reference_unreachable(),
-                    "c1_e_norm": o.c1_e_norm,
-                    "c1_seconds_on_limits": o.c1_on_limits,
+                    "c1_e_norm": o.c1.map(|c| c.e_norm),
+                    "c1_seconds_on_limits": o.c1.map(|c| c.on_limits),
                     "failure": o.failure,
                     "max_rise": o.max_rise(),
                     "last_share": o.last_share(),
@@ -521,10 +538,14 @@ mod tests {
         let n = e.len();
         Outcome {
             perturbation: perturbations(&LEVELS)[1].clone(),
-            steady: (-22.0, 14.0),
-            lowest_tsh_reference: 9.0,
-            c1_e_norm: [1.0, 1.0],
-            c1_on_limits: [0.0, 0.0],
+            steady: Some(Steady {
+                outputs: (-22.0, 14.0),
+                lowest_tsh_reference: 9.0,
+            }),
+            c1: Some(C1Run {
+                e_norm: [1.0, 1.0],
+                on_limits: [0.0, 0.0],
+            }),
             iterations: e
                 .iter()
                 .enumerate()
@@ -532,6 +553,49 @@ mod tests {
                 .collect(),
             failure: None,
         }
+    }
+
+    #[test]
+    fn a_plant_without_a_steady_state_is_a_row_of_dashes_and_nulls_not_nan() {
+        let p = &perturbations(&LEVELS)[1];
+        let failed = Outcome::failed(p, "Newton: no steady state".into());
+        assert!(failed.max_rise().is_none() && failed.last_share().is_none());
+        assert!(!failed.reference_unreachable() && !failed.passes(2));
+        // one iteration: a last share (1.0) but no rise
+        let one = outcome(&[[4.0, 2.0]], 0.3);
+        assert!(one.max_rise().is_none() && one.last_share() == Some([1.0; 3]));
+        let study = Study {
+            iterations: 2,
+            outcomes: vec![failed, one],
+            wall_seconds: 0.0,
+        };
+        let table = study.table();
+        assert!(!table.contains("NaN"), "{table}");
+        let row = table
+            .lines()
+            .find(|l| l.starts_with(&format!("| {} |", p.label)))
+            .unwrap();
+        assert!(
+            row.starts_with(&format!(
+                "| {} | - | - | - | - | - | - | - | -, 0 | no: Newton",
+                p.label
+            )),
+            "{row}"
+        );
+        let json = study.json();
+        let failed = &json["plants"][0];
+        for key in [
+            "steady_outputs",
+            "lowest_tsh_reference",
+            "c1_e_norm",
+            "max_rise",
+        ] {
+            assert!(failed[key].is_null(), "{key}: {failed}");
+        }
+        assert_eq!(
+            json["plants"][1]["last_share"],
+            serde_json::json!([1.0, 1.0, 1.0])
+        );
     }
 
     #[test]
@@ -573,19 +637,19 @@ mod tests {
         // one iteration 6 % up (both errors, so ||e|| too) fails, 4 % passes
         let up6 = [[4.0, 2.0], [3.0, 1.5], [3.18, 1.59], [1.0, 0.5]];
         let up4 = [[4.0, 2.0], [3.0, 1.5], [3.12, 1.56], [1.0, 0.5]];
-        assert!((outcome(&up6, 0.3).max_rise()[2] - 1.06).abs() < 1e-12);
+        assert!((outcome(&up6, 0.3).max_rise().unwrap()[2] - 1.06).abs() < 1e-12);
         assert!(!outcome(&up6, 0.3).passes(4) && !outcome(&up6, 0.3).passes_stacked(4));
         assert!(outcome(&up4, 0.3).passes(4) && outcome(&up4, 0.3).passes_stacked(4));
         // the second error ends at 0.6 of its first: not converged enough
         let slow = [[4.0, 2.0], [3.0, 1.5], [1.9, 1.2]];
-        assert!((outcome(&slow, 0.3).last_share()[1] - 0.6).abs() < 1e-12);
+        assert!((outcome(&slow, 0.3).last_share().unwrap()[1] - 0.6).abs() < 1e-12);
         assert!(!outcome(&slow, 0.3).passes(3));
         assert!(!outcome(&slow, 0.3).passes_stacked(3));
         // the stacked ||e||: e1 ending at 0.6 of its first under an e2 that falls to a tenth
         // passes stacked (0.110: sqrt(0.36 + 1.69) / sqrt(1 + 169)) but not on each error
         let e1_slow = [[1.0, 13.0], [0.8, 5.0], [0.6, 1.3]];
         let o = outcome(&e1_slow, 0.3);
-        assert!((o.last_share()[2] - (2.05f64 / 170.0).sqrt()).abs() < 1e-12);
+        assert!((o.last_share().unwrap()[2] - (2.05f64 / 170.0).sqrt()).abs() < 1e-12);
         assert!(!o.passes(3) && o.passes_stacked(3));
         // a rise of 6 % in e1 alone is hidden in the stacked norm by e2's fall
         let e1_up = [[1.0, 13.0], [1.06, 5.0], [0.4, 1.3]];
@@ -597,7 +661,7 @@ mod tests {
         assert!(!failed.passes(3));
         // a plant asked for a superheat below zero fails with that said
         let mut flooded = outcome(&[[4.0, 2.0], [5.0, 3.0]], 3.0);
-        flooded.lowest_tsh_reference = -1.07;
+        flooded.steady.as_mut().unwrap().lowest_tsh_reference = -1.07;
         assert!(flooded.reference_unreachable() && !outcome(&good, 0.3).reference_unreachable());
         let table = Study {
             iterations: 3,
