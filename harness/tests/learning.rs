@@ -199,7 +199,7 @@ fn learn_writes_its_figures_with_every_iteration() {
         &offsets,
         &lpf,
         1,
-        Some(dir.path()),
+        Some((dir.path(), &[])),
         harness::pid2018::indices::Weights::default(),
     )
     .unwrap();
@@ -292,7 +292,7 @@ fn learn_on_a_changed_plant_or_nominal_input_starts_on_its_reference() {
             &offsets,
             &c1,
             1,
-            Some(dir.path()),
+            Some((dir.path(), &[])),
             harness::pid2018::indices::Weights::default(),
         )
         .unwrap();

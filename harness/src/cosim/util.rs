@@ -168,11 +168,7 @@ fn resolved(p: &Path) -> PathBuf {
 /// Check before a run that writing the output folder `dir` (which replaces the whole folder,
 /// [`Staged`]) cannot delete one of the command's `inputs` (path, and the option that gave it),
 /// an existing file or one the run will write, such as a learning memory.
-pub fn check_output_folder(
-    dir: &Path,
-    option: &str,
-    inputs: &[(&Path, &str)],
-) -> anyhow::Result<()> {
+fn check_output_folder(dir: &Path, option: &str, inputs: &[(&Path, &str)]) -> anyhow::Result<()> {
     let out = resolved(dir);
     if let Some((p, given)) = inputs.iter().find(|(p, _)| resolved(p).starts_with(&out)) {
         anyhow::bail!(
@@ -398,8 +394,16 @@ impl Marker {
 impl Staged {
     /// `option` names the command-line option in messages; an existing `target` is replaced
     /// only if it is empty or holds `marker` (a previous result of the same command), so that
-    /// `--out .` cannot swap away a folder of other files.
-    pub fn new(target: &Path, option: &str, marker: Marker) -> anyhow::Result<Staged> {
+    /// `--out .` cannot swap away a folder of other files, and only if it holds none of the
+    /// command's `inputs` ([`check_output_folder`]): every command that replaces a folder says
+    /// what it reads.
+    pub fn new(
+        target: &Path,
+        option: &str,
+        marker: Marker,
+        inputs: &[(&Path, &str)],
+    ) -> anyhow::Result<Staged> {
+        check_output_folder(target, option, inputs)?;
         let shown = target.display();
         if target.exists() {
             if !target.is_dir() {
@@ -546,7 +550,7 @@ mod tests {
         std::fs::write(out.join("report.md"), "old").unwrap();
         std::fs::write(out.join("stale.csv"), "old").unwrap();
         // dropped without commit: the old folder stays, nothing beside it
-        let s = Staged::new(&out, "--out", REPORT).unwrap();
+        let s = Staged::new(&out, "--out", REPORT, &[]).unwrap();
         std::fs::write(s.path().join("report.md"), "new").unwrap();
         drop(s);
         let names = |p: &Path| {
@@ -564,7 +568,7 @@ mod tests {
             "old"
         );
         // committed: only the new files, nothing beside the folder
-        let s = Staged::new(&out, "--out", REPORT).unwrap();
+        let s = Staged::new(&out, "--out", REPORT, &[]).unwrap();
         std::fs::write(s.path().join("report.md"), "new").unwrap();
         s.commit().unwrap();
         assert_eq!(names(d.path()), ["out"]);
@@ -685,10 +689,34 @@ mod tests {
     }
 
     #[test]
+    fn a_folder_holding_an_input_is_refused_before_anything_is_staged() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("out");
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join("report.md"), "old").unwrap();
+        let memory = out.join("sub").join("mem.bin");
+        // through `..`: the same folder
+        std::fs::create_dir(d.path().join("x")).unwrap();
+        let spelled = d.path().join("x").join("..").join("out");
+        let e = Staged::new(&spelled, "--out", REPORT, &[(memory.as_path(), "--memory")])
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("holds --memory") && e.contains("mem.bin"), "{e}");
+        // nothing staged beside it, the folder as it was
+        let names: Vec<_> = std::fs::read_dir(d.path()).unwrap().collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+        assert!(out.join("report.md").exists());
+        // an input elsewhere is no obstacle
+        let other = d.path().join("mem.bin");
+        assert!(Staged::new(&out, "--out", REPORT, &[(other.as_path(), "--memory")]).is_ok());
+    }
+
+    #[test]
     fn a_folder_of_other_files_or_a_file_is_refused() {
         let d = tempfile::tempdir().unwrap();
         std::fs::write(d.path().join("notes.txt"), "mine").unwrap();
-        let e = Staged::new(d.path(), "--out", REPORT)
+        let e = Staged::new(d.path(), "--out", REPORT, &[])
             .err()
             .unwrap()
             .to_string();
@@ -698,7 +726,7 @@ mod tests {
         );
         // a marker of that name that is not the command's own (`{}`): still other files
         std::fs::write(d.path().join("report.md"), "{}").unwrap();
-        let e = Staged::new(d.path(), "--out", REPORT)
+        let e = Staged::new(d.path(), "--out", REPORT, &[])
             .err()
             .unwrap()
             .to_string();
@@ -708,9 +736,12 @@ mod tests {
             "mine"
         );
         let f = d.path().join("notes.txt");
-        let e = Staged::new(&f, "--out", REPORT).err().unwrap().to_string();
+        let e = Staged::new(&f, "--out", REPORT, &[])
+            .err()
+            .unwrap()
+            .to_string();
         assert!(e.contains("is not a folder"), "{e}");
-        let e = Staged::new(Path::new("."), "--out", REPORT)
+        let e = Staged::new(Path::new("."), "--out", REPORT, &[])
             .err()
             .unwrap()
             .to_string();

@@ -128,13 +128,19 @@ impl Inputs {
             .collect()
     }
 
-    /// Refuses an `--out` folder holding one of these inputs or `more` (see
-    /// [`crate::cosim::util::check_output_folder`]).
-    fn check_out_folder(&self, out: &Path, more: &[(&Path, &str)]) -> Result<()> {
-        let named = self.named_paths();
-        let mut all: Vec<(&Path, &str)> = named.iter().map(|(p, o)| (p.as_path(), *o)).collect();
-        all.extend_from_slice(more);
-        crate::cosim::util::check_output_folder(out, "--out", &all)
+    /// What an `--out` folder must not hold: these inputs and `more` (see
+    /// `check_output_folder` in `cosim::util`), borrowed as [`Staged::new`] takes them.
+    ///
+    /// [`Staged::new`]: crate::cosim::util::Staged::new
+    fn kept<'a>(
+        named: &'a [(PathBuf, &'a str)],
+        more: &[(&'a Path, &'a str)],
+    ) -> Vec<(&'a Path, &'a str)> {
+        named
+            .iter()
+            .map(|(p, o)| (p.as_path(), *o))
+            .chain(more.iter().copied())
+            .collect()
     }
 
     pub fn scenario_path(&self) -> PathBuf {
@@ -446,21 +452,20 @@ pub fn learn(inputs: &Inputs, req: &Learn) -> Result<()> {
         extra,
         memory: req.memory.clone(),
     };
-    if let Some(out) = &req.out {
-        let memory: Vec<(&Path, &str)> = req
-            .memory
-            .iter()
-            .map(|m| (m.as_path(), "--memory"))
-            .collect();
-        inputs.check_out_folder(out, &memory)?;
-    }
+    let named = inputs.named_paths();
+    let memory: Vec<(&Path, &str)> = req
+        .memory
+        .iter()
+        .map(|m| (m.as_path(), "--memory"))
+        .collect();
+    let keep = Inputs::kept(&named, &memory);
     let (f, _keep) = inputs.fmus()?;
     run_learn(
         &f,
         &inputs.scored_scenario()?,
         &arm,
         reference,
-        req.out.as_deref(),
+        req.out.as_deref().map(|o| (o, keep.as_slice())),
         inputs.weights()?,
     )
 }
@@ -482,13 +487,15 @@ pub fn run_learn(
     offsets: &Scenario,
     arm: &Arm,
     reference: i32,
-    out: Option<&Path>,
+    out: Option<(&Path, &[(&Path, &str)])>,
     w: Weights,
 ) -> anyhow::Result<()> {
-    // checked before the trials run, written all-or-nothing after them
+    // checked before the trials run (not holding one of `out`'s inputs), written
+    // all-or-nothing after them
     let staged = out
-        .map(|d| crate::cosim::util::Staged::new(d, "--out", LEARN_MARKER))
+        .map(|(d, keep)| crate::cosim::util::Staged::new(d, "--out", LEARN_MARKER, keep))
         .transpose()?;
+    let out = out.map(|(d, _)| d);
     let lp = Loop::open(fmus)?;
     let (sc, y0) = lp.scenario_for(offsets, &arm.extra)?;
     // extra settings (e.g. C1 gains) apply to the reference controller as well
@@ -604,10 +611,8 @@ pub fn sweep(
     mode: &SweepMode,
 ) -> Result<()> {
     let shard = mode.shard.as_deref().map(shard::Shard::parse).transpose()?;
-    // a shard's --out is its part file
-    if let (Some(out), None) = (out, &shard) {
-        inputs.check_out_folder(out, &[])?;
-    }
+    let named = inputs.named_paths();
+    let keep = Inputs::kept(&named, &[]);
     let set = name_values_by(set, pid2018::bare_name)?;
     let weights = inputs.weights()?;
     let offsets = inputs.scored_scenario()?;
@@ -623,6 +628,7 @@ pub fn sweep(
         weights,
         parallel,
         out,
+        keep: &keep,
     };
     let label = scenario.display().to_string();
     match shard {
@@ -686,12 +692,12 @@ pub fn benchmark(
     set: &[String],
 ) -> Result<()> {
     let common = refuse_reserved("benchmark", set, &CAMPAIGN_SETS)?;
-    inputs.check_out_folder(out, &[])?;
+    let named = inputs.named_paths();
     let (f, _keep) = inputs.fmus()?;
     run_benchmark(
         &f,
         &inputs.scored_scenario()?,
-        out,
+        (out, &Inputs::kept(&named, &[])),
         &Run { parallel, extended },
         &common,
         inputs.weights()?,
@@ -707,15 +713,16 @@ pub struct Run {
 }
 
 /// `harness benchmark` on opened inputs: run the campaign, write its files, print the J table.
+/// `out` is the folder and the inputs it must not hold.
 pub fn run_benchmark(
     fmus: &pid2018::Fmus,
     offsets: &Scenario,
-    out: &Path,
+    (out, keep): (&Path, &[(&Path, &str)]),
     how: &Run,
     common: &[(String, String)],
     weights: Weights,
 ) -> anyhow::Result<()> {
-    let staged = crate::cosim::util::Staged::new(out, "--out", REPORT_MARKER)?;
+    let staged = crate::cosim::util::Staged::new(out, "--out", REPORT_MARKER, keep)?;
     let lp = Loop::open(fmus)?;
     let (pistar, src) = load_pistar()?;
     let total = campaign::trial_count(&campaign::arms(pistar.as_ref(), common), how.extended);
@@ -837,13 +844,13 @@ pub fn robust(inputs: &Inputs, req: &Robust) -> Result<()> {
              `nominal` row); give levels other than 1"
         );
     }
-    if let Some(out) = &req.out {
-        inputs.check_out_folder(out, &[])?;
-    }
+    let named = inputs.named_paths();
     let staged = req
         .out
         .as_deref()
-        .map(|d| crate::cosim::util::Staged::new(d, "--out", ROBUST_MARKER))
+        .map(|d| {
+            crate::cosim::util::Staged::new(d, "--out", ROBUST_MARKER, &Inputs::kept(&named, &[]))
+        })
         .transpose()?;
     let (f, _keep) = inputs.fmus()?;
     let offsets = inputs.scored_scenario()?;

@@ -333,7 +333,7 @@ pub fn cli_plan(inputs: Inputs, req: Request, shard: Option<Shard>) -> Result<()
             }
         }
         (None, Some(dir)) if made_by_the_run(dir) => {}
-        (None, Some(dir)) => drop(Staged::new(dir, "--out", sweep::MARKER)?),
+        (None, Some(dir)) => drop(Staged::new(dir, "--out", sweep::MARKER, req.keep)?),
         (None, None) => {}
     }
     let n = grid.count();
@@ -600,13 +600,10 @@ pub fn cli_merge(parts: &[PathBuf], out: Option<&Path>) -> Result<()> {
     if parts.is_empty() {
         bail!("give the part files (harness sweep --shard K/N --out FILE writes them)");
     }
-    if let Some(dir) = out {
-        // replacing the folder would delete parts kept in it
-        let given: Vec<(&Path, &str)> = parts.iter().map(|p| (p.as_path(), "the part")).collect();
-        crate::cosim::util::check_output_folder(dir, "--out", &given)?;
-    }
+    // replacing the folder would delete parts kept in it
+    let given: Vec<(&Path, &str)> = parts.iter().map(|p| (p.as_path(), "the part")).collect();
     let staged = out
-        .map(|dir| Staged::new(dir, "--out", sweep::MARKER))
+        .map(|dir| Staged::new(dir, "--out", sweep::MARKER, &given))
         .transpose()?;
     let (s, scenario, wall) = merge(parts)?;
     let how = format!(

@@ -876,7 +876,10 @@ pub struct Request<'a> {
     pub set: &'a [(String, String)],
     pub weights: Weights,
     pub parallel: bool,
+    /// The folder of the results, or a shard's part file.
     pub out: Option<&'a Path>,
+    /// The command's inputs, which a folder `out` must not hold (it is replaced whole).
+    pub keep: &'a [(&'a Path, &'a str)],
 }
 
 /// The grid and the setup of a request, checked against the controller of `lp` (PI*'s tuned
@@ -941,7 +944,7 @@ pub fn cli_sweep(
     // the folder is checked before the trials run, and written all-or-nothing after them
     let staged = req
         .out
-        .map(|dir| crate::cosim::util::Staged::new(dir, "--out", MARKER))
+        .map(|dir| crate::cosim::util::Staged::new(dir, "--out", MARKER, req.keep))
         .transpose()?;
     let pb = crate::pid2018::learning::progress_bar((grid.count() * req.iterations + 1) as u64);
     let tick = |label: &str, i: usize| {
