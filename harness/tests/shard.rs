@@ -139,6 +139,19 @@ fn merged_shards_are_the_unsplit_sweep_and_bad_sets_of_parts_are_refused() {
         merge(&[&two[0], &not_a_part], &out),
         "not a part file of `harness sweep --shard`",
     );
+    // a part of the earlier format (its non-learning reference trial numbered 0)
+    let old = d.join("old.json");
+    let text = std::fs::read_to_string(&two[1]).unwrap();
+    assert!(text.contains("\"harness sweep part 2\""));
+    std::fs::write(
+        &old,
+        text.replace("harness sweep part 2", "harness sweep part 1"),
+    )
+    .unwrap();
+    refused(
+        merge(&[&two[0], &old], &out),
+        "a part file of another version of harness (\"harness sweep part 1\"",
+    );
     assert!(!out.exists(), "a refused merge wrote {}", out.display());
     // the same settings and scenario path, but the file changed between the shards
     let steps = d.join("scenario.csv");

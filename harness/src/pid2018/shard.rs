@@ -24,8 +24,10 @@ use crate::pid2018::learning::{Arm, progress_bar};
 use crate::pid2018::sweep::{self, Axis, Grid, Kept, Request, Setup, Sweep};
 use crate::pid2018::{Fmus, Loop};
 
-/// What a part file says it is; a file without it is refused.
-const FORMAT: &str = "harness sweep part 1";
+/// What a part file says it is; a file without it is refused. Part 2: a reference arm that
+/// does not learn numbers its one trial 1 (part 1 numbered it 0), so parts of the two kinds do
+/// not merge.
+const FORMAT: &str = "harness sweep part 2";
 
 /// Shard `index` of `count` (0 <= index < count).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -456,8 +458,14 @@ fn read_part(p: &Path) -> Result<Part> {
         )
     };
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| not(e.to_string()))?;
-    if v.get("format").and_then(|f| f.as_str()) != Some(FORMAT) {
-        return Err(not(format!("no \"format\": \"{FORMAT}\"")));
+    match v.get("format").and_then(|f| f.as_str()) {
+        Some(FORMAT) => {}
+        Some(f) if f.starts_with("harness sweep part ") => bail!(
+            "{}: a part file of another version of harness (\"{f}\", this one reads \
+             \"{FORMAT}\"); run its shard again with this harness",
+            p.display()
+        ),
+        _ => return Err(not(format!("no \"format\": \"{FORMAT}\""))),
     }
     serde_json::from_value(v).map_err(|e| not(e.to_string()))
 }
