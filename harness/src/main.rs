@@ -284,6 +284,15 @@ enum Cmd {
         /// Also write the scores as JSON here (default: print only).
         #[arg(long)]
         json: Option<PathBuf>,
+        /// A plant parameter plant.NAME=VALUE for the reference run now, e.g. the perturbed
+        /// plant the run was made on (plant.factor_valve_cv=1.2); repeatable. The reference
+        /// controller itself is the benchmark's.
+        #[arg(
+            long = "set",
+            value_name = "NAME=VALUE",
+            conflicts_with = "reference_run"
+        )]
+        set: Vec<String>,
         #[command(flatten)]
         fmus: FmuArgs,
     },
@@ -545,6 +554,7 @@ fn run(cli: Cli) -> Result<()> {
             reference_columns,
             ts,
             json,
+            set,
             fmus,
         } => commands::score(
             &fmus.inputs(),
@@ -556,6 +566,7 @@ fn run(cli: Cli) -> Result<()> {
                 reference_columns,
                 ts,
                 json,
+                set,
             },
         ),
         Cmd::Soak {

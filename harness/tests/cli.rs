@@ -1548,3 +1548,61 @@ fn simulate_refuses_a_set_on_an_input_the_run_drives() {
         assert!(ok, "{args:?}: {err}");
     }
 }
+
+/// A run made on a perturbed plant, scored against C1 run now. On the nominal plant the two
+/// start from other steady states, so their references differ, which is refused with the way
+/// out; with the plant's setting given to the reference run, C1's own run scores every index 1
+/// (a run against itself). The reference controller's own settings are refused.
+#[test]
+fn score_runs_the_reference_on_the_perturbed_plant_the_run_used() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c1");
+    let factor = "plant.factor_evap_heat_transfer=0.8";
+    let (ok, _, err) = harness(&[
+        "learn",
+        "--lffc",
+        "0",
+        "-n",
+        "1",
+        "--set",
+        factor,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let run = out.join("iteration_01.csv");
+    let run = run.to_str().unwrap();
+    let json = |name: &str| dir.path().join(name);
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    assert_fails(
+        &["score", run],
+        &[
+            "Tsec_evap_out_ref differs from the reference run's",
+            "--set plant.NAME=VALUE",
+        ],
+    );
+    let (ok, stdout, err) = harness(&[
+        "score",
+        run,
+        "--set",
+        factor,
+        "--json",
+        json("same.json").to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains(&format!("with {factor}")), "{stdout}");
+    let v = read(&json("same.json"));
+    let ix = v["indices"].as_object().unwrap();
+    assert_eq!(ix.len(), 8, "{ix:?}");
+    for (name, x) in ix {
+        assert!((x.as_f64().unwrap() - 1.0).abs() < 1e-9, "{name}: {x}");
+    }
+    for bad in ["controller.C1_TSH_Kp=1", "C1_TSH_Kp=1"] {
+        assert_fails(
+            &["score", run, "--set", bad],
+            &["score sets only the plant's parameters", "--reference-run"],
+        );
+    }
+}

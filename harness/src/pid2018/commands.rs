@@ -950,6 +950,8 @@ pub struct Score {
     pub ts: f64,
     /// Also write the scores as JSON here.
     pub json: Option<PathBuf>,
+    /// `plant.NAME=VALUE` for the reference run now.
+    pub set: Vec<String>,
 }
 
 /// `harness score`: the indices of a recorded run against C1 or C2.
@@ -969,6 +971,15 @@ fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
         inputs.extend(req.reference_run.as_deref());
         crate::cosim::util::check_output_file(j, "--json", &inputs)?;
     }
+    let set = name_values_by(&req.set, pid2018::bare_name)?;
+    let prefix = format!("{}.", pid2018::PLANT);
+    if let Some((n, _)) = set.iter().find(|(n, _)| !n.starts_with(&prefix)) {
+        bail!(
+            "--set {n}: score sets only the plant's parameters ({prefix}NAME) for the reference \
+             run; the reference controller is the benchmark's C1 or C2 (for another baseline, \
+             record it and give --reference-run)"
+        );
+    }
     let (f, _keep) = inputs.fmus()?;
     let source = match &req.reference_run {
         Some(path) => score::ReferenceRun::Recorded {
@@ -983,6 +994,7 @@ fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
                 Some(sys) => sys.display().to_string(),
                 None => f.plant.display().to_string(),
             },
+            plant_settings: &set,
         },
     };
     score::cli_score(

@@ -142,7 +142,7 @@ pub enum ScoreError {
     #[error("the run and the reference run are not sampled alike: {0}")]
     Grid(String),
     #[error(
-        "the run's {name} differs from the reference run's at t = {t} s ({run} against {reference}): relative indices compare two runs of the same scenario (did the run start at the nominal steady state, with the same scenario?)"
+        "the run's {name} differs from the reference run's at t = {t} s ({run} against {reference}): relative indices compare two runs of the same scenario (did the run start at the nominal steady state, with the same scenario? a run on a perturbed plant needs its reference run on that plant: --set plant.NAME=VALUE, or --reference-run)"
     )]
     References {
         name: &'static str,
@@ -597,11 +597,13 @@ impl Score {
 
 /// Where the reference controller's run comes from.
 pub enum ReferenceRun<'a> {
-    /// Run controller `1` (C1) or `2` (C2) now on these FMUs (`source` names them).
+    /// Run controller `1` (C1) or `2` (C2) now on these FMUs (`source` names them), the plant
+    /// with `plant_settings` (`plant.NAME`, e.g. the perturbed plant the run used).
     Live {
         fmus: &'a crate::pid2018::Fmus,
         controller: i32,
         source: String,
+        plant_settings: &'a [(String, String)],
     },
     /// A recorded run, read like the scored one with its own `ROLE=NAME` column options.
     Recorded {
@@ -632,6 +634,7 @@ pub fn cli_score(
             fmus,
             controller: c,
             source,
+            plant_settings,
         } => {
             if !(1..=2).contains(&c) {
                 anyhow::bail!("--reference must be 1 (C1) or 2 (C2), got {c}");
@@ -640,13 +643,22 @@ pub fn cli_score(
                 return Err(ScoreError::LiveTs(ts).into());
             }
             let lp = crate::pid2018::Loop::open(fmus)?;
-            let (sc, _) = lp.scenario_for(offsets, &[])?;
-            let arm = crate::pid2018::learning::reference_arm(c, &[]);
+            let (sc, _) = lp.scenario_for(offsets, plant_settings)?;
+            let arm = crate::pid2018::learning::reference_arm(c, plant_settings);
             let trial = crate::pid2018::learning::run_arm(&lp, &sc, &arm, |_| {})?
                 .pop()
                 .expect("one trial")
                 .signals;
-            (trial, format!("C{c} run now on {source}"))
+            let with: Vec<String> = plant_settings
+                .iter()
+                .map(|(n, v)| format!("{n}={v}"))
+                .collect();
+            let with = if with.is_empty() {
+                String::new()
+            } else {
+                format!(" with {}", with.join(", "))
+            };
+            (trial, format!("C{c} run now on {source}{with}"))
         }
     };
     covers_the_windows(&run_path.display().to_string(), &run.trial)?;
