@@ -229,6 +229,71 @@ pub struct BaseUnit {
     pub offset: Option<f64>,
 }
 
+impl BaseUnit {
+    /// The exponents of kg, m, s, A, K, mol, cd and rad, in that order (an absent one is 0).
+    pub fn exponents(&self) -> [i32; 8] {
+        [
+            self.kg, self.m, self.s, self.a, self.k, self.mol, self.cd, self.rad,
+        ]
+        .map(|e| e.unwrap_or(0))
+    }
+
+    /// A value in this unit in SI base units: `factor * value + offset` (FMI 2.0 §2.2.2; factor
+    /// 1 and offset 0 when absent). A `relative` quantity (a difference, `relativeQuantity`)
+    /// takes no offset: 10 degC of difference are 10 K.
+    pub fn to_base(&self, value: f64, relative: bool) -> f64 {
+        let offset = if relative {
+            0.0
+        } else {
+            self.offset.unwrap_or(0.0)
+        };
+        self.factor.unwrap_or(1.0) * value + offset
+    }
+
+    /// The inverse of [`BaseUnit::to_base`]: a value in SI base units in this unit.
+    pub fn from_base(&self, value: f64, relative: bool) -> f64 {
+        let offset = if relative {
+            0.0
+        } else {
+            self.offset.unwrap_or(0.0)
+        };
+        (value - offset) / self.factor.unwrap_or(1.0)
+    }
+
+    /// The exponents as a product, e.g. `kg.m-1.s-2`, or `1` for a dimensionless unit.
+    pub fn dimension(&self) -> String {
+        const NAMES: [&str; 8] = ["kg", "m", "s", "A", "K", "mol", "cd", "rad"];
+        let parts: Vec<String> = NAMES
+            .iter()
+            .zip(self.exponents())
+            .filter(|(_, e)| *e != 0)
+            .map(|(n, e)| {
+                if e == 1 {
+                    n.to_string()
+                } else {
+                    format!("{n}{e}")
+                }
+            })
+            .collect();
+        if parts.is_empty() {
+            "1".into()
+        } else {
+            parts.join(".")
+        }
+    }
+}
+
+/// The unit of a Real variable, as [`ModelDescription::unit_of`] resolves it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VariableUnit<'a> {
+    pub name: &'a str,
+    /// Its BaseUnit in UnitDefinitions; None when UnitDefinitions has no such unit or gives it
+    /// no BaseUnit.
+    pub base_unit: Option<&'a BaseUnit>,
+    /// `relativeQuantity` (a difference, whose conversions take no offset).
+    pub relative_quantity: bool,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DisplayUnit {
     #[serde(rename = "@name")]
@@ -714,6 +779,45 @@ impl ModelDescription {
         (index as usize)
             .checked_sub(1)
             .and_then(|i| self.variables().get(i))
+    }
+
+    /// The unit of a Real variable: its own `unit` attribute, else its declaredType's (FMI 2.0
+    /// §2.2.7: a type's attributes are defaults that the variable's own override), with that unit's BaseUnit from
+    /// UnitDefinitions and `relativeQuantity` resolved the same way (default false). None for a
+    /// variable of another type or without a unit.
+    pub fn unit_of<'a>(&'a self, v: &'a ScalarVariable) -> Option<VariableUnit<'a>> {
+        let VariableType::Real(own) = &v.kind else {
+            return None;
+        };
+        let ty = own.declared_type.as_deref().and_then(|t| {
+            self.type_definitions
+                .as_ref()?
+                .simple_types
+                .iter()
+                .find(|s| s.name == t)
+                .and_then(|s| match &s.kind {
+                    VariableType::Real(a) => Some(a),
+                    _ => None,
+                })
+        });
+        let name = own
+            .unit
+            .as_deref()
+            .or_else(|| ty.and_then(|t| t.unit.as_deref()))?;
+        let base_unit = self
+            .unit_definitions
+            .as_ref()
+            .and_then(|u| u.units.iter().find(|u| u.name == name))
+            .and_then(|u| u.base_unit.as_ref());
+        let relative_quantity = own
+            .relative_quantity
+            .or_else(|| ty.and_then(|t| t.relative_quantity))
+            .unwrap_or(false);
+        Some(VariableUnit {
+            name,
+            base_unit,
+            relative_quantity,
+        })
     }
 
     pub fn log_category_names(&self) -> Vec<&str> {

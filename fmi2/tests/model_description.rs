@@ -201,6 +201,59 @@ fn value_references_and_units() {
     assert_problem(&md("", unit, ""), "unit \"bar\" is not defined");
 }
 
+/// The unit of a Real variable, resolved through its declaredType as FMI 2.0 §2.2.7 says, and
+/// its conversions by §2.2.2's BaseUnit (value in SI = factor * value + offset).
+#[test]
+fn a_variables_unit_comes_from_it_or_its_type_with_its_base_unit() {
+    let xml = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="M" guid="{1}">
+  <CoSimulation modelIdentifier="M"/>
+  <UnitDefinitions>
+    <Unit name="K"><BaseUnit K="1"/></Unit>
+    <Unit name="degC"><BaseUnit K="1" offset="273.15"/></Unit>
+    <Unit name="bar"><BaseUnit kg="1" m="-1" s="-2" factor="100000"/></Unit>
+    <Unit name="label"/>
+  </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="Temperature"><Real unit="degC"/></SimpleType>
+    <SimpleType name="Difference"><Real unit="K" relativeQuantity="true"/></SimpleType>
+  </TypeDefinitions>
+  <ModelVariables>
+    <ScalarVariable name="t" valueReference="0" causality="parameter" variability="fixed"><Real declaredType="Temperature" start="1"/></ScalarVariable>
+    <ScalarVariable name="d" valueReference="1" causality="parameter" variability="fixed"><Real declaredType="Difference" unit="degC" start="1"/></ScalarVariable>
+    <ScalarVariable name="p" valueReference="2" causality="parameter" variability="fixed"><Real unit="bar" relativeQuantity="false" start="1"/></ScalarVariable>
+    <ScalarVariable name="l" valueReference="3" causality="parameter" variability="fixed"><Real unit="label" start="1"/></ScalarVariable>
+    <ScalarVariable name="k" valueReference="4" causality="parameter" variability="fixed"><Real start="1"/></ScalarVariable>
+    <ScalarVariable name="n" valueReference="0" causality="parameter" variability="fixed"><Integer start="1"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure/>
+</fmiModelDescription>"#;
+    let m = ModelDescription::parse(xml).unwrap();
+    let unit = |n: &str| m.unit_of(m.variable(n).unwrap());
+    // the type's unit
+    let t = unit("t").unwrap();
+    assert_eq!((t.name, t.relative_quantity), ("degC", false));
+    let degc = t.base_unit.unwrap();
+    assert_eq!(degc.exponents(), [0, 0, 0, 0, 1, 0, 0, 0]);
+    assert_eq!(degc.dimension(), "K");
+    // 25 degC = 298.15 K, and back
+    assert_eq!(degc.to_base(25.0, false), 298.15);
+    assert!((degc.from_base(298.15, false) - 25.0).abs() < 1e-12);
+    // the variable's own unit over its type's, the type's relativeQuantity kept: a difference of
+    // 10 degC is 10 K
+    let d = unit("d").unwrap();
+    assert_eq!((d.name, d.relative_quantity), ("degC", true));
+    assert_eq!(d.base_unit.unwrap().to_base(10.0, true), 10.0);
+    let p = unit("p").unwrap();
+    assert_eq!(p.base_unit.unwrap().dimension(), "kg.m-1.s-2");
+    // 2 bar = 200 000 Pa
+    assert_eq!(p.base_unit.unwrap().to_base(2.0, false), 200_000.0);
+    // a unit without a BaseUnit; no unit; not a Real
+    assert_eq!(unit("l").unwrap().base_unit, None);
+    assert_eq!(unit("k"), None);
+    assert_eq!(unit("n"), None);
+}
+
 #[test]
 fn model_structure_rules() {
     let out2 = r#"<ScalarVariable name="y" valueReference="1" causality="output"><Real/></ScalarVariable>
