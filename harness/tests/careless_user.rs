@@ -1253,3 +1253,108 @@ fn a_sweep_dry_run_refuses_what_the_run_would_and_makes_no_folder() {
     }
     assert!(!dir.path().join("new").exists() && !dir.path().join("new2").exists());
 }
+
+/// `ssp` with its entry `name` replaced by `edit` of it.
+fn rewrite_entry(ssp: &Path, name: &str, edit: impl Fn(&str) -> String) {
+    use std::io::{Read, Write};
+    let mut src = zip::ZipArchive::new(std::fs::File::open(ssp).unwrap()).unwrap();
+    let mut entries = Vec::new();
+    for i in 0..src.len() {
+        let mut f = src.by_index(i).unwrap();
+        let n = f.name().unwrap().to_string();
+        let mut b = Vec::new();
+        f.read_to_end(&mut b).unwrap();
+        if n == name {
+            b = edit(&String::from_utf8(b).unwrap()).into_bytes();
+        }
+        entries.push((n, b));
+    }
+    drop(src);
+    let mut z = zip::ZipWriter::new(std::fs::File::create(ssp).unwrap());
+    for (n, b) in entries {
+        z.start_file(n, zip::write::SimpleFileOptions::default())
+            .unwrap();
+        z.write_all(&b).unwrap();
+    }
+    z.finish().unwrap();
+}
+
+/// The PID2018 commands compare an SSP's bindings with `ssp-pack --pid2018`'s defaults in the
+/// variables' units, as `simulate` would apply them: Ts = 1000 ms and trial_length = 20 min
+/// are the defaults 1 s and 1200 s; 2000 ms is not, and a length for a time is no time.
+#[test]
+fn the_scoring_commands_compare_an_ssps_bindings_in_the_variables_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = fmus();
+    let ssp = dir.path().join("units.ssp");
+    let pack = || {
+        let (ok, _, err) = common::harness(&[
+            "ssp-pack".as_ref(),
+            "--pid2018".as_ref(),
+            "-o".as_ref(),
+            ssp.as_os_str(),
+            "--plant".as_ref(),
+            f.plant.as_os_str(),
+            "--controller".as_ref(),
+            f.controller.as_os_str(),
+        ]);
+        assert!(ok, "{err}");
+    };
+    let with_units = |ts: &str, ts_unit: &str| {
+        pack();
+        rewrite_entry(&ssp, "resources/PID2018.ssv", |ssv| {
+            let edited = ssv
+                .replace(
+                    "xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"",
+                    "xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\" \
+                     xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\"",
+                )
+                .replace(
+                    "<ssv:Real value=\"1.0\"/>",
+                    &format!("<ssv:Real value=\"{ts}\" unit=\"{ts_unit}\"/>"),
+                )
+                .replace(
+                    "<ssv:Real value=\"1200.0\"/>",
+                    "<ssv:Real value=\"20\" unit=\"min\"/>",
+                )
+                .replace(
+                    "</ssv:Parameters>",
+                    "</ssv:Parameters><ssv:Units>\
+                     <ssc:Unit name=\"ms\"><ssc:BaseUnit s=\"1\" factor=\"0.001\"/></ssc:Unit>\
+                     <ssc:Unit name=\"min\"><ssc:BaseUnit s=\"1\" factor=\"60\"/></ssc:Unit>\
+                     <ssc:Unit name=\"mm\"><ssc:BaseUnit m=\"1\" factor=\"0.001\"/></ssc:Unit>\
+                     </ssv:Units>",
+                );
+            assert_eq!(edited.matches(" unit=").count(), 2, "{edited}");
+            edited
+        });
+    };
+    let s = ssp.to_str().unwrap();
+    // the defaults, in other units
+    with_units("1000", "ms");
+    let (ok, _, err) = common::harness(&["learn", "--system", s, "-n", "1"]);
+    assert!(ok, "{err}");
+    // another sampling time: refused with its value in the variable's unit
+    with_units("2000", "ms");
+    let (ok, _, err) = common::harness(&["learn", "--system", s, "-n", "1"]);
+    assert!(!ok);
+    let last = last_line(&err);
+    for n in [
+        "binds controller.Ts = 2 (given as 2000 ms in resources/PID2018.ssv)",
+        "--set controller.Ts=2",
+    ] {
+        assert!(last.contains(n), "`{n}` not in: {err}");
+    }
+    // a length for a time
+    with_units("1000", "mm");
+    let (ok, _, err) = common::harness(&["learn", "--system", s, "-n", "1"]);
+    assert!(!ok);
+    let last = last_line(&err);
+    for n in [
+        "units.ssp",
+        "parameter `controller.Ts` = 1000 mm in resources/PID2018.ssv",
+        "`mm` (m) and the variable's unit `s` (s) are of different dimensions",
+    ] {
+        assert!(last.contains(n), "`{n}` not in: {err}");
+    }
+}

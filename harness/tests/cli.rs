@@ -72,6 +72,7 @@ fn loop_system() -> System {
     let p = |n: &str, v: f64| Parameter {
         target: Endpoint::parse(n),
         value: Value::Real(v),
+        unit: None,
     };
     System {
         name: "LagLoop".into(),
@@ -1546,5 +1547,201 @@ fn simulate_refuses_a_set_on_an_input_the_run_drives() {
         all.extend(&args);
         let (ok, _, err) = harness(&all);
         assert!(ok, "{args:?}: {err}");
+    }
+}
+
+/// A zip of `entries` (name, bytes) at `path`.
+fn zip_to(path: &Path, entries: &[(String, Vec<u8>)]) {
+    let mut z = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+    for (n, b) in entries {
+        z.start_file(n.as_str(), zip::write::SimpleFileOptions::default())
+            .unwrap();
+        z.write_all(b).unwrap();
+    }
+    z.finish().unwrap();
+}
+
+/// FirstOrderLag.fmu (same binary and GUID) whose gain `k` has the unit K.
+fn lag_with_k_in_kelvin() -> Vec<u8> {
+    let mut src = zip::ZipArchive::new(std::fs::File::open(lag_fmu()).unwrap()).unwrap();
+    let mut entries = Vec::new();
+    for i in 0..src.len() {
+        let mut f = src.by_index(i).unwrap();
+        if f.is_dir() {
+            continue;
+        }
+        let name = f.name().unwrap().to_string();
+        let mut b = Vec::new();
+        std::io::Read::read_to_end(&mut f, &mut b).unwrap();
+        if name == "modelDescription.xml" {
+            let md = String::from_utf8(b).unwrap();
+            let edited = md
+                .replace(
+                    "  </UnitDefinitions>",
+                    "    <Unit name=\"K\"><BaseUnit K=\"1\"/></Unit>\n  </UnitDefinitions>",
+                )
+                .replace(
+                    "description=\"Static gain\">\n      <Real start=\"2\"/>",
+                    "description=\"Static gain\">\n      <Real unit=\"K\" start=\"2\"/>",
+                );
+            assert_eq!(edited.matches("unit=\"K\"").count(), 1, "{edited}");
+            assert!(edited.contains("<Unit name=\"K\">"));
+            b = edited.into_bytes();
+        }
+        entries.push((name, b));
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("lagK.fmu");
+    zip_to(&p, &entries);
+    std::fs::read(p).unwrap()
+}
+
+/// A hand-written SSP of one component `lag` (`fmu`), the binding `inline` (an ssv:Parameters
+/// body) in the SSD with `ssd_units` (ssc:Unit elements) in its ssd:Units, and
+/// `resources/lag.ssv` holding `ssv`.
+fn unit_ssp(
+    dir: &Path,
+    name: &str,
+    fmu: &[u8],
+    inline: &str,
+    ssd_units: &str,
+    ssv: &str,
+) -> PathBuf {
+    let (d, c, v) = (ssp::NS_SSD, ssp::NS_SSC, ssp::NS_SSV);
+    let ssd = format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="{d}" xmlns:ssc="{c}" xmlns:ssv="{v}" version="1.0" name="Units">
+  <ssd:System name="Units">
+    <ssd:Elements>
+      <ssd:Component name="lag" type="application/x-fmu-sharedlibrary" source="resources/lag.fmu">
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="inline"><ssv:Parameters>{inline}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>
+          <ssd:ParameterBinding source="resources/lag.ssv"/>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:Units>{ssd_units}</ssd:Units>
+  <ssd:DefaultExperiment startTime="0" stopTime="2"/>
+</ssd:SystemStructureDescription>"#
+    );
+    let p = dir.join(name);
+    zip_to(
+        &p,
+        &[
+            ("SystemStructure.ssd".into(), ssd.into_bytes()),
+            ("resources/lag.fmu".into(), fmu.to_vec()),
+            ("resources/lag.ssv".into(), ssv.as_bytes().to_vec()),
+        ],
+    );
+    p
+}
+
+fn ssv_with_units(body: &str, units: &str) -> String {
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="{}" xmlns:ssc="{}" version="1.0" name="lag"><ssv:Parameters>{body}</ssv:Parameters><ssv:Units>{units}</ssv:Units></ssv:ParameterSet>"#,
+        ssp::NS_SSV,
+        ssp::NS_SSC
+    )
+}
+
+fn real_in(name: &str, value: &str, unit: &str) -> String {
+    format!(
+        r#"<ssv:Parameter name="{name}"><ssv:Real value="{value}" unit="{unit}"/></ssv:Parameter>"#
+    )
+}
+
+const DEGC: &str = r#"<ssc:Unit name="degC"><ssc:BaseUnit K="1" offset="273.15"/></ssc:Unit>"#;
+
+/// SSP 1.0 units on bindings: the value is factor * v + offset in SI base units, then in the
+/// variable's unit. k = 25 degC for a gain in K is 298.15, T = 0.01 min for a time constant
+/// in s is 0.6 s: the run is y(t) = k u (1 - exp(-t/T)) with u = 1 (its start value).
+#[test]
+fn a_binding_in_degc_for_a_kelvin_parameter_runs_in_kelvin() {
+    let dir = tempfile::tempdir().unwrap();
+    let min = r#"<ssc:Unit name="min"><ssc:BaseUnit s="1" factor="60"/></ssc:Unit>"#;
+    let ssp = unit_ssp(
+        dir.path(),
+        "degc.ssp",
+        &lag_with_k_in_kelvin(),
+        &real_in("k", "25", "degC"),
+        DEGC,
+        &ssv_with_units(&real_in("T", "0.01", "min"), min),
+    );
+    let out = dir.path().join("degc.csv");
+    let (ok, _, err) = harness(&[
+        "simulate",
+        ssp.to_str().unwrap(),
+        "--step",
+        "0.1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (names, rows) = read_csv(&out);
+    let t = col(&names, &rows, "time");
+    let y = col(&names, &rows, "lag.y");
+    assert_eq!(t.len(), 21);
+    for (t, y) in t.iter().zip(&y) {
+        let want = 298.15 * (1.0 - (-t / 0.6).exp());
+        assert!((y - want).abs() < 1e-9, "t = {t}: y = {y}, want {want}");
+    }
+}
+
+#[test]
+fn a_binding_in_a_unit_of_other_dimensions_or_undefined_is_refused_and_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = lag_with_k_in_kelvin();
+    let pa = r#"<ssc:Unit name="Pa"><ssc:BaseUnit kg="1" m="-1" s="-2"/></ssc:Unit>"#;
+    let no_ssv = ssv_with_units("", DEGC);
+    for (name, inline, ssv, needles) in [
+        (
+            "pa.ssp",
+            real_in("k", "101325", "Pa"),
+            no_ssv.clone(),
+            &[
+                "pa.ssp",
+                "parameter `lag.k` = 101325 Pa in SystemStructure.ssd",
+                "`Pa` (kg.m-1.s-2)",
+                "the variable's unit `K` (K)",
+                "different dimensions",
+            ][..],
+        ),
+        (
+            "degf.ssp",
+            real_in("k", "77", "degF"),
+            no_ssv.clone(),
+            &[
+                "degf.ssp",
+                "parameter `lag.k` = 77 degF in SystemStructure.ssd",
+                "unit `degF` is not defined in the Units of SystemStructure.ssd",
+                "the variable's unit is `K`",
+            ],
+        ),
+        (
+            // `u` has no unit to convert into
+            "nounit.ssp",
+            String::new(),
+            ssv_with_units(&real_in("u", "25", "degC"), DEGC),
+            &[
+                "nounit.ssp",
+                "parameter `lag.u` = 25 degC in resources/lag.ssv",
+                "`u` has no unit",
+            ],
+        ),
+    ] {
+        let ssp = unit_ssp(dir.path(), name, &fmu, &inline, pa, &ssv);
+        let out = dir.path().join("refused.csv");
+        assert_fails(
+            &[
+                "simulate",
+                ssp.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+            ],
+            needles,
+        );
+        assert!(!out.exists(), "{name}");
     }
 }

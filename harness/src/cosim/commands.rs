@@ -433,7 +433,11 @@ pub fn parse_parameters(
             }
             let ty = describe::ssp_type(var.base_type());
             let value = Value::parse_as(ty, v).map_err(|m| anyhow!("--param {n}: {m}"))?;
-            Ok(ssp::Parameter { target: e, value })
+            Ok(ssp::Parameter {
+                target: e,
+                value,
+                unit: None,
+            })
         })
         .collect::<Result<_>>()?;
     refuse_twice("--param", parsed.iter().map(|p| p.target.to_string()))?;

@@ -4,7 +4,8 @@
 //! parameter files (`.ssv`). We support the subset fmpy 0.3.32's `fmpy.ssp` reads, which is what
 //! our users check systems with: one flat system of FMU components, connectors, connections
 //! (with an optional linear transformation), parameter bindings inline or in an `.ssv` (with an
-//! optional prefix), and a `DefaultExperiment`. Nested systems and signal dictionaries are
+//! optional prefix, and units: a Real's `unit` names an `ssc:Unit` of its file, converted into
+//! the variable's unit by [`Parameter::in_variable_unit`]), and a `DefaultExperiment`. Nested systems and signal dictionaries are
 //! refused with a clear error rather than half-read.
 //!
 //! `roxmltree` reads (a small, strict, namespace-aware DOM, enough for documents of this size);
@@ -15,6 +16,7 @@
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
+use fmi2::model_description::{BaseUnit, ModelDescription};
 use quick_xml::escape::escape;
 
 pub const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
@@ -198,11 +200,102 @@ impl std::fmt::Display for Value {
     }
 }
 
+/// The unit a binding's value is given in: ssv:Real's `unit`, which SSP 1.0 makes a reference
+/// to an ssc:Unit in the Units of the file that holds the binding (an `.ssv`'s ssv:Units; for
+/// values inline in the SSD, the parameter set's own ssv:Units or the SSD's ssd:Units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValueUnit {
+    pub name: String,
+    /// Its ssc:BaseUnit there (the exponents of kg m s A K mol cd rad, factor and offset, as
+    /// FMI's UnitDefinitions give them); None when the file defines no unit of that name.
+    pub definition: Option<BaseUnit>,
+    /// The file: `SystemStructure.ssd` or the `.ssv`'s path in the package.
+    pub file: String,
+}
+
 /// A parameter value for `element.name` (element None: a system parameter).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
     pub target: Endpoint,
     pub value: Value,
+    /// The unit `value` is given in, when the binding names one; None: the variable's own unit,
+    /// the value applied as it is. [`Parameter::in_variable_unit`] converts.
+    pub unit: Option<ValueUnit>,
+}
+
+impl Parameter {
+    /// This binding with its value in the unit of the variable it sets (a variable of `md`,
+    /// the target component's modelDescription) and no unit; a binding without a unit as it
+    /// is. The value goes to SI base units by its unit's definition (`factor * v + offset`) and
+    /// from them into the variable's unit (FMI 2.0 §2.2.2; without offsets for a
+    /// `relativeQuantity`). Refused, naming the parameter, both units and the file: a unit the
+    /// file does not define, a variable without a unit (or whose unit has no BaseUnit) to
+    /// compare with, and units of different dimensions (base-unit exponents).
+    pub fn in_variable_unit(&self, md: &ModelDescription) -> Result<Parameter, String> {
+        let Some(u) = &self.unit else {
+            return Ok(self.clone());
+        };
+        let given = format!(
+            "parameter `{}` = {} {} in {}",
+            self.target, self.value, u.name, u.file
+        );
+        let Value::Real(v) = self.value else {
+            return Err(format!("{given}: only a Real value takes a unit"));
+        };
+        let var = md.variable(&self.target.connector).ok_or_else(|| {
+            format!(
+                "{given}: the FMU has no variable `{}`",
+                self.target.connector
+            )
+        })?;
+        let to = md.unit_of(var);
+        let to_name = to.map_or("none".to_string(), |t| format!("`{}`", t.name));
+        let Some(from) = &u.definition else {
+            return Err(format!(
+                "{given}: unit `{}` is not defined in the Units of {} (the variable's unit is \
+                 {to_name})",
+                u.name, u.file
+            ));
+        };
+        let Some((to, base)) = to.and_then(|t| Some((t, t.base_unit?))) else {
+            return Err(format!(
+                "{given}: the variable `{}` has {}, so `{}` cannot be converted into it (leave \
+                 out the binding's unit to apply the value as it is)",
+                var.name,
+                match to {
+                    Some(t) => format!(
+                        "the unit `{}` without a BaseUnit in the FMU's UnitDefinitions",
+                        t.name
+                    ),
+                    None => "no unit".to_string(),
+                },
+                u.name
+            ));
+        };
+        if from.exponents() != base.exponents() {
+            return Err(format!(
+                "{given}: its unit `{}` ({}) and the variable's unit `{}` ({}) are of different \
+                 dimensions",
+                u.name,
+                from.dimension(),
+                to.name,
+                base.dimension()
+            ));
+        }
+        let rel = to.relative_quantity;
+        let out = base.from_base(from.to_base(v, rel), rel);
+        if !out.is_finite() {
+            return Err(format!(
+                "{given}: is {out} in the variable's unit `{}`",
+                to.name
+            ));
+        }
+        Ok(Parameter {
+            target: self.target.clone(),
+            value: Value::Real(out),
+            unit: None,
+        })
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -219,6 +312,29 @@ pub struct System {
 impl System {
     pub fn component(&self, name: &str) -> Option<&Component> {
         self.components.iter().find(|c| c.name == name)
+    }
+
+    /// The parameters, each value in the unit of the variable it sets
+    /// ([`Parameter::in_variable_unit`]); `md` gives a component's modelDescription and is
+    /// asked only for the components of bindings that name a unit.
+    pub fn parameters_in_variable_units<'m>(
+        &self,
+        md: impl Fn(&str) -> Option<&'m ModelDescription>,
+    ) -> Result<Vec<Parameter>, String> {
+        self.parameters
+            .iter()
+            .map(|p| match (&p.unit, &p.target.element) {
+                (None, _) => Ok(p.clone()),
+                (Some(u), None) => Err(format!(
+                    "parameter `{}` = {} {} in {}: a system parameter has no variable whose \
+                     unit it could be converted into",
+                    p.target, p.value, u.name, u.file
+                )),
+                (Some(_), Some(e)) => p.in_variable_unit(
+                    md(e).ok_or_else(|| format!("parameter `{}` for unknown element", p.target))?,
+                ),
+            })
+            .collect()
     }
 
     /// Structural checks: unique names, connections between declared connectors, a start that
@@ -418,12 +534,77 @@ fn parse_connectors(n: roxmltree::Node) -> Result<Vec<Connector>, String> {
     Ok(out)
 }
 
-/// Parameters of an `ssv:ParameterSet` node; names are made absolute with `prefix`.
+/// The ssc:Unit definitions of `n`'s `<Units>` element in namespace `ns` (ssd:Units, ssv:Units),
+/// by name; `file` names the file in messages.
+fn parse_units(
+    n: roxmltree::Node,
+    ns: &'static str,
+    file: &str,
+) -> Result<Vec<(String, BaseUnit)>, String> {
+    let mut out: Vec<(String, BaseUnit)> = Vec::new();
+    for us in children(n, ns, "Units") {
+        for u in children(us, NS_SSC, "Unit") {
+            let name = attr(u, "name")?.to_string();
+            if out.iter().any(|(o, _)| *o == name) {
+                return Err(format!("{file}: unit `{name}` is defined twice"));
+            }
+            let b = children(u, NS_SSC, "BaseUnit")
+                .next()
+                .ok_or_else(|| format!("{file}: unit `{name}` has no ssc:BaseUnit"))?;
+            let exp = |a: &str| -> Result<Option<i32>, String> {
+                b.attribute(a)
+                    .map(|t| {
+                        t.trim().parse().map_err(|_| {
+                            format!("{file}: unit `{name}`: exponent {a} `{t}` is not an integer")
+                        })
+                    })
+                    .transpose()
+            };
+            let num = |a: &str| -> Result<Option<f64>, String> {
+                b.attribute(a)
+                    .map(|t| {
+                        t.trim()
+                            .parse::<f64>()
+                            .ok()
+                            .filter(|x| x.is_finite() && (a != "factor" || *x != 0.0))
+                            .ok_or_else(|| {
+                                format!(
+                                    "{file}: unit `{name}`: {a} `{t}` is not a finite number{}",
+                                    if a == "factor" { " other than 0" } else { "" }
+                                )
+                            })
+                    })
+                    .transpose()
+            };
+            let def = BaseUnit {
+                kg: exp("kg")?,
+                m: exp("m")?,
+                s: exp("s")?,
+                a: exp("A")?,
+                k: exp("K")?,
+                mol: exp("mol")?,
+                cd: exp("cd")?,
+                rad: exp("rad")?,
+                factor: num("factor")?,
+                offset: num("offset")?,
+            };
+            out.push((name, def));
+        }
+    }
+    Ok(out)
+}
+
+/// Parameters of an `ssv:ParameterSet` node; names are made absolute with `prefix`. `file` is
+/// the file the set is in, `outer` the Units a unit may also refer to (the SSD's, for a set
+/// inline in it).
 fn parse_parameter_set(
     set: roxmltree::Node,
     element: Option<&str>,
     prefix: &str,
+    file: &str,
+    outer: &[(String, BaseUnit)],
 ) -> Result<Vec<Parameter>, String> {
+    let units = parse_units(set, NS_SSV, file)?;
     let mut out = Vec::new();
     for ps in children(set, NS_SSV, "Parameters") {
         for p in children(ps, NS_SSV, "Parameter") {
@@ -437,6 +618,19 @@ fn parse_parameter_set(
             let text = attr(v, "value")?;
             let value =
                 Value::parse_as(ty, text).map_err(|e| format!("parameter `{name}`: {e}"))?;
+            // SSP 1.0 gives only ssv:Real a unit
+            let unit = match (ty, v.attribute("unit")) {
+                (Type::Real, Some(u)) => Some(ValueUnit {
+                    name: u.to_string(),
+                    definition: units
+                        .iter()
+                        .chain(outer)
+                        .find(|(n, _)| n == u)
+                        .map(|(_, d)| d.clone()),
+                    file: file.to_string(),
+                }),
+                _ => None,
+            };
             let target = match element {
                 Some(e) => Endpoint {
                     element: Some(e.to_string()),
@@ -444,16 +638,24 @@ fn parse_parameter_set(
                 },
                 None => Endpoint::parse(&name),
             };
-            out.push(Parameter { target, value });
+            out.push(Parameter {
+                target,
+                value,
+                unit,
+            });
         }
     }
     Ok(out)
 }
 
+/// The SSD's name in messages about where a value or unit is.
+const SSD_FILE: &str = "SystemStructure.ssd";
+
 fn parse_bindings(
     n: roxmltree::Node,
     element: Option<&str>,
     load: &dyn Fn(&str) -> Result<String, String>,
+    ssd_units: &[(String, BaseUnit)],
 ) -> Result<Vec<Parameter>, String> {
     let mut out = Vec::new();
     for bs in children(n, NS_SSD, "ParameterBindings") {
@@ -472,11 +674,14 @@ fn parse_bindings(
                 if !root.has_tag_name((NS_SSV, "ParameterSet")) {
                     return Err(format!("parameter file `{src}` is not an ssv:ParameterSet"));
                 }
-                out.extend(parse_parameter_set(root, element, prefix)?);
+                // an .ssv is the enclosing file of its units: the SSD's do not reach into it
+                out.extend(parse_parameter_set(root, element, prefix, src, &[])?);
             }
             for pv in children(b, NS_SSD, "ParameterValues") {
                 for set in children(pv, NS_SSV, "ParameterSet") {
-                    out.extend(parse_parameter_set(set, element, prefix)?);
+                    out.extend(parse_parameter_set(
+                        set, element, prefix, SSD_FILE, ssd_units,
+                    )?);
                 }
             }
         }
@@ -505,7 +710,8 @@ pub fn parse_ssd(
         connectors: parse_connectors(sys)?,
         ..Default::default()
     };
-    system.parameters = parse_bindings(sys, None, &load)?;
+    let ssd_units = parse_units(root, NS_SSD, SSD_FILE)?;
+    system.parameters = parse_bindings(sys, None, &load, &ssd_units)?;
     for els in children(sys, NS_SSD, "Elements") {
         for e in els.children().filter(|c| c.is_element()) {
             match e.tag_name().name() {
@@ -519,7 +725,7 @@ pub fn parse_ssd(
                     let source = attr(e, "source")?.trim_start_matches("./").to_string();
                     system
                         .parameters
-                        .extend(parse_bindings(e, Some(&name), &load)?);
+                        .extend(parse_bindings(e, Some(&name), &load, &ssd_units)?);
                     system.components.push(Component {
                         connectors: parse_connectors(e)?,
                         name,
@@ -585,23 +791,71 @@ fn fmt_value(v: &Value) -> (&'static str, String) {
 }
 
 /// The parameter set as an `.ssv` document, names `element.variable` (as fmpy's
-/// `simulate_ssp(parameter_set=read_ssv(...))` expects them).
+/// `simulate_ssp(parameter_set=read_ssv(...))` expects them). A value with a unit carries it,
+/// and the units' definitions follow in ssv:Units (the first of each name; [`write`] refuses
+/// one name with two definitions).
 pub fn write_ssv(name: &str, params: &[Parameter]) -> String {
     let mut s = String::new();
     s.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    // the ssc namespace only where a unit is defined: a set without units is written as before
+    let ssc = if params
+        .iter()
+        .any(|p| p.unit.as_ref().is_some_and(|u| u.definition.is_some()))
+    {
+        format!(" xmlns:ssc=\"{NS_SSC}\"")
+    } else {
+        String::new()
+    };
     s.push_str(&format!(
-        "<ssv:ParameterSet xmlns:ssv=\"{NS_SSV}\" version=\"1.0\" name=\"{}\">\n  <ssv:Parameters>\n",
+        "<ssv:ParameterSet xmlns:ssv=\"{NS_SSV}\"{ssc} version=\"1.0\" name=\"{}\">\n  <ssv:Parameters>\n",
         escape(name)
     ));
+    let mut units: Vec<(&str, &BaseUnit)> = Vec::new();
     for p in params {
         let (ty, v) = fmt_value(&p.value);
+        let unit = match &p.unit {
+            Some(u) => {
+                if let Some(d) = &u.definition
+                    && !units.iter().any(|(n, _)| *n == u.name)
+                {
+                    units.push((&u.name, d));
+                }
+                format!(" unit=\"{}\"", escape(&u.name))
+            }
+            None => String::new(),
+        };
         s.push_str(&format!(
-            "    <ssv:Parameter name=\"{}\"><ssv:{ty} value=\"{}\"/></ssv:Parameter>\n",
+            "    <ssv:Parameter name=\"{}\"><ssv:{ty} value=\"{}\"{unit}/></ssv:Parameter>\n",
             escape(p.target.to_string()),
             escape(v)
         ));
     }
-    s.push_str("  </ssv:Parameters>\n</ssv:ParameterSet>\n");
+    s.push_str("  </ssv:Parameters>\n");
+    if !units.is_empty() {
+        s.push_str("  <ssv:Units>\n");
+        for (n, d) in units {
+            let mut a = String::new();
+            for (k, e) in ["kg", "m", "s", "A", "K", "mol", "cd", "rad"]
+                .iter()
+                .zip([d.kg, d.m, d.s, d.a, d.k, d.mol, d.cd, d.rad])
+            {
+                if let Some(e) = e {
+                    a.push_str(&format!(" {k}=\"{e}\""));
+                }
+            }
+            for (k, x) in [("factor", d.factor), ("offset", d.offset)] {
+                if let Some(x) = x {
+                    a.push_str(&format!(" {k}=\"{x:?}\""));
+                }
+            }
+            s.push_str(&format!(
+                "    <ssc:Unit name=\"{}\"><ssc:BaseUnit{a}/></ssc:Unit>\n",
+                escape(n)
+            ));
+        }
+        s.push_str("  </ssv:Units>\n");
+    }
+    s.push_str("</ssv:ParameterSet>\n");
     s
 }
 
@@ -722,6 +976,23 @@ pub fn write(path: &Path, system: &System, fmus: &[PathBuf]) -> Result<(), SspEr
         msg,
     };
     system.check().map_err(&err)?;
+    // the parameters go into one .ssv, where a unit's name has one definition
+    let units: Vec<&ValueUnit> = system
+        .parameters
+        .iter()
+        .filter_map(|p| p.unit.as_ref())
+        .collect();
+    for (i, u) in units.iter().enumerate() {
+        if let Some(o) = units[..i]
+            .iter()
+            .find(|o| o.name == u.name && o.definition != u.definition)
+        {
+            return Err(err(format!(
+                "unit `{}` has two definitions (from {} and {})",
+                u.name, o.file, u.file
+            )));
+        }
+    }
     if fmus.len() != system.components.len() {
         return Err(err("one FMU file per component is needed".into()));
     }
@@ -831,18 +1102,22 @@ mod tests {
                 Parameter {
                     target: Endpoint::parse("a.k"),
                     value: Value::Real(0.1),
+                    unit: None,
                 },
                 Parameter {
                     target: Endpoint::parse("b.file"),
                     value: Value::String("a<&>\"b".into()),
+                    unit: None,
                 },
                 Parameter {
                     target: Endpoint::parse("b.on"),
                     value: Value::Boolean(true),
+                    unit: None,
                 },
                 Parameter {
                     target: Endpoint::parse("b.n"),
                     value: Value::Integer(-3),
+                    unit: None,
                 },
             ],
             start_time: Some(0.0),
@@ -973,5 +1248,234 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("a.k") && e.contains("zero"), "{e}");
+    }
+
+    /// A component with a K parameter `t`, a relative K parameter `dt` (a temperature
+    /// difference), a parameter `time` in s, one without unit (`k`) and one whose unit has no
+    /// BaseUnit (`l`).
+    fn units_md() -> ModelDescription {
+        ModelDescription::parse(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="M" guid="{1}">
+  <CoSimulation modelIdentifier="M"/>
+  <UnitDefinitions>
+    <Unit name="K"><BaseUnit K="1"/></Unit>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
+    <Unit name="label"/>
+  </UnitDefinitions>
+  <ModelVariables>
+    <ScalarVariable name="t" valueReference="0" causality="parameter" variability="fixed"><Real unit="K" start="300"/></ScalarVariable>
+    <ScalarVariable name="dt" valueReference="1" causality="parameter" variability="fixed"><Real unit="K" relativeQuantity="true" start="1"/></ScalarVariable>
+    <ScalarVariable name="time" valueReference="2" causality="parameter" variability="fixed"><Real unit="s" start="1"/></ScalarVariable>
+    <ScalarVariable name="k" valueReference="3" causality="parameter" variability="fixed"><Real start="1"/></ScalarVariable>
+    <ScalarVariable name="l" valueReference="4" causality="parameter" variability="fixed"><Real unit="label" start="1"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure/>
+</fmiModelDescription>"#,
+        )
+        .unwrap()
+    }
+
+    /// An SSD of one component `c` whose bindings are `inline` (an ssv:Parameters body) and
+    /// the file `resources/c.ssv`, with `ssd_units` (ssc:Unit elements) in ssd:Units.
+    fn ssd_with_units(inline: &str, ssd_units: &str) -> String {
+        format!(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="{NS_SSD}" xmlns:ssc="{NS_SSC}" xmlns:ssv="{NS_SSV}" version="1.0" name="U">
+  <ssd:System name="U">
+    <ssd:Elements>
+      <ssd:Component name="c" source="resources/c.fmu">
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="inline">{inline}</ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>
+          <ssd:ParameterBinding source="resources/c.ssv"/>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:Units>{ssd_units}</ssd:Units>
+</ssd:SystemStructureDescription>"#
+        )
+    }
+
+    const DEGC: &str = r#"<ssc:Unit name="degC"><ssc:BaseUnit K="1" offset="273.15"/></ssc:Unit>"#;
+    const PA: &str = r#"<ssc:Unit name="Pa"><ssc:BaseUnit kg="1" m="-1" s="-2"/></ssc:Unit>"#;
+    const MIN: &str = r#"<ssc:Unit name="min"><ssc:BaseUnit s="1" factor="60"/></ssc:Unit>"#;
+
+    fn real(name: &str, value: &str, unit: &str) -> String {
+        format!(
+            r#"<ssv:Parameter name="{name}"><ssv:Real value="{value}" unit="{unit}"/></ssv:Parameter>"#
+        )
+    }
+
+    /// The component's bindings in its variables' units.
+    fn converted(ssd: &str, ssv: &str) -> Result<Vec<(String, f64)>, String> {
+        let sys = parse_ssd(ssd, |src| {
+            assert_eq!(src, "resources/c.ssv");
+            Ok(ssv.to_string())
+        })?;
+        let md = units_md();
+        let ps = sys.parameters_in_variable_units(|c| (c == "c").then_some(&md))?;
+        Ok(ps
+            .into_iter()
+            .map(|p| match p.value {
+                Value::Real(v) => (p.target.connector, v),
+                other => panic!("{other:?}"),
+            })
+            .collect())
+    }
+
+    fn ssv_of(body: &str, units: &str) -> String {
+        format!(
+            r#"<ssv:ParameterSet xmlns:ssv="{NS_SSV}" xmlns:ssc="{NS_SSC}" version="1.0" name="c"><ssv:Parameters>{body}</ssv:Parameters><ssv:Units>{units}</ssv:Units></ssv:ParameterSet>"#
+        )
+    }
+
+    /// SSP 1.0: ssv:Real's `unit` names an ssc:Unit of the enclosing file; the value is
+    /// factor * v + offset in SI base units (the BaseUnit of FMI 2.0 §2.2.2), which go into the
+    /// variable's unit. Hand values: 25 degC = 298.15 K, 0.5 min = 30 s, a difference of
+    /// 10 degC = 10 K.
+    #[test]
+    fn a_binding_in_another_unit_is_converted_into_the_variables() {
+        // `t` in a unit of the SSD's Units (the enclosing file of a set inline in it), `time` in
+        // one of the inline set's own ssv:Units (which follow its ssv:Parameters)
+        let inline = format!(
+            "<ssv:Parameters>{}{}</ssv:Parameters><ssv:Units>{MIN}</ssv:Units>",
+            real("t", "25", "degC"),
+            real("time", "0.5", "min"),
+        );
+        let ssv = ssv_of(
+            &[
+                real("dt", "10", "degC"),
+                // a binding without a unit is applied as it is
+                r#"<ssv:Parameter name="k"><ssv:Real value="25"/></ssv:Parameter>"#.into(),
+            ]
+            .concat(),
+            DEGC,
+        );
+        let got = converted(&ssd_with_units(&inline, DEGC), &ssv).unwrap();
+        let want = [("t", 298.15), ("time", 30.0), ("dt", 10.0), ("k", 25.0)];
+        assert_eq!(got.len(), want.len(), "{got:?}");
+        for ((n, v), (wn, wv)) in got.iter().zip(want) {
+            assert_eq!(n, wn);
+            assert!((v - wv).abs() < 1e-9, "{n}: {v}, want {wv}");
+        }
+    }
+
+    #[test]
+    fn a_binding_in_a_unit_that_cannot_be_converted_is_refused_naming_both_units_and_the_file() {
+        let empty = ssv_of("", "");
+        let in_ssv = |body: String, units: &str| {
+            converted(&ssd_with_units("", DEGC), &ssv_of(&body, units)).unwrap_err()
+        };
+        let inline = |body: String| {
+            converted(
+                &ssd_with_units(&format!("<ssv:Parameters>{body}</ssv:Parameters>"), PA),
+                &empty,
+            )
+            .unwrap_err()
+        };
+        for (e, needles) in [
+            // other dimensions: a pressure for a temperature
+            (
+                inline(real("t", "1e5", "Pa")),
+                &[
+                    "`c.t` = 100000 Pa in SystemStructure.ssd",
+                    "`Pa` (kg.m-1.s-2)",
+                    "`K` (K)",
+                    "different dimensions",
+                ][..],
+            ),
+            (
+                in_ssv(real("time", "2", "degC"), DEGC),
+                &[
+                    "`c.time` = 2 degC in resources/c.ssv",
+                    "`degC` (K)",
+                    "`s` (s)",
+                    "different dimensions",
+                ],
+            ),
+            // not defined in the file: an .ssv's units are its own, the SSD's do not reach it
+            (
+                in_ssv(real("t", "25", "degC"), ""),
+                &[
+                    "`c.t` = 25 degC in resources/c.ssv",
+                    "unit `degC` is not defined in the Units of resources/c.ssv",
+                    "the variable's unit is `K`",
+                ],
+            ),
+            (
+                inline(real("t", "25", "degF")),
+                &["unit `degF` is not defined in the Units of SystemStructure.ssd"],
+            ),
+            // nothing to compare with: no unit, a unit without BaseUnit, no such variable
+            (
+                in_ssv(real("k", "25", "degC"), DEGC),
+                &[
+                    "`c.k` = 25 degC",
+                    "`k` has no unit",
+                    "leave out the binding's unit",
+                ],
+            ),
+            (
+                in_ssv(real("l", "25", "degC"), DEGC),
+                &["the unit `label` without a BaseUnit"],
+            ),
+            (
+                in_ssv(real("nothing", "25", "degC"), DEGC),
+                &["no variable `nothing`"],
+            ),
+        ] {
+            for n in needles {
+                assert!(e.contains(n), "`{n}` not in: {e}");
+            }
+        }
+        // a malformed definition is refused where it is read
+        let bad = r#"<ssc:Unit name="x"><ssc:BaseUnit K="one"/></ssc:Unit>"#;
+        let e = parse_ssd(&ssd_with_units("", bad), |_| Ok(empty.clone())).unwrap_err();
+        assert!(
+            e.contains("SystemStructure.ssd: unit `x`: exponent K `one`"),
+            "{e}"
+        );
+        let zero = r#"<ssc:Unit name="x"><ssc:BaseUnit factor="0"/></ssc:Unit>"#;
+        let e = parse_ssd(&ssd_with_units("", ""), |_| Ok(ssv_of("", zero))).unwrap_err();
+        assert!(e.contains("resources/c.ssv: unit `x`: factor `0`"), "{e}");
+    }
+
+    #[test]
+    fn units_round_trip_through_the_ssv_and_one_name_with_two_definitions_is_not_written() {
+        let degc = BaseUnit {
+            k: Some(1),
+            offset: Some(273.15),
+            ..Default::default()
+        };
+        let mut sys = loop_system();
+        sys.parameters[0].unit = Some(ValueUnit {
+            name: "degC".into(),
+            definition: Some(degc.clone()),
+            file: "resources/Loop.ssv".into(),
+        });
+        let ssv = write_ssv("Loop", &sys.parameters);
+        let back = parse_ssd(&write_ssd(&sys, Some("resources/Loop.ssv")), |_| {
+            Ok(ssv.clone())
+        })
+        .unwrap();
+        assert_eq!(back, sys);
+        // two definitions of one name cannot go into one file
+        let mut other = degc;
+        other.offset = Some(0.0);
+        sys.parameters[2] = Parameter {
+            target: Endpoint::parse("a.T"),
+            value: Value::Real(1.0),
+            unit: Some(ValueUnit {
+                name: "degC".into(),
+                definition: Some(other),
+                file: "resources/other.ssv".into(),
+            }),
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("two.ssp");
+        let e = write(&out, &sys, &[]).unwrap_err().to_string();
+        assert!(e.contains("unit `degC` has two definitions"), "{e}");
+        assert!(!out.exists());
     }
 }

@@ -320,7 +320,16 @@ pub fn load_ssp(path: &Path, scenario: Option<Scenario>) -> Result<Loaded, Maste
     let mut master = Master::new(units, &links, &routes, scenario)
         .map_err(|e| MasterError::Config(format!("{}: {e}", path.display())))?;
     master.qualify_names();
-    for p in &sys.parameters {
+    // a value given in another unit, converted into its variable's (or refused)
+    let parameters = sys
+        .parameters_in_variable_units(|name| {
+            sys.components
+                .iter()
+                .position(|c| c.name == name)
+                .map(|i| fmus[i].model_description())
+        })
+        .map_err(|e| MasterError::Config(format!("{}: {e}", path.display())))?;
+    for p in &parameters {
         master
             .set(&p.target.to_string(), p.value.clone())
             .map_err(|e| MasterError::Config(format!("{}: parameter: {e}", path.display())))?;

@@ -63,20 +63,6 @@ impl Inputs {
                 sys.display()
             );
         }
-        let defaults = pid2018::default_parameters();
-        if let Some(b) = s.system.parameters.iter().find(|b| !defaults.contains(b)) {
-            bail!(
-                "--system {}: binds {} = {}, which this command does not apply (it takes the \
-                 FMUs from the SSP and sets their parameters itself); give it on the command \
-                 line instead (--set {}={}, or the option that decides it, such as --base or \
-                 --lffc), or run the SSP with `harness simulate`, which applies its bindings",
-                sys.display(),
-                b.target,
-                b.value,
-                b.target,
-                b.value
-            );
-        }
         let path = |name: &str| -> Result<PathBuf> {
             let c = s
                 .system
@@ -88,6 +74,49 @@ impl Inputs {
             plant: path(pid2018::PLANT)?,
             controller: path(pid2018::CONTROLLER)?,
         };
+        // the bindings in their variables' units, as `simulate` would apply them, against the
+        // defaults (the FMUs' descriptions are read only when a binding names a unit)
+        let mds = if s.system.parameters.iter().any(|p| p.unit.is_some()) {
+            vec![
+                (pid2018::PLANT, system::open_fmu(&f.plant)?),
+                (pid2018::CONTROLLER, system::open_fmu(&f.controller)?),
+            ]
+        } else {
+            Vec::new()
+        };
+        let bound = s
+            .system
+            .parameters_in_variable_units(|name| {
+                mds.iter()
+                    .find(|(n, _)| *n == name)
+                    .map(|(_, fmu)| fmu.model_description())
+            })
+            .map_err(|e| anyhow!("--system {}: {e}", sys.display()))?;
+        let defaults = pid2018::default_parameters();
+        if let Some((given, b)) = s
+            .system
+            .parameters
+            .iter()
+            .zip(&bound)
+            .find(|(_, b)| !defaults.contains(b))
+        {
+            let as_given = match &given.unit {
+                Some(u) => format!(" (given as {} {} in {})", given.value, u.name, u.file),
+                None => String::new(),
+            };
+            bail!(
+                "--system {}: binds {} = {}{as_given}, which this command does not apply (it \
+                 takes the FMUs from the SSP and sets their parameters itself); give it on the \
+                 command line instead (--set {}={}, or the option that decides it, such as \
+                 --base or --lffc), or run the SSP with `harness simulate`, which applies its \
+                 bindings",
+                sys.display(),
+                b.target,
+                b.value,
+                b.target,
+                b.value
+            );
+        }
         Ok((f, Some(s)))
     }
 

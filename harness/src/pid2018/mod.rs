@@ -90,6 +90,7 @@ pub fn default_parameters() -> Vec<Parameter> {
     let p = |n: &str, v: Value| Parameter {
         target: Endpoint::parse(n),
         value: v,
+        unit: None,
     };
     vec![
         p("controller.controller", Value::Integer(1)),
