@@ -1,5 +1,15 @@
 //! `harness`: inspect and simulate FMUs and SSPs, and run the PID2018 campaign. This file only
 //! parses arguments; the work is in the library (`cosim::commands`, `pid2018::commands`).
+//!
+//! A negative number after a space (`--start -1`) would be a flag to clap: every numeric option
+//! (and number list) sets `allow_hyphen_values`, per argument (clap 4's place for it; the
+//! command-wide setting is deprecated and would reach paths and names too). Not
+//! `allow_negative_numbers`: clap's test of "a number" takes neither a negative exponent nor a
+//! leading dot (`-1e-3`, `-.5`) nor a list (`-0.5,1.2`), which would stay "unexpected
+//! argument". The value goes to the option's own parser instead, and as no number parser takes
+//! a flag, a flag given where the value belongs is refused, never read as a number (`--stop
+//! --no-rollback`: an invalid value for --stop; `--stop --step 1`: `1` is unexpected); a value
+//! out of range is refused by its parser or the command.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -51,21 +61,21 @@ enum Cmd {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Start time, s [default: the file's default experiment, else 0].
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         start: Option<f64>,
         /// Stop time, s [default: the file's default experiment, else start + 1].
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         stop: Option<f64>,
         /// Communication step size, s [default: the FMU's default experiment (for an SSP, the
         /// smallest of its FMUs' default steps), else (stop - start) / 500].
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         step: Option<f64>,
         /// Master algorithm: each FMU sees its inputs of this step (gauss-seidel) or of the
         /// step before (jacobi).
         #[arg(long, value_enum, default_value = "gauss-seidel")]
         algorithm: Alg,
         /// Smallest step a Discard retry may use, s [default: 1e-6, or the step when smaller].
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         min_step: Option<f64>,
         /// Do not save states before each step (faster; a Discard then ends the run).
         #[arg(long)]
@@ -108,7 +118,7 @@ enum Cmd {
         #[arg(long = "param", value_name = "NAME=VALUE")]
         params: Vec<String>,
         /// Stop time of the system's default experiment, s (default: none written).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         stop: Option<f64>,
     },
     /// Turn a scenario with reference offsets into absolute references for this plant.
@@ -134,15 +144,15 @@ enum Cmd {
         arm: ArmArgs,
         /// Learning gain of the LFFC (dimensionless, 0 < gamma <= 1; --lffc 1 or 2 only)
         /// [default: 0.1].
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         gamma: Option<f64>,
         /// Time constant of the LPF's zero-phase low-pass, s; 0 = no filtering (--lffc 2 only)
         /// [default: 0].
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         tau: Option<f64>,
         /// Half support of the BSN's B-splines in samples: support 2 m Ts (--lffc 1 only)
         /// [default: 9].
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         bsn_m: Option<i32>,
         /// Extra controller parameters NAME=VALUE; repeatable, each NAME once (one that neither
         /// the arm nor the reference uses is refused).
@@ -201,7 +211,7 @@ enum Cmd {
         #[command(flatten)]
         fmus: FmuArgs,
         /// Most Nelder-Mead iterations (each a few trials).
-        #[arg(long, default_value_t = 60)]
+        #[arg(long, default_value_t = 60, allow_hyphen_values = true)]
         max_iters: u64,
         /// Where to write the gains (JSON); `benchmark` and `--base 3` read the default one.
         #[arg(long, default_value = "target/tune/pistar.json")]
@@ -216,11 +226,16 @@ enum Cmd {
         #[command(flatten)]
         fmus: FmuArgs,
         /// C6's learning iterations on each plant.
-        #[arg(long, short = 'n', default_value_t = 20)]
+        #[arg(long, short = 'n', default_value_t = 20, allow_hyphen_values = true)]
         iterations: usize,
         /// Factor levels, comma-separated (each in [0.2, 5], each once, not 1: the nominal
         /// plant, which the study always runs).
-        #[arg(long, value_delimiter = ',', default_value = "0.8,1.2")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0.8,1.2",
+            allow_hyphen_values = true
+        )]
         levels: Vec<f64>,
         /// Controller parameters NAME=VALUE for C6 and its C1 reference (e.g. ilc_prox);
         /// repeatable.
@@ -260,7 +275,7 @@ enum Cmd {
         run: PathBuf,
         /// Reference controller, run now on the FMUs (1 = C1, 2 = C2).
         #[arg(long, default_value_t = 1, conflicts_with = "reference_run",
-              value_parser = clap::value_parser!(i32).range(1..=2))]
+              value_parser = clap::value_parser!(i32).range(1..=2), allow_hyphen_values = true)]
         reference: i32,
         /// A recorded run of the reference controller instead, read like RUN (default: none,
         /// the reference runs now).
@@ -279,7 +294,7 @@ enum Cmd {
         )]
         reference_columns: Vec<String>,
         /// Sampling time of the indices, s.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
         ts: f64,
         /// Also write the scores as JSON here (default: print only).
         #[arg(long)]
@@ -294,17 +309,18 @@ enum Cmd {
         #[command(flatten)]
         fmus: FmuArgs,
         /// Closed-loop trials to run.
-        #[arg(long, default_value_t = 10_000)]
+        #[arg(long, default_value_t = 10_000, allow_hyphen_values = true)]
         trials: usize,
         /// Trial length, s (the standard scenario's 1200 s by default).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         length: Option<f64>,
         /// 0 = no learning, 1 = BSN, 2 = LPF, 3 = quadratic norm-optimal ILC, 4 = index-optimal
         /// ILC (C6).
-        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=4))]
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=4),
+              allow_hyphen_values = true)]
         lffc: i32,
         /// Largest allowed growth of the resident size after the first 100 trials, MB.
-        #[arg(long, default_value_t = 5.0)]
+        #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
         max_rss_growth_mb: f64,
     },
     /// Timing: one closed-loop trial, the master's overhead, the campaign serial and parallel.
@@ -315,7 +331,7 @@ enum Cmd {
         #[arg(long)]
         campaign: bool,
         /// Trials to average over.
-        #[arg(long, default_value_t = 5)]
+        #[arg(long, default_value_t = 5, allow_hyphen_values = true)]
         repeat: usize,
         /// Controller parameters NAME=VALUE for every trial; repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
@@ -327,18 +343,21 @@ enum Cmd {
 #[derive(clap::Args, Clone)]
 struct ArmArgs {
     /// Base controller: 1 = C1, 2 = C2, 3 = PI*.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=3))]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=3),
+          allow_hyphen_values = true)]
     base: i32,
     /// 0 = none, 1 = BSN, 2 = LPF, 3 = quadratic norm-optimal ILC (weights --set ilc_q_Tsec=..
     /// etc.), 4 = index-optimal ILC (C6 with --base 1; --set ilc_prox=..); the ILC's model by
     /// --set model_file=PATH, the FMU's own by default.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=4))]
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(i32).range(0..=4),
+          allow_hyphen_values = true)]
     lffc: i32,
     /// Trials (iterations) of the arm, at least 1.
-    #[arg(long, short = 'n', default_value_t = 10)]
+    #[arg(long, short = 'n', default_value_t = 10, allow_hyphen_values = true)]
     iterations: usize,
     /// Reference controller for the relative indices (1 = C1, 2 = C2).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=2))]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(1..=2),
+          allow_hyphen_values = true)]
     reference: i32,
 }
 
@@ -359,7 +378,7 @@ struct FmuArgs {
     #[arg(long)]
     scenario: Option<PathBuf>,
     /// Weights of J, eight comma-separated numbers in the paper's order (default all 1).
-    #[arg(long, value_name = "W1,...,W8")]
+    #[arg(long, value_name = "W1,...,W8", allow_hyphen_values = true)]
     weights: Option<String>,
 }
 
@@ -617,6 +636,141 @@ mod tests {
     fn cli_definition_is_consistent() {
         use clap::CommandFactory;
         super::Cli::command().debug_assert();
+    }
+
+    fn parse(args: &[&str]) -> Result<super::Cmd, clap::Error> {
+        use clap::Parser;
+        super::Cli::try_parse_from(std::iter::once("harness").chain(args.iter().copied()))
+            .map(|c| c.cmd)
+    }
+
+    /// A negative number after a space is the option's value (clap takes `-1` for a flag
+    /// unless told), and a flag after an option is still not its value.
+    #[test]
+    fn a_negative_number_after_a_space_is_the_options_value() {
+        use super::Cmd;
+        let sim = ["simulate", "x.fmu", "-o", "o.csv"];
+        let with = |extra: &[&'static str]| -> Vec<&'static str> {
+            sim.iter().copied().chain(extra.iter().copied()).collect()
+        };
+        match parse(&with(&[
+            "--start", "-1", "--stop", "-.5", "--step", "-1e-3",
+        ]))
+        .unwrap()
+        {
+            Cmd::Simulate {
+                start, stop, step, ..
+            } => assert_eq!((start, stop, step), (Some(-1.0), Some(-0.5), Some(-1e-3))),
+            _ => unreachable!(),
+        }
+        match parse(&with(&["--min-step", "-2"])).unwrap() {
+            Cmd::Simulate { min_step, .. } => assert_eq!(min_step, Some(-2.0)),
+            _ => unreachable!(),
+        }
+        match parse(&[
+            "ssp-pack", "-o", "s.ssp", "--fmu", "a=A.fmu", "--stop", "-3",
+        ])
+        .unwrap()
+        {
+            Cmd::SspPack { stop, .. } => assert_eq!(stop, Some(-3.0)),
+            _ => unreachable!(),
+        }
+        let learn = ["learn", "--gamma", "-0.1", "--tau", "-5", "--bsn-m", "-2"];
+        let weights = ["--weights", "-1,1,1,1,1,1,1,1"];
+        match parse(&[&learn[..], &weights].concat()).unwrap() {
+            Cmd::Learn {
+                gamma,
+                tau,
+                bsn_m,
+                fmus,
+                ..
+            } => {
+                assert_eq!((gamma, tau, bsn_m), (Some(-0.1), Some(-5.0), Some(-2)));
+                assert_eq!(fmus.weights.as_deref(), Some("-1,1,1,1,1,1,1,1"));
+            }
+            _ => unreachable!(),
+        }
+        match parse(&["robust", "--levels", "-0.5,1.2"]).unwrap() {
+            Cmd::Robust { levels, .. } => assert_eq!(levels, [-0.5, 1.2]),
+            _ => unreachable!(),
+        }
+        match parse(&["robust", "--levels", "-0.5"]).unwrap() {
+            Cmd::Robust { levels, .. } => assert_eq!(levels, [-0.5]),
+            _ => unreachable!(),
+        }
+        match parse(&["soak", "--length", "-5", "--max-rss-growth-mb", "-1"]).unwrap() {
+            Cmd::Soak {
+                length,
+                max_rss_growth_mb,
+                ..
+            } => assert_eq!((length, max_rss_growth_mb), (Some(-5.0), -1.0)),
+            _ => unreachable!(),
+        }
+        match parse(&["score", "run.csv", "--ts", "-1"]).unwrap() {
+            Cmd::Score { ts, .. } => assert_eq!(ts, -1.0),
+            _ => unreachable!(),
+        }
+        // out of range or unsigned: the value's parser refuses the value, no unknown flag
+        for args in [
+            &["learn", "--base", "-1"][..],
+            &["learn", "-n", "-1"],
+            &["learn", "--lffc", "-2"],
+            &["score", "r.csv", "--reference", "-1"],
+            &["tune", "--max-iters", "-1"],
+            &["soak", "--trials", "-1"],
+            &["soak", "--lffc", "-1"],
+            &["bench", "--repeat", "-1"],
+            &["robust", "-n", "-1"],
+        ] {
+            let e = parse(args)
+                .err()
+                .unwrap_or_else(|| panic!("{args:?} parsed"));
+            assert_eq!(
+                e.kind(),
+                clap::error::ErrorKind::ValueValidation,
+                "{args:?}: {e}"
+            );
+            assert!(
+                e.to_string().contains("'-1'") || e.to_string().contains("'-2'"),
+                "{e}"
+            );
+        }
+        // a flag where the number belongs is refused, never read as one: as the option's value,
+        // or its own value left over
+        let e = parse(&with(&["--stop", "--no-rollback"])).err().unwrap();
+        assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation, "{e}");
+        assert!(e.to_string().contains("'--no-rollback' for '--stop"), "{e}");
+        let e = parse(&with(&["--stop", "--step", "1"])).err().unwrap();
+        assert_eq!(e.kind(), clap::error::ErrorKind::UnknownArgument, "{e}");
+    }
+
+    /// Every numeric option takes a value with a leading hyphen (an option added later too).
+    #[test]
+    fn every_numeric_option_takes_a_negative_value() {
+        use clap::CommandFactory;
+        use std::any::TypeId;
+        let numeric = [
+            TypeId::of::<f64>(),
+            TypeId::of::<i32>(),
+            TypeId::of::<i64>(),
+            TypeId::of::<u64>(),
+            TypeId::of::<usize>(),
+        ];
+        let mut missing = Vec::new();
+        let mut seen = 0;
+        for sub in super::Cli::command().get_subcommands() {
+            for a in sub.get_arguments() {
+                let id = a.get_value_parser().type_id();
+                if numeric.iter().any(|t| id == *t) {
+                    seen += 1;
+                    if !a.is_allow_hyphen_values_set() {
+                        missing.push(format!("{} --{}", sub.get_name(), a.get_id()));
+                    }
+                }
+            }
+        }
+        assert!(seen > 20, "{seen}");
+        assert!(missing.is_empty(), "{}", missing.join("\n"));
     }
 
     /// Every option says what it is, and, when it may be left out, what it is then.

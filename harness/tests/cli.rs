@@ -1745,3 +1745,65 @@ fn a_binding_in_a_unit_of_other_dimensions_or_undefined_is_refused_and_nothing_w
         assert!(!out.exists(), "{name}");
     }
 }
+
+/// A negative number after a space is the option's value (clap took `-1` for a flag): a run
+/// from t0 = -1 s is y = k u (1 - exp(-(t - t0)/T)) with k = 2, u = 1, T = 0.5 (the start
+/// values), and a value out of range meets the command's own check, not clap's "unexpected
+/// argument".
+#[test]
+fn a_negative_value_after_a_space_reaches_the_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("neg.csv");
+    let lag = lag_fmu();
+    let (ok, _, err) = harness(&[
+        "simulate",
+        lag.to_str().unwrap(),
+        "--start",
+        "-1",
+        "--stop",
+        "1",
+        "--step",
+        "0.5",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (names, rows) = read_csv(&out);
+    let t = col(&names, &rows, "time");
+    assert_eq!(t, [-1.0, -0.5, 0.0, 0.5, 1.0]);
+    for (t, y) in t.iter().zip(col(&names, &rows, "y")) {
+        let want = 2.0 * (1.0 - (-(t + 1.0) / 0.5).exp());
+        assert!((y - want).abs() < 1e-12, "t = {t}: y = {y}, want {want}");
+    }
+    let refused = dir.path().join("refused.csv");
+    let o = refused.to_str().unwrap();
+    for (args, needle) in [
+        (
+            &["robust", "--levels", "-0.5"][..],
+            "--levels -0.5: each level must lie in [0.2, 5]",
+        ),
+        (
+            &["robust", "--levels", "-0.5,1.2"],
+            "--levels -0.5: each level must lie in [0.2, 5]",
+        ),
+        (
+            &["soak", "--length", "-5"],
+            "--length -5: the trial length must be",
+        ),
+        (
+            &["learn", "--gamma", "-0.1"],
+            "the learning gain must lie in 0 < gamma <= 1",
+        ),
+        (
+            &["learn", "--weights", "-1,1,1,1,1,1,1,1"],
+            "weights must be finite, non-negative",
+        ),
+        (
+            &["simulate", lag.to_str().unwrap(), "--step", "-0.1", "-o", o],
+            "--step -0.1",
+        ),
+    ] {
+        assert_fails(args, &[needle]);
+    }
+    assert!(!refused.exists());
+}
