@@ -377,7 +377,8 @@ struct FmuArgs {
     /// Scenario with reference offsets (default scenarios/standard.csv).
     #[arg(long)]
     scenario: Option<PathBuf>,
-    /// Weights of J, eight comma-separated numbers in the paper's order (default all 1).
+    /// Weights of J, eight comma-separated numbers in the paper's order (default all 1; bench
+    /// and soak, which compute no J, refuse it).
     #[arg(long, value_name = "W1,...,W8", allow_hyphen_values = true)]
     weights: Option<String>,
 }

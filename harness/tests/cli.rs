@@ -592,21 +592,29 @@ fn bad_scenarios_and_settings_are_refused_clearly() {
 }
 
 #[test]
-fn soak_and_bench_refuse_the_weights_score_refuses() {
+fn score_refuses_malformed_weights_and_soak_and_bench_which_use_none_refuse_any() {
     for (w, needle) in [
         ("1,2", "8 values needed, got 2"),
         ("0,0,0,0,0,0,0,0", "not all zero"),
     ] {
-        // score first (before it reads the run), then the two that score nothing; one short
-        // trial each, so that a run that takes the weights ends soon
-        for cmd in [
-            &["score", "nowhere.csv"][..],
-            &["soak", "--trials", "1", "--length", "10"],
-            &["bench", "--repeat", "1"],
+        assert_fails(&["score", "nowhere.csv", "--weights", w], &[needle]);
+    }
+    // well-formed weights too: bench times trials and soak scores none (one short trial each,
+    // so that a run that takes the weights ends soon)
+    for w in ["1,1,1,1,1,1,1,1", "1,2", "2,1,1,1,1,1,1,1"] {
+        for (cmd, needle) in [
+            (
+                &["soak", "--trials", "1", "--length", "10"][..],
+                "`harness soak` uses no weights (it scores no trial)",
+            ),
+            (
+                &["bench", "--repeat", "1"],
+                "`harness bench` uses no weights (it times trials and scores none)",
+            ),
         ] {
             let mut args = cmd.to_vec();
             args.extend(["--weights", w]);
-            assert_fails(&args, &[needle]);
+            assert_fails(&args, &[&format!("--weights {w}: "), needle]);
         }
     }
 }

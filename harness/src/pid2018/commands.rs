@@ -1018,11 +1018,21 @@ fn score_into(inputs: &Inputs, req: &Score) -> Result<()> {
     )
 }
 
+/// Refuses `--weights` for `cmd`, which uses no weights (`why`): the option is shared with the
+/// commands that compute J, and taking it without a word would suggest it acted.
+fn refuse_weights(inputs: &Inputs, cmd: &str, why: &str) -> Result<()> {
+    match &inputs.weights {
+        Some(w) => {
+            bail!("--weights {w}: `harness {cmd}` uses no weights ({why}); leave the option out")
+        }
+        None => Ok(()),
+    }
+}
+
 /// `harness bench`: timings, printed.
 pub fn bench(inputs: &Inputs, with_campaign: bool, repeat: usize, set: &[String]) -> Result<()> {
     let common = refuse_reserved("bench", set, &BENCH_SETS)?;
-    // the timings do not depend on the weights, but malformed ones are refused as score does
-    inputs.weights()?;
+    refuse_weights(inputs, "bench", "it times trials and scores none")?;
     let (f, _keep) = inputs.fmus()?;
     bench::cli_bench(
         &f,
@@ -1049,8 +1059,7 @@ pub struct Soak {
 /// `harness soak`: many closed-loop trials in this process; fails on memory growth or a leaked
 /// file descriptor.
 pub fn soak(inputs: &Inputs, req: &Soak) -> Result<()> {
-    // soak scores nothing, but malformed weights are refused as score does
-    inputs.weights()?;
+    refuse_weights(inputs, "soak", "it scores no trial")?;
     let (f, _keep) = inputs.fmus()?;
     soak::cli_soak(
         &f,
