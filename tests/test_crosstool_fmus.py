@@ -303,3 +303,27 @@ def test_binaries_need_no_glibc_newer_than_2_17(model, tmp_path):
     versions = {tuple(int(x) for x in v.split(".")) for v in re.findall(r"\bGLIBC_([0-9.]+)\b", dyn)}
     assert versions, "no versioned glibc symbols found: is this the packaged shared object?"
     assert max(versions) <= (2, 17), f"{model} needs GLIBC_{'.'.join(map(str, max(versions)))}"
+
+
+@pytest.mark.parametrize("model", ["RefrigerationPlant", "PidLffcController"])
+def test_loading_and_unloading_an_fmu_many_times_keeps_no_memory(model):
+    """fmpy loads an FMU's library for every simulate_fmu and unloads it after: whatever the
+    model keeps for the process (the plant's parsed property tables, 1.6 MB) must go with the
+    library, or a sweep in Python grows without bound (the plant took 200 calls from 30 to
+    353 MB before its tables were freed at unload). Not FirstOrderLag: the test fixture keeps a
+    thread-local buffer with a destructor on purpose, which makes glibc keep each loaded copy
+    mapped until the thread ends (1 MB a call here)."""
+    from fmpy import simulate_fmu
+
+    def rss_mb():
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * 4096 / 1e6
+
+    fmu = str(ct.fmu_path(model))
+    for _ in range(10):
+        simulate_fmu(fmu, stop_time=10)
+    before = rss_mb()
+    for _ in range(100):
+        simulate_fmu(fmu, stop_time=10)
+    grown = rss_mb() - before
+    assert grown < 10.0, f"{model}: 100 load-run-unload cycles grew the process by {grown:.1f} MB"

@@ -107,6 +107,13 @@ pub trait Model: Clone + Serialize + serde::de::DeserializeOwned + Send + 'stati
     /// ran or not (FMI 2.0.5 makes it optional), so that the model can say what is lost. It
     /// may run in Error, after a failed or panicking call; a panic in it is ignored.
     fn discard(&mut self, _log: &mut dyn Log) {}
+    /// Called when the library is unloaded with no instance alive, to free what the model
+    /// keeps for the whole process (tables parsed into statics): the heap keeps it after the
+    /// library is gone, and tools that load and unload an FMU's library for every run (fmpy's
+    /// `simulate_fmu`) would lose it each time. Not called at a process exit with instances
+    /// alive, whose threads may still use it. A panic in it is ignored. Linux and macOS (the
+    /// library's `fini` hook, [`export_fmu!`]).
+    fn unload() {}
 }
 
 /// States of the FMI 2.0 co-simulation calling sequence, as bits for the allowed-state masks.
@@ -748,6 +755,17 @@ pub fn resource_dir_from_uri(uri: Option<&str>) -> Result<Option<PathBuf>, Strin
 /// The runtime behind [`export_fmu!`](crate::export_fmu): one generic function per FMI symbol.
 #[doc(hidden)]
 pub mod ffi {
+    /// Instances of this library's model being made or alive: the unload hook frees the
+    /// model's process-wide memory only at zero ([`Model::unload`]).
+    static LIVE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+    /// The library's unload hook ([`export_fmu!`] registers it).
+    pub fn unload<M: Model>() {
+        if LIVE.load(std::sync::atomic::Ordering::SeqCst) == 0 {
+            let _ = catch_unwind(M::unload);
+        }
+    }
+
     use super::*;
 
     pub fn get_types_platform() -> *const c_char {
@@ -774,6 +792,8 @@ pub mod ffi {
         }
         // SAFETY: non-NULL; valid for this call. The struct is copied, as required.
         let functions = unsafe { *functions };
+        // counted from here: the model may load its tables below
+        LIVE.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         let r = catch_unwind(AssertUnwindSafe(|| {
             let name = cstr(instance_name, "instanceName").unwrap_or("");
             let early = Logger::new(&functions, if name.is_empty() { "?" } else { name }, vec![]);
@@ -851,6 +871,9 @@ pub mod ffi {
             });
             Box::into_raw(inst) as Fmi2Component
         }));
+        if !matches!(r, Ok(p) if !p.is_null()) {
+            LIVE.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
+        }
         match r {
             Ok(p) => p,
             Err(panic) => {
@@ -892,6 +915,7 @@ pub mod ffi {
                 b.magic = 0;
                 drop(b);
             });
+            LIVE.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
         }
     }
 
@@ -1695,6 +1719,19 @@ macro_rules! export_fmu {
         const _: () = {
             use $crate::abi::*;
             use $crate::export::ffi;
+
+            // Run at dlclose (and at process exit): see `Model::unload`.
+            extern "C" fn fmi2_model_unload() {
+                ffi::unload::<$model>();
+            }
+            #[cfg(target_os = "linux")]
+            #[used]
+            #[unsafe(link_section = ".fini_array")]
+            static FMI2_MODEL_UNLOAD: extern "C" fn() = fmi2_model_unload;
+            #[cfg(target_os = "macos")]
+            #[used]
+            #[unsafe(link_section = "__DATA,__mod_term_func")]
+            static FMI2_MODEL_UNLOAD: extern "C" fn() = fmi2_model_unload;
 
             #[unsafe(no_mangle)]
             pub extern "C" fn fmi2GetTypesPlatform() -> *const ::std::ffi::c_char {

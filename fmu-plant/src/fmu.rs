@@ -164,6 +164,12 @@ impl Model for RefrigerationPlant {
     // 3: the uncertainty factors.
     const STATE_LAYOUT_VERSION: u32 = 3;
 
+    fn unload() {
+        // SAFETY: the runtime calls it at the library's unload with no instance alive, so no
+        // property function runs any more.
+        unsafe { fluid::release() }
+    }
+
     fn instantiate(_ctx: &InstanceContext) -> Result<Self, String> {
         fluid::preload();
         Ok(Self {

@@ -3,8 +3,9 @@
 //!
 //! SI units throughout: Pa, K, J/kg, kg/m³, J/(kg K), Pa s, W/(m K). The interpolants are C1 and
 //! every derivative returned is the derivative of the interpolant evaluated, so an implicit
-//! solver's Jacobian matches its residual. Tables are parsed once into a `OnceLock`; the hot path
-//! neither allocates nor locks. Out-of-range or non-finite input gives a [`FluidError`], never NaN.
+//! solver's Jacobian matches its residual. Tables are parsed once per load of the library
+//! ([`Loaded`]) and released by [`release`] when it is unloaded; the hot path neither allocates
+//! nor locks. Out-of-range or non-finite input gives a [`FluidError`], never NaN.
 //!
 //! R404A coverage (see [`r404a`]; the grid is `scripts/gen_fluid_tables.py`'s): pressure 0.3 to
 //! 33.7 bar; vapour from 2 % of the span below the dew line (extrapolated, room for solver
@@ -56,4 +57,101 @@ impl std::error::Error for FluidError {}
 pub fn preload() {
     r404a::preload();
     secondary::preload();
+}
+
+/// Frees the parsed tables (about 1.6 MB of heap).
+///
+/// # Safety
+/// No property function may run during or after the call: it is for the library's unload,
+/// after its last instance is freed. A property call after it panics rather than read freed
+/// memory.
+pub unsafe fn release() {
+    unsafe {
+        r404a::release();
+        secondary::release();
+    }
+}
+
+/// A value built once on first use and kept on the heap until [`Loaded::release`]. A `static
+/// OnceLock` would hold the same, but nothing frees a static's heap memory when a library is
+/// unloaded: fmpy unloads an FMU's library after every `simulate_fmu` and its `freeInstance`,
+/// and each load then kept 1.6 MB of tables (200 calls of `simulate_fmu`: 30 -> 353 MB).
+pub(crate) struct Loaded<T> {
+    once: std::sync::Once,
+    ptr: std::sync::atomic::AtomicPtr<T>,
+}
+
+impl<T> Loaded<T> {
+    pub const fn new() -> Self {
+        Self {
+            once: std::sync::Once::new(),
+            ptr: std::sync::atomic::AtomicPtr::new(std::ptr::null_mut()),
+        }
+    }
+
+    /// The value, built by `init` on the first call.
+    #[inline]
+    pub fn get(&'static self, init: impl FnOnce() -> T) -> &'static T {
+        use std::sync::atomic::Ordering;
+        self.once.call_once(|| {
+            self.ptr
+                .store(Box::into_raw(Box::new(init())), Ordering::Release)
+        });
+        let p = self.ptr.load(Ordering::Acquire);
+        assert!(!p.is_null(), "fluid tables used after `fluid::release`");
+        // SAFETY: set once from a Box above and freed only by `release`, whose contract is that
+        // no reference from here is used afterwards.
+        unsafe { &*p }
+    }
+
+    /// Drops the value (if it was built).
+    ///
+    /// # Safety
+    /// No reference returned by [`Loaded::get`] may be used afterwards.
+    pub unsafe fn release(&self) {
+        let p = self
+            .ptr
+            .swap(std::ptr::null_mut(), std::sync::atomic::Ordering::AcqRel);
+        if !p.is_null() {
+            // SAFETY: from Box::into_raw in `get`, swapped out once.
+            drop(unsafe { Box::from_raw(p) });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Loaded;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    static DROPPED: AtomicUsize = AtomicUsize::new(0);
+    struct Counted(u32);
+    impl Drop for Counted {
+        fn drop(&mut self) {
+            DROPPED.fetch_add(1, Ordering::SeqCst);
+        }
+    }
+
+    #[test]
+    fn a_loaded_value_is_built_once_and_freed_by_release() {
+        static V: Loaded<Counted> = Loaded::new();
+        let mut built = 0;
+        for _ in 0..3 {
+            assert_eq!(
+                V.get(|| {
+                    built += 1;
+                    Counted(7)
+                })
+                .0,
+                7
+            );
+        }
+        assert_eq!((built, DROPPED.load(Ordering::SeqCst)), (1, 0));
+        unsafe { V.release() };
+        assert_eq!(DROPPED.load(Ordering::SeqCst), 1);
+        // a second release frees nothing twice, and a use after it panics
+        unsafe { V.release() };
+        assert_eq!(DROPPED.load(Ordering::SeqCst), 1);
+        assert!(std::panic::catch_unwind(|| V.get(|| Counted(8)).0).is_err());
+    }
 }

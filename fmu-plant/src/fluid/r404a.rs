@@ -4,7 +4,7 @@
 //! line: y = (h - h_g(p)) / span_v(p) for vapour, y = (h_f(p) - h) / span_l(p) for liquid. The
 //! 2-D x-nodes are saturation nodes, so at every node the table starts exactly on the line.
 
-use std::sync::OnceLock;
+use super::Loaded;
 
 use super::FluidError;
 use super::table::{Grad, Hermite1, Hermite2, TableText, num};
@@ -127,9 +127,10 @@ fn load_single(name: &str, text: &str, sat: &Hermite1<10>) -> Hermite2<3> {
     )
 }
 
+static TABLES: Loaded<Tables> = Loaded::new();
+
 fn tables() -> &'static Tables {
-    static TABLES: OnceLock<Tables> = OnceLock::new();
-    TABLES.get_or_init(|| {
+    TABLES.get(|| {
         let sat = load_sat();
         let vap = load_single(
             "r404a_vapour.txt",
@@ -149,6 +150,11 @@ fn tables() -> &'static Tables {
 /// first property call.
 pub fn preload() {
     tables();
+}
+
+/// See [`super::release`].
+pub(crate) unsafe fn release() {
+    unsafe { TABLES.release() }
 }
 
 /// Geometry of the single-phase tables, for tests and diagnostics: (ln p step, vapour y-nodes,

@@ -6,7 +6,7 @@
 //! The `*_cp`, `*_rho`, ... shorthands clamp T to the table range (documented, never NaN for
 //! finite T); [`glycol`] and [`air`] return an error outside it.
 
-use std::sync::OnceLock;
+use super::Loaded;
 
 use super::FluidError;
 use super::table::{Hermite1, TableText, num};
@@ -36,9 +36,10 @@ struct Tables {
     air: Hermite1<4>,
 }
 
+static TABLES: Loaded<Tables> = Loaded::new();
+
 fn tables() -> &'static Tables {
-    static TABLES: OnceLock<Tables> = OnceLock::new();
-    TABLES.get_or_init(|| {
+    TABLES.get(|| {
         let name = "secondary.txt";
         let mut t = TableText::new(name, include_str!("../../data/secondary.txt"));
         let mut read = |fluid: &str| {
@@ -58,6 +59,11 @@ fn tables() -> &'static Tables {
 
 pub(crate) fn preload() {
     tables();
+}
+
+/// See [`super::release`].
+pub(crate) unsafe fn release() {
+    unsafe { TABLES.release() }
 }
 
 fn props(tab: &Hermite1<4>, t: f64) -> SecondaryProps {
