@@ -1873,3 +1873,104 @@ fn a_negative_value_after_a_space_reaches_the_command() {
     }
     assert!(!refused.exists());
 }
+
+/// A hand-written SSP of two FirstOrderLag components `a` (k = 300) and `b` (k = 1), both with
+/// T = 1 s: `connectors` are the ssd:Connector elements of the system, of `a` and of `b`,
+/// `connections` the ssd:Connection elements and `ssd_units` the ssc:Unit elements of the SSD's
+/// ssd:Units.
+fn two_lags_ssp(
+    dir: &Path,
+    name: &str,
+    connectors: [&str; 3],
+    connections: &str,
+    ssd_units: &str,
+) -> PathBuf {
+    let (d, c, v) = (ssp::NS_SSD, ssp::NS_SSC, ssp::NS_SSV);
+    let bind = |k: f64| {
+        format!(
+            r#"<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters><ssv:Parameter name="k"><ssv:Real value="{k}"/></ssv:Parameter><ssv:Parameter name="T"><ssv:Real value="1"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>"#
+        )
+    };
+    let [sys, a, b] = connectors;
+    let ssd = format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="{d}" xmlns:ssc="{c}" xmlns:ssv="{v}" version="1.0" name="Lags">
+  <ssd:System name="Lags">
+    <ssd:Connectors>{sys}</ssd:Connectors>
+    <ssd:Elements>
+      <ssd:Component name="a" type="application/x-fmu-sharedlibrary" source="resources/lag.fmu">
+        <ssd:Connectors>{a}</ssd:Connectors>{}
+      </ssd:Component>
+      <ssd:Component name="b" type="application/x-fmu-sharedlibrary" source="resources/lag.fmu">
+        <ssd:Connectors>{b}</ssd:Connectors>{}
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>{connections}</ssd:Connections>
+  </ssd:System>
+  <ssd:Units>{ssd_units}</ssd:Units>
+  <ssd:DefaultExperiment startTime="0" stopTime="2"/>
+</ssd:SystemStructureDescription>"#,
+        bind(300.0),
+        bind(1.0)
+    );
+    let p = dir.join(name);
+    zip_to(
+        &p,
+        &[
+            ("SystemStructure.ssd".into(), ssd.into_bytes()),
+            (
+                "resources/lag.fmu".into(),
+                std::fs::read(lag_fmu()).unwrap(),
+            ),
+        ],
+    );
+    p
+}
+
+/// SSP 1.0's BooleanMappingTransformation maps a connection's values (here true -> false on
+/// the system input driving b.hold); read past, `hold` would get them unmapped. Refused, naming
+/// the connection and the element, and nothing is written.
+#[test]
+fn a_boolean_mapping_transformation_is_refused_naming_the_connection() {
+    let dir = tempfile::tempdir().unwrap();
+    let hold = |kind: &str| {
+        format!(r#"<ssd:Connector name="hold" kind="{kind}"><ssc:Boolean/></ssd:Connector>"#)
+    };
+    let map = r#"<ssd:Connection startConnector="hold" endElement="b" endConnector="hold"><ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/></ssc:BooleanMappingTransformation></ssd:Connection>"#;
+    let ssp = two_lags_ssp(
+        dir.path(),
+        "map.ssp",
+        [&hold("input"), "", &hold("parameter")],
+        map,
+        "",
+    );
+    let out = dir.path().join("map.csv");
+    assert_fails(
+        &[
+            "simulate",
+            ssp.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        &[
+            "map.ssp",
+            "connection hold -> b.hold: <ssc:BooleanMappingTransformation> is not supported",
+        ],
+    );
+    assert!(!out.exists());
+    // without the mapping the same system runs
+    let plain = two_lags_ssp(
+        dir.path(),
+        "plain.ssp",
+        [&hold("input"), "", &hold("parameter")],
+        r#"<ssd:Connection startConnector="hold" endElement="b" endConnector="hold"/>"#,
+        "",
+    );
+    let (ok, _, err) = harness(&[
+        "simulate",
+        plain.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+}

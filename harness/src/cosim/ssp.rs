@@ -689,6 +689,48 @@ fn parse_bindings(
     Ok(out)
 }
 
+/// The ssc:LinearTransformation of an ssd:Connection, if any (the draft's ssd: spelling too).
+/// The other transformations SSP 1.0 gives a connection (ssc:BooleanMappingTransformation,
+/// IntegerMappingTransformation, EnumerationMappingTransformation) and any other child in the
+/// ssc or ssd namespaces we do not know are refused, naming the connection and the element:
+/// read past, their values would pass unmapped. ConnectionGeometry and Annotations change no
+/// value; children in other namespaces are not SSP's and are left alone.
+fn connection_transformation<'a, 'i>(
+    c: roxmltree::Node<'a, 'i>,
+    conn: &Connection,
+) -> Result<Option<roxmltree::Node<'a, 'i>>, String> {
+    let mut linear = None;
+    for t in c.children().filter(|t| t.is_element()) {
+        let prefix = match t.tag_name().namespace() {
+            Some(NS_SSC) => "ssc",
+            Some(NS_SSD) => "ssd",
+            _ => continue,
+        };
+        let name = t.tag_name().name();
+        match name {
+            "ConnectionGeometry" | "Annotations" => {}
+            "LinearTransformation" if linear.is_none() => linear = Some(t),
+            // SSP 1.0: "If any, exactly one of these elements must be present"
+            "LinearTransformation" => {
+                return Err(format!(
+                    "connection {} -> {}: two <{prefix}:LinearTransformation> elements (a \
+                     connection takes one transformation)",
+                    conn.start, conn.end
+                ));
+            }
+            _ => {
+                return Err(format!(
+                    "connection {} -> {}: <{prefix}:{name}> is not supported (of the \
+                     transformations only ssc:LinearTransformation is; read past, its values \
+                     would pass unchanged)",
+                    conn.start, conn.end
+                ));
+            }
+        }
+    }
+    Ok(linear)
+}
+
 /// Parse `SystemStructure.ssd`; `load` reads a file referenced inside the package.
 pub fn parse_ssd(
     text: &str,
@@ -750,10 +792,7 @@ pub fn parse_ssd(
                 factor: 1.0,
                 offset: 0.0,
             };
-            if let Some(t) = children(c, NS_SSC, "LinearTransformation")
-                .chain(children(c, NS_SSD, "LinearTransformation"))
-                .next()
-            {
+            if let Some(t) = connection_transformation(c, &conn)? {
                 let num = |a: &str, d: f64| -> Result<f64, String> {
                     t.attribute(a).map_or(Ok(d), |s| {
                         s.parse()
@@ -1248,6 +1287,63 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("a.k") && e.contains("zero"), "{e}");
+    }
+
+    /// The loop's SSD with `body` inside its connection b.y -> a.u.
+    fn loop_ssd_with(body: &str) -> String {
+        let plain = r#"<ssd:Connection startElement="b" startConnector="y" endElement="a" endConnector="u"/>"#;
+        let ssd = write_ssd(&loop_system(), None);
+        assert!(ssd.contains(plain), "{ssd}");
+        ssd.replace(
+            plain,
+            &plain.replace("/>", &format!(">{body}</ssd:Connection>")),
+        )
+    }
+
+    /// SSP 1.0 gives a connection one of four transformations; we implement the linear one.
+    /// The others, read past, would pass the values unmapped: refused naming the connection
+    /// and the element.
+    #[test]
+    fn transformations_we_do_not_implement_are_refused_naming_the_connection() {
+        let parse = |body: &str| parse_ssd(&loop_ssd_with(body), |_| Err("no files".into()));
+        for (body, element) in [
+            (
+                r#"<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/></ssc:BooleanMappingTransformation>"#,
+                "ssc:BooleanMappingTransformation",
+            ),
+            (
+                r#"<ssc:IntegerMappingTransformation><ssc:MapEntry source="1" target="2"/></ssc:IntegerMappingTransformation>"#,
+                "ssc:IntegerMappingTransformation",
+            ),
+            (
+                r#"<ssc:EnumerationMappingTransformation><ssc:MapEntry source="a" target="b"/></ssc:EnumerationMappingTransformation>"#,
+                "ssc:EnumerationMappingTransformation",
+            ),
+            (r#"<ssd:SomethingNew/>"#, "ssd:SomethingNew"),
+        ] {
+            let e = parse(body).unwrap_err();
+            assert!(
+                e.contains(&format!(
+                    "connection b.y -> a.u: <{element}> is not supported"
+                )),
+                "{e}"
+            );
+        }
+        let e = parse(
+            r#"<ssc:LinearTransformation factor="2"/><ssc:LinearTransformation factor="3"/>"#,
+        )
+        .unwrap_err();
+        assert!(
+            e.contains("connection b.y -> a.u: two <ssc:LinearTransformation>"),
+            "{e}"
+        );
+        // geometry and annotations change no value; a linear transformation is read
+        let sys = parse(
+            r#"<ssc:LinearTransformation factor="2" offset="1"/><ssd:ConnectionGeometry pointsX="1" pointsY="2"/><ssd:Annotations/>"#,
+        )
+        .unwrap();
+        let c = &sys.connections[1];
+        assert_eq!((c.factor, c.offset), (2.0, 1.0));
     }
 
     /// A component with a K parameter `t`, a relative K parameter `dt` (a temperature
