@@ -1155,27 +1155,48 @@ fn an_ssp_binding_the_scoring_commands_would_not_apply_is_refused_and_a_driven_i
     let loop_links = [
         "Tsec_evap_out_ref=controller.Tsec_evap_out_ref",
         "TSH_ref=controller.TSH_ref",
-        "Tc_sec_in=plant.Tc_sec_in",
-        "Te_sec_in=plant.Te_sec_in",
         "plant.Tsec_evap_out=controller.Tsec_evap_out",
     ];
+    // the condenser's and the evaporator's inlet temperatures swapped (both in degC)
     let swapped = [
-        "controller.Av=plant.N",
-        "controller.N=plant.Av",
+        "Tc_sec_in=plant.Te_sec_in",
+        "Te_sec_in=plant.Tc_sec_in",
+        "controller.Av=plant.Av",
+        "controller.N=plant.N",
         "plant.TSH=controller.TSH",
     ];
     let sensed = [
+        "Tc_sec_in=plant.Tc_sec_in",
+        "Te_sec_in=plant.Te_sec_in",
         "controller.Av=plant.Av",
         "controller.N=plant.N",
         "plant.TSH=sensor.u",
         "sensor.y=controller.TSH",
     ];
+    // the valve opening (%) into the compressor speed (Hz) is not even written: simulate would
+    // refuse units of different dimensions
+    let mut args = vec!["ssp-pack".to_string(), "-o".into()];
+    args.push(dir.path().join("crossed.ssp").display().to_string());
+    for f in [&p, &c] {
+        args.extend(["--fmu".to_string(), f.clone()]);
+    }
+    for link in ["controller.Av=plant.N", "controller.N=plant.Av"] {
+        args.extend(["--connect".to_string(), link.to_string()]);
+    }
+    let (ok, _, err) = common::harness(&args);
+    assert!(
+        !ok && last_line(&err).contains(
+            "connection controller.Av -> plant.N: `controller.Av` is in `%` and `plant.N` in `Hz`"
+        ),
+        "{err}"
+    );
+    assert!(!dir.path().join("crossed.ssp").exists());
     for (name, fmus, links, why) in [
         (
             "swapped.ssp",
             vec![&p, &c],
             &swapped[..],
-            "connects controller.Av -> plant.N",
+            "connects Tc_sec_in -> plant.Te_sec_in",
         ),
         (
             "sensed.ssp",

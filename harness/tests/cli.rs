@@ -54,6 +54,7 @@ fn real(name: &str, kind: Kind) -> Connector {
         name: name.into(),
         kind,
         ty: Some(Type::Real),
+        unit: None,
     }
 }
 
@@ -84,12 +85,14 @@ fn loop_system() -> System {
                 end: Endpoint::parse("a.u"),
                 factor: -1.0,
                 offset: 1.0,
+                suppress_unit_conversion: false,
             },
             Connection {
                 start: Endpoint::parse("a.y"),
                 end: Endpoint::parse("b.u"),
                 factor: 1.0,
                 offset: 0.0,
+                suppress_unit_conversion: false,
             },
         ],
         parameters: vec![p("a.k", 1.0), p("a.T", 1.0), p("b.k", 1.0), p("b.T", 1.0)],
@@ -1329,6 +1332,7 @@ fn ssp_pack_refuses_the_connections_simulate_refuses_for_simulates_reason() {
         name: name.into(),
         kind,
         ty: Some(ty),
+        unit: None,
     };
     let comp = |name: &str, src: &str, connectors: Vec<Connector>| Component {
         name: name.into(),
@@ -1340,6 +1344,7 @@ fn ssp_pack_refuses_the_connections_simulate_refuses_for_simulates_reason() {
         end: Endpoint::parse(b),
         factor: 1.0,
         offset: 0.0,
+        suppress_unit_conversion: false,
     };
     let system = |connectors, components, connections| System {
         name: "S".into(),
@@ -1973,4 +1978,156 @@ fn a_boolean_mapping_transformation_is_refused_naming_the_connection() {
         out.to_str().unwrap(),
     ]);
     assert!(ok, "{err}");
+}
+
+const K_DEGC_PA: &str = r#"<ssc:Unit name="K"><ssc:BaseUnit K="1"/></ssc:Unit><ssc:Unit name="degC"><ssc:BaseUnit K="1" offset="273.15"/></ssc:Unit><ssc:Unit name="Pa"><ssc:BaseUnit kg="1" m="-1" s="-2"/></ssc:Unit>"#;
+
+fn real_in_unit(name: &str, kind: &str, unit: &str) -> String {
+    format!(
+        r#"<ssd:Connector name="{name}" kind="{kind}"><ssc:Real unit="{unit}"/></ssd:Connector>"#
+    )
+}
+
+/// The rows of time, a.y and b.y.
+type LagRows = (Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// `a.y` (connector in `from`) -> `b.u` (connector in `to`), with `attrs` on the connection and
+/// `inner` inside it, simulated at 0.1 s steps: the rows of time, a.y and b.y.
+fn run_lag_link(
+    dir: &Path,
+    name: &str,
+    (from, to): (&str, &str),
+    attrs: &str,
+    inner: &str,
+) -> Result<LagRows, String> {
+    let link = format!(
+        r#"<ssd:Connection startElement="a" startConnector="y" endElement="b" endConnector="u"{attrs}>{inner}</ssd:Connection>"#
+    );
+    let ssp = two_lags_ssp(
+        dir,
+        &format!("{name}.ssp"),
+        [
+            "",
+            &real_in_unit("y", "output", from),
+            &real_in_unit("u", "input", to),
+        ],
+        &link,
+        K_DEGC_PA,
+    );
+    let out = dir.join(format!("{name}.csv"));
+    let (ok, _, err) = harness(&[
+        "simulate",
+        ssp.to_str().unwrap(),
+        "--step",
+        "0.1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    if !ok {
+        assert!(!out.exists());
+        return Err(err);
+    }
+    let (names, rows) = read_csv(&out);
+    Ok((
+        col(&names, &rows, "time"),
+        col(&names, &rows, "a.y"),
+        col(&names, &rows, "b.y"),
+    ))
+}
+
+/// b's response to what it sees of a's output, `seen(a.y)`, by hand: a (k = 300, u = 1) steps
+/// first and b (k = 1) takes a's new output, as in the Gauss-Seidel test above (T = 1 s).
+fn check_lag_link(rows: &LagRows, seen: impl Fn(f64) -> f64) {
+    let (t, ya, yb) = rows;
+    assert_eq!(t.len(), 21, "stop 2 s from the SSD, 0.1 s steps");
+    let (mut a, mut b) = (0.0, 0.0);
+    for k in 0..20 {
+        let h = t[k + 1] - t[k];
+        a = lag(a, 300.0, h);
+        b = lag(b, seen(a), h);
+        assert!(
+            (ya[k + 1] - a).abs() < 1e-9 && (yb[k + 1] - b).abs() < 1e-9,
+            "k = {k}: a.y = {} (want {a}), b.y = {} (want {b})",
+            ya[k + 1],
+            yb[k + 1]
+        );
+    }
+}
+
+/// SSP 1.0: a connection between connectors in K and degC converts (x K = x - 273.15 degC),
+/// and a LinearTransformation then acts on the converted value (2 (x - 273.15) + 1); a system
+/// input in degC reaches an input in K as x + 273.15 (20 degC: a.y = 300 * 293.15 (1 - e^-t)).
+#[test]
+fn a_connection_from_kelvin_to_celsius_converts() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rows = run_lag_link(d, "k2c", ("K", "degC"), "", "").unwrap();
+    check_lag_link(&rows, |a| a - 273.15);
+    let lin = r#"<ssc:LinearTransformation factor="2" offset="1"/>"#;
+    let rows = run_lag_link(d, "k2c_lin", ("K", "degC"), "", lin).unwrap();
+    check_lag_link(&rows, |a| 2.0 * (a - 273.15) + 1.0);
+    // a system input in degC for a.u in K, from an input file
+    let ssp = two_lags_ssp(
+        d,
+        "in.ssp",
+        [
+            &real_in_unit("T", "input", "degC"),
+            &real_in_unit("u", "input", "K"),
+            "",
+        ],
+        r#"<ssd:Connection startConnector="T" endElement="a" endConnector="u"/>"#,
+        K_DEGC_PA,
+    );
+    let input = d.join("in.csv");
+    std::fs::write(&input, "time,T\n0,20\n2,20\n").unwrap();
+    let out = d.join("in.csv.out");
+    let (ok, _, err) = harness(&[
+        "simulate",
+        ssp.to_str().unwrap(),
+        "--input",
+        input.to_str().unwrap(),
+        "--step",
+        "0.1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (names, rows) = read_csv(&out);
+    for (t, y) in col(&names, &rows, "time")
+        .iter()
+        .zip(col(&names, &rows, "a.y"))
+    {
+        let want = 300.0 * 293.15 * (1.0 - (-t).exp());
+        assert!(
+            (y - want).abs() < 1e-9 * want.max(1.0),
+            "t = {t}: {y}, want {want}"
+        );
+    }
+}
+
+/// Units of different dimensions are refused naming both ends and units, and nothing is
+/// written; suppressUnitConversion="true" takes the values as they are, through the
+/// LinearTransformation only (SSP 1.0: "performed instead of any unit conversions").
+#[test]
+fn a_kelvin_to_pascal_connection_is_refused_unless_unit_conversion_is_suppressed() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let err = run_lag_link(d, "k2pa", ("K", "Pa"), "", "").unwrap_err();
+    let last = err.trim().lines().last().unwrap_or_default();
+    for n in [
+        "k2pa.ssp",
+        "connection a.y -> b.u: `a.y` is in `K` and `b.u` in `Pa`",
+        "units of different dimensions (K and kg.m-1.s-2)",
+    ] {
+        assert!(
+            last.starts_with("error: ") && last.contains(n),
+            "`{n}` not in: {err}"
+        );
+    }
+    let suppress = r#" suppressUnitConversion="true""#;
+    let rows = run_lag_link(d, "k2pa_s", ("K", "Pa"), suppress, "").unwrap();
+    check_lag_link(&rows, |a| a);
+    let lin = r#"<ssc:LinearTransformation factor="0.5"/>"#;
+    let rows = run_lag_link(d, "k2c_s", ("K", "degC"), suppress, lin).unwrap();
+    check_lag_link(&rows, |a| 0.5 * a);
 }

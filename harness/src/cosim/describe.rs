@@ -37,6 +37,8 @@ fn connector_for(md: &ModelDescription, comp: &str, name: &str) -> Result<Connec
         name: name.to_string(),
         kind,
         ty: Some(ssp_type(v.base_type())),
+        // in the variable's unit
+        unit: None,
     })
 }
 
@@ -103,6 +105,7 @@ pub fn describe(
             end: e,
             factor: 1.0,
             offset: 0.0,
+            suppress_unit_conversion: false,
         });
     }
     for (sys_in, b) in inputs {
@@ -122,6 +125,7 @@ pub fn describe(
                 name: sys_in.clone(),
                 kind: Kind::Input,
                 ty,
+                unit: None,
             });
         }
         connections.push(Connection {
@@ -132,6 +136,7 @@ pub fn describe(
             end: e,
             factor: 1.0,
             offset: 0.0,
+            suppress_unit_conversion: false,
         });
     }
     for (a, sys_out) in outputs {
@@ -141,6 +146,7 @@ pub fn describe(
             name: sys_out.clone(),
             kind: Kind::Output,
             ty: Some(ssp::Type::Real),
+            unit: None,
         });
         connections.push(Connection {
             start: s,
@@ -150,6 +156,7 @@ pub fn describe(
             },
             factor: 1.0,
             offset: 0.0,
+            suppress_unit_conversion: false,
         });
     }
     for p in &parameters {
@@ -182,5 +189,65 @@ pub fn describe(
         stop_time: stop,
     };
     sys.check()?;
+    // the units `simulate` would refuse to convert between are refused here
+    sys.connections_in_variable_units(|n| {
+        comps.iter().find(|(c, _, _)| c == n).map(|(_, md, _)| *md)
+    })?;
     Ok(sys)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An FMU with an output `t` in K and inputs `c` in degC and `p` in Pa.
+    fn md() -> ModelDescription {
+        ModelDescription::parse(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="M" guid="{1}">
+  <CoSimulation modelIdentifier="M"/>
+  <UnitDefinitions>
+    <Unit name="K"><BaseUnit K="1"/></Unit>
+    <Unit name="degC"><BaseUnit K="1" offset="273.15"/></Unit>
+    <Unit name="Pa"><BaseUnit kg="1" m="-1" s="-2"/></Unit>
+  </UnitDefinitions>
+  <ModelVariables>
+    <ScalarVariable name="t" valueReference="0" causality="output"><Real unit="K"/></ScalarVariable>
+    <ScalarVariable name="c" valueReference="1" causality="input"><Real unit="degC" start="0"/></ScalarVariable>
+    <ScalarVariable name="p" valueReference="2" causality="input"><Real unit="Pa" start="0"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="1"/></Outputs></ModelStructure>
+</fmiModelDescription>"#,
+        )
+        .unwrap()
+    }
+
+    /// `ssp-pack` writes no system that `simulate` would refuse: FMU variables of units of
+    /// different dimensions are not connected; units of one dimension are (simulate converts).
+    #[test]
+    fn a_link_between_units_of_different_dimensions_is_refused() {
+        let m = md();
+        let comps = [
+            ("a".to_string(), &m, "resources/m.fmu".to_string()),
+            ("b".to_string(), &m, "resources/m.fmu".to_string()),
+        ];
+        let link = |to: &str| {
+            describe(
+                "S",
+                &comps,
+                &[("a.t".into(), to.into())],
+                &[],
+                &[],
+                vec![],
+                None,
+            )
+        };
+        let e = link("b.p").unwrap_err();
+        assert!(
+            e.contains("connection a.t -> b.p: `a.t` is in `K` and `b.p` in `Pa`"),
+            "{e}"
+        );
+        let sys = link("b.c").unwrap();
+        assert_eq!(sys.connections.len(), 1);
+    }
 }

@@ -2,11 +2,15 @@
 //!
 //! An `.ssp` is a zip holding `SystemStructure.ssd`, the FMUs under `resources/` and optional
 //! parameter files (`.ssv`). We support the subset fmpy 0.3.32's `fmpy.ssp` reads, which is what
-//! our users check systems with: one flat system of FMU components, connectors, connections
-//! (with an optional linear transformation), parameter bindings inline or in an `.ssv` (with an
-//! optional prefix, and units: a Real's `unit` names an `ssc:Unit` of its file, converted into
-//! the variable's unit by [`Parameter::in_variable_unit`]), and a `DefaultExperiment`. Nested systems and signal dictionaries are
-//! refused with a clear error rather than half-read.
+//! our users check systems with: one flat system of FMU components, connectors (a Real's
+//! `unit` naming an `ssc:Unit` of the SSD), connections (with an optional linear
+//! transformation, after the conversion between the units of their ends, which
+//! [`System::connections_in_variable_units`] folds in; `suppressUnitConversion`), parameter
+//! bindings inline or in an `.ssv` (with an optional prefix, and units: a Real's `unit` names
+//! an `ssc:Unit` of its file, converted into the variable's unit by
+//! [`Parameter::in_variable_unit`]), and a `DefaultExperiment`. Nested systems, signal
+//! dictionaries and the mapping transformations are refused with a clear error rather than
+//! half-read.
 //!
 //! `roxmltree` reads (a small, strict, namespace-aware DOM, enough for documents of this size);
 //! the writer emits the few elements by hand with `quick_xml::escape`, which keeps the element
@@ -97,6 +101,11 @@ pub struct Connector {
     pub name: String,
     pub kind: Kind,
     pub ty: Option<Type>,
+    /// `<ssc:Real unit="..."/>`: the unit of the connector's values, an ssc:Unit of the SSD's
+    /// ssd:Units (SSP 1.0). None: a component's connector is in its FMU variable's unit, a
+    /// system's has none. [`System::connections_in_variable_units`] converts between the ends
+    /// of a connection.
+    pub unit: Option<ValueUnit>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -143,9 +152,14 @@ impl Endpoint {
 pub struct Connection {
     pub start: Endpoint,
     pub end: Endpoint,
-    /// end = factor * start + offset (SSP LinearTransformation).
+    /// end = factor * start + offset (SSP LinearTransformation), with the start's value already
+    /// in the end's unit (SSP 1.0 converts units first);
+    /// [`System::connections_in_variable_units`] folds that conversion in.
     pub factor: f64,
     pub offset: f64,
+    /// `suppressUnitConversion="true"`: the values go across in whatever units the ends have,
+    /// through the linear transformation only.
+    pub suppress_unit_conversion: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -202,7 +216,8 @@ impl std::fmt::Display for Value {
 
 /// The unit a binding's value is given in: ssv:Real's `unit`, which SSP 1.0 makes a reference
 /// to an ssc:Unit in the Units of the file that holds the binding (an `.ssv`'s ssv:Units; for
-/// values inline in the SSD, the parameter set's own ssv:Units or the SSD's ssd:Units).
+/// values inline in the SSD, the parameter set's own ssv:Units or the SSD's ssd:Units). Also a
+/// connector's (ssc:Real's `unit`, an ssc:Unit of the SSD's ssd:Units).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ValueUnit {
     pub name: String,
@@ -211,6 +226,22 @@ pub struct ValueUnit {
     pub definition: Option<BaseUnit>,
     /// The file: `SystemStructure.ssd` or the `.ssv`'s path in the package.
     pub file: String,
+}
+
+/// One end's unit, as [`System::connections_in_variable_units`] finds it.
+struct EndUnit {
+    name: String,
+    /// None: an FMU's unit without a BaseUnit.
+    definition: Option<BaseUnit>,
+    /// The FMU variable's relativeQuantity; None for a system connector.
+    relative: Option<bool>,
+}
+
+/// Two definitions of one unit: the same exponents, factor and offset (absent ones 0, 1, 0).
+fn same_unit(a: &BaseUnit, b: &BaseUnit) -> bool {
+    a.exponents() == b.exponents()
+        && a.factor.unwrap_or(1.0) == b.factor.unwrap_or(1.0)
+        && a.offset.unwrap_or(0.0) == b.offset.unwrap_or(0.0)
 }
 
 /// A parameter value for `element.name` (element None: a system parameter).
@@ -335,6 +366,189 @@ impl System {
                 ),
             })
             .collect()
+    }
+
+    /// The connections, each with its ends' unit conversion folded into its factor and offset:
+    /// the master's `end = factor * start + offset` takes the start's value in its unit to the
+    /// end's unit and through the connection's LinearTransformation. SSP 1.0's
+    /// ssc:LinearTransformation: "conversions based on different units are performed, unless
+    /// prevented by suppressUnitConversion, prior to the application of the linear
+    /// transformation, i.e. the value of source is already converted to the target unit"; so
+    /// with the conversion `c(v) = cf * v + co` the connection is `lf * c(v) + lo`.
+    ///
+    /// An end's unit is its connector's (`<ssc:Real unit=".."/>`, defined in the SSD's
+    /// ssd:Units), else its FMU variable's (the modelDescription's UnitDefinitions); `md` gives
+    /// a component's modelDescription. Refused, naming both ends and units: units of different
+    /// dimensions, a unit without a definition to convert by, a relativeQuantity (a difference)
+    /// across to an absolute value where the units' offsets differ; and a connector's unit that
+    /// contradicts its FMU variable's, or that the SSD does not define. `suppressUnitConversion
+    /// ="true"` takes the values as they are (the linear transformation only).
+    pub fn connections_in_variable_units<'m>(
+        &self,
+        md: impl Fn(&str) -> Option<&'m ModelDescription>,
+    ) -> Result<Vec<Connection>, String> {
+        self.connections
+            .iter()
+            .map(|c| self.connection_in_variable_units(c, &md))
+            .collect()
+    }
+
+    fn connection_in_variable_units<'m>(
+        &self,
+        c: &Connection,
+        md: &dyn Fn(&str) -> Option<&'m ModelDescription>,
+    ) -> Result<Connection, String> {
+        let here = format!("connection {} -> {}", c.start, c.end);
+        let start = self
+            .end_unit(&c.start, md)
+            .map_err(|e| format!("{here}: {e}"))?;
+        let end = self
+            .end_unit(&c.end, md)
+            .map_err(|e| format!("{here}: {e}"))?;
+        if c.suppress_unit_conversion {
+            // SSP 1.0, ssd:Connection: "If this attribute is supplied and its value is true,
+            // then the environment will not perform any automatic unit conversions"
+            return Ok(c.clone());
+        }
+        let (Some(s), Some(e)) = (start, end) else {
+            // An end without a unit takes the values as they are: SSP 1.0 converts "using unit
+            // information potentially available for both start and end definitions"
+            // (suppressUnitConversion), and for a connector without a unit "the unit of the
+            // underlying variable would be used, or no unit, if no unit is specified ... unitless
+            // variables of type Real are supported" (ssc:Real's unit); a system connector takes
+            // the unit of what it connects to. One end's unit alone converts to nothing.
+            return Ok(c.clone());
+        };
+        let both = format!(
+            "`{}` is in `{}` and `{}` in `{}`",
+            c.start, s.name, c.end, e.name
+        );
+        let (from, to) = match (&s.definition, &e.definition) {
+            (Some(f), Some(t)) => (f, t),
+            // the same unit of FMUs that do not define it
+            _ if s.name == e.name => return Ok(c.clone()),
+            _ => {
+                let (ep, u) = if s.definition.is_none() {
+                    (&c.start, &s)
+                } else {
+                    (&c.end, &e)
+                };
+                return Err(format!(
+                    "{here}: {both}, and `{}` of `{ep}` has no BaseUnit in its FMU's \
+                     UnitDefinitions to convert by (suppressUnitConversion=\"true\" takes the \
+                     values as they are)",
+                    u.name
+                ));
+            }
+        };
+        if same_unit(from, to) {
+            return Ok(c.clone());
+        }
+        if from.exponents() != to.exponents() {
+            return Err(format!(
+                "{here}: {both}, units of different dimensions ({} and {}); \
+                 suppressUnitConversion=\"true\" takes the values as they are",
+                from.dimension(),
+                to.dimension()
+            ));
+        }
+        let (fs, os) = (from.factor.unwrap_or(1.0), from.offset.unwrap_or(0.0));
+        let (fe, oe) = (to.factor.unwrap_or(1.0), to.offset.unwrap_or(0.0));
+        // a difference (FMI 2.0 relativeQuantity) converts without offsets, a value with them:
+        // one of each is only well defined where the offsets are the same
+        if let (Some(a), Some(b)) = (s.relative, e.relative)
+            && a != b
+            && os != oe
+        {
+            let (rel, abs) = if a {
+                (&c.start, &c.end)
+            } else {
+                (&c.end, &c.start)
+            };
+            return Err(format!(
+                "{here}: {both}; `{rel}` is a relativeQuantity (a difference) and `{abs}` is \
+                 not, and a difference has no value in a unit of another offset"
+            ));
+        }
+        let relative = s.relative == Some(true) || e.relative == Some(true);
+        // from SI base units into the end's unit: (fs * v + os - oe) / fe (FMI 2.0 §2.2.2)
+        let cf = fs / fe;
+        let co = if relative { 0.0 } else { (os - oe) / fe };
+        let factor = c.factor * cf;
+        let offset = c.factor * co + c.offset;
+        if !(factor.is_finite() && offset.is_finite()) {
+            return Err(format!(
+                "{here}: {both}, and the conversion with its transformation is \
+                 {factor} * v + {offset}"
+            ));
+        }
+        Ok(Connection {
+            factor,
+            offset,
+            ..c.clone()
+        })
+    }
+
+    /// The unit of one end of a connection: its connector's, else its FMU variable's; None
+    /// when neither has one (or the connector is not a Real).
+    fn end_unit<'m>(
+        &self,
+        ep: &Endpoint,
+        md: &dyn Fn(&str) -> Option<&'m ModelDescription>,
+    ) -> Result<Option<EndUnit>, String> {
+        let (connectors, variable) = match &ep.element {
+            None => (&self.connectors, None),
+            Some(e) => {
+                let comp = self
+                    .component(e)
+                    .ok_or_else(|| format!("unknown element `{e}`"))?;
+                let md = md(e).ok_or_else(|| format!("no modelDescription for `{e}`"))?;
+                let v = md.variable(&ep.connector).ok_or_else(|| {
+                    format!("the FMU of `{e}` has no variable `{}`", ep.connector)
+                })?;
+                (&comp.connectors, Some(md.unit_of(v)))
+            }
+        };
+        let connector = connectors
+            .iter()
+            .find(|k| k.name == ep.connector)
+            .ok_or_else(|| format!("undeclared connector `{ep}`"))?;
+        if connector.ty.is_some_and(|t| t != Type::Real) {
+            return Ok(None);
+        }
+        let var = variable.flatten();
+        let Some(u) = &connector.unit else {
+            return Ok(var.map(|v| EndUnit {
+                name: v.name.to_string(),
+                definition: v.base_unit.cloned(),
+                relative: Some(v.relative_quantity),
+            }));
+        };
+        let def = u.definition.as_ref().ok_or_else(|| {
+            format!(
+                "the connector `{ep}`'s unit `{}` is not defined in the Units of {}",
+                u.name, u.file
+            )
+        })?;
+        if let Some(v) = var {
+            let agrees = match v.base_unit {
+                Some(b) => same_unit(b, def),
+                None => v.name == u.name,
+            };
+            if !agrees {
+                return Err(format!(
+                    "the connector `{ep}` is in `{}` and its FMU variable in `{}`: SSP converts \
+                     between the ends of a connection, not between a connector and its variable \
+                     (declare the connector in `{}`, or without a unit)",
+                    u.name, v.name, v.name
+                ));
+            }
+        }
+        Ok(Some(EndUnit {
+            name: u.name.clone(),
+            definition: Some(def.clone()),
+            relative: var.map(|v| v.relative_quantity),
+        }))
     }
 
     /// Structural checks: unique names, connections between declared connectors, a start that
@@ -516,7 +730,11 @@ fn children<'a, 'i>(
         .filter(move |c| c.is_element() && c.has_tag_name((ns, name)))
 }
 
-fn parse_connectors(n: roxmltree::Node) -> Result<Vec<Connector>, String> {
+/// The connectors of `n`; a Real's unit refers to `ssd_units` (the SSD's ssd:Units).
+fn parse_connectors(
+    n: roxmltree::Node,
+    ssd_units: &[(String, BaseUnit)],
+) -> Result<Vec<Connector>, String> {
     let mut out = Vec::new();
     for cs in children(n, NS_SSD, "Connectors") {
         for c in children(cs, NS_SSD, "Connector") {
@@ -524,11 +742,29 @@ fn parse_connectors(n: roxmltree::Node) -> Result<Vec<Connector>, String> {
             let kind_s = attr(c, "kind")?;
             let kind = Kind::parse(kind_s)
                 .ok_or_else(|| format!("connector `{name}`: kind `{kind_s}`"))?;
-            let ty = c
+            let typed = c
                 .children()
                 .filter(|t| t.is_element() && t.tag_name().namespace() == Some(NS_SSC))
-                .find_map(|t| Type::parse(t.tag_name().name()));
-            out.push(Connector { name, kind, ty });
+                .find_map(|t| Type::parse(t.tag_name().name()).map(|ty| (t, ty)));
+            let ty = typed.map(|(_, ty)| ty);
+            // SSP 1.0 gives only ssc:Real a unit
+            let unit = match typed {
+                Some((t, Type::Real)) => t.attribute("unit").map(|u| ValueUnit {
+                    name: u.to_string(),
+                    definition: ssd_units
+                        .iter()
+                        .find(|(n, _)| n == u)
+                        .map(|(_, d)| d.clone()),
+                    file: SSD_FILE.to_string(),
+                }),
+                _ => None,
+            };
+            out.push(Connector {
+                name,
+                kind,
+                ty,
+                unit,
+            });
         }
     }
     Ok(out)
@@ -747,12 +983,12 @@ pub fn parse_ssd(
     let sys = children(root, NS_SSD, "System")
         .next()
         .ok_or("no <ssd:System>")?;
+    let ssd_units = parse_units(root, NS_SSD, SSD_FILE)?;
     let mut system = System {
         name: attr(sys, "name")?.to_string(),
-        connectors: parse_connectors(sys)?,
+        connectors: parse_connectors(sys, &ssd_units)?,
         ..Default::default()
     };
-    let ssd_units = parse_units(root, NS_SSD, SSD_FILE)?;
     system.parameters = parse_bindings(sys, None, &load, &ssd_units)?;
     for els in children(sys, NS_SSD, "Elements") {
         for e in els.children().filter(|c| c.is_element()) {
@@ -769,7 +1005,7 @@ pub fn parse_ssd(
                         .parameters
                         .extend(parse_bindings(e, Some(&name), &load, &ssd_units)?);
                     system.components.push(Component {
-                        connectors: parse_connectors(e)?,
+                        connectors: parse_connectors(e, &ssd_units)?,
                         name,
                         source,
                     });
@@ -791,6 +1027,22 @@ pub fn parse_ssd(
                 end: ep("endElement", "endConnector")?,
                 factor: 1.0,
                 offset: 0.0,
+                suppress_unit_conversion: false,
+            };
+            conn.suppress_unit_conversion = match c.attribute("suppressUnitConversion") {
+                None => false,
+                // xs:boolean
+                Some(t) => match t.trim() {
+                    "true" | "1" => true,
+                    "false" | "0" => false,
+                    _ => {
+                        return Err(format!(
+                            "connection {} -> {}: suppressUnitConversion `{t}` is not a boolean \
+                             (true/false/1/0)",
+                            conn.start, conn.end
+                        ));
+                    }
+                },
             };
             if let Some(t) = connection_transformation(c, &conn)? {
                 let num = |a: &str, d: f64| -> Result<f64, String> {
@@ -870,32 +1122,56 @@ pub fn write_ssv(name: &str, params: &[Parameter]) -> String {
         ));
     }
     s.push_str("  </ssv:Parameters>\n");
-    if !units.is_empty() {
-        s.push_str("  <ssv:Units>\n");
-        for (n, d) in units {
-            let mut a = String::new();
-            for (k, e) in ["kg", "m", "s", "A", "K", "mol", "cd", "rad"]
-                .iter()
-                .zip([d.kg, d.m, d.s, d.a, d.k, d.mol, d.cd, d.rad])
-            {
-                if let Some(e) = e {
-                    a.push_str(&format!(" {k}=\"{e}\""));
-                }
-            }
-            for (k, x) in [("factor", d.factor), ("offset", d.offset)] {
-                if let Some(x) = x {
-                    a.push_str(&format!(" {k}=\"{x:?}\""));
-                }
-            }
-            s.push_str(&format!(
-                "    <ssc:Unit name=\"{}\"><ssc:BaseUnit{a}/></ssc:Unit>\n",
-                escape(n)
-            ));
-        }
-        s.push_str("  </ssv:Units>\n");
-    }
+    write_units(&mut s, "  ", "ssv", &units);
     s.push_str("</ssv:ParameterSet>\n");
     s
+}
+
+/// `<{ns}:Units>` of these definitions at `indent`, nothing when there are none.
+fn write_units(s: &mut String, indent: &str, ns: &str, units: &[(&str, &BaseUnit)]) {
+    if units.is_empty() {
+        return;
+    }
+    s.push_str(&format!("{indent}<{ns}:Units>\n"));
+    for (n, d) in units {
+        let mut a = String::new();
+        for (k, e) in ["kg", "m", "s", "A", "K", "mol", "cd", "rad"]
+            .iter()
+            .zip([d.kg, d.m, d.s, d.a, d.k, d.mol, d.cd, d.rad])
+        {
+            if let Some(e) = e {
+                a.push_str(&format!(" {k}=\"{e}\""));
+            }
+        }
+        for (k, x) in [("factor", d.factor), ("offset", d.offset)] {
+            if let Some(x) = x {
+                a.push_str(&format!(" {k}=\"{x:?}\""));
+            }
+        }
+        s.push_str(&format!(
+            "{indent}  <ssc:Unit name=\"{}\"><ssc:BaseUnit{a}/></ssc:Unit>\n",
+            escape(*n)
+        ));
+    }
+    s.push_str(&format!("{indent}</{ns}:Units>\n"));
+}
+
+/// The connectors' units with a definition, the first of each name (for the SSD's ssd:Units;
+/// [`write`] refuses one name with two definitions).
+fn connector_units(system: &System) -> Vec<(&str, &BaseUnit)> {
+    let mut units: Vec<(&str, &BaseUnit)> = Vec::new();
+    let all = system
+        .connectors
+        .iter()
+        .chain(system.components.iter().flat_map(|c| &c.connectors));
+    for u in all.filter_map(|k| k.unit.as_ref()) {
+        if let Some(d) = &u.definition
+            && !units.iter().any(|(n, _)| *n == u.name)
+        {
+            units.push((&u.name, d));
+        }
+    }
+    units
 }
 
 fn write_connectors(s: &mut String, indent: &str, cs: &[Connector]) {
@@ -904,9 +1180,13 @@ fn write_connectors(s: &mut String, indent: &str, cs: &[Connector]) {
     }
     s.push_str(&format!("{indent}<ssd:Connectors>\n"));
     for c in cs {
+        let unit = match &c.unit {
+            Some(u) => format!(" unit=\"{}\"", escape(&u.name)),
+            None => String::new(),
+        };
         match c.ty {
             Some(t) => s.push_str(&format!(
-                "{indent}  <ssd:Connector name=\"{}\" kind=\"{}\"><ssc:{}/></ssd:Connector>\n",
+                "{indent}  <ssd:Connector name=\"{}\" kind=\"{}\"><ssc:{}{unit}/></ssd:Connector>\n",
                 escape(&c.name),
                 c.kind.as_str(),
                 t.as_str()
@@ -980,6 +1260,9 @@ pub fn write_ssd(system: &System, ssv_source: Option<&str>) -> String {
                 a.push_str(&format!(" endElement=\"{}\"", escape(e)));
             }
             a.push_str(&format!(" endConnector=\"{}\"", escape(&c.end.connector)));
+            if c.suppress_unit_conversion {
+                a.push_str(" suppressUnitConversion=\"true\"");
+            }
             if c.factor != 1.0 || c.offset != 0.0 {
                 s.push_str(&format!(
                     "      <ssd:Connection{a}><ssc:LinearTransformation factor=\"{:?}\" offset=\"{:?}\"/></ssd:Connection>\n",
@@ -992,6 +1275,7 @@ pub fn write_ssd(system: &System, ssv_source: Option<&str>) -> String {
         s.push_str("    </ssd:Connections>\n");
     }
     s.push_str("  </ssd:System>\n");
+    write_units(&mut s, "  ", "ssd", &connector_units(system));
     if system.start_time.is_some() || system.stop_time.is_some() {
         s.push_str("  <ssd:DefaultExperiment");
         if let Some(t) = system.start_time {
@@ -1015,21 +1299,30 @@ pub fn write(path: &Path, system: &System, fmus: &[PathBuf]) -> Result<(), SspEr
         msg,
     };
     system.check().map_err(&err)?;
-    // the parameters go into one .ssv, where a unit's name has one definition
-    let units: Vec<&ValueUnit> = system
-        .parameters
+    // the parameters go into one .ssv and the connectors' units into the SSD, where a unit's
+    // name has one definition
+    let connectors = system
+        .connectors
         .iter()
-        .filter_map(|p| p.unit.as_ref())
-        .collect();
-    for (i, u) in units.iter().enumerate() {
-        if let Some(o) = units[..i]
+        .chain(system.components.iter().flat_map(|c| &c.connectors));
+    for units in [
+        system
+            .parameters
             .iter()
-            .find(|o| o.name == u.name && o.definition != u.definition)
-        {
-            return Err(err(format!(
-                "unit `{}` has two definitions (from {} and {})",
-                u.name, o.file, u.file
-            )));
+            .filter_map(|p| p.unit.as_ref())
+            .collect::<Vec<_>>(),
+        connectors.filter_map(|k| k.unit.as_ref()).collect(),
+    ] {
+        for (i, u) in units.iter().enumerate() {
+            if let Some(o) = units[..i]
+                .iter()
+                .find(|o| o.name == u.name && o.definition != u.definition)
+            {
+                return Err(err(format!(
+                    "unit `{}` has two definitions (from {} and {})",
+                    u.name, o.file, u.file
+                )));
+            }
         }
     }
     if fmus.len() != system.components.len() {
@@ -1093,6 +1386,7 @@ mod tests {
             name: n.into(),
             kind: k,
             ty: Some(Type::Real),
+            unit: None,
         };
         System {
             name: "Loop".into(),
@@ -1113,6 +1407,7 @@ mod tests {
                             name: "file".into(),
                             kind: Kind::Parameter,
                             ty: Some(Type::String),
+                            unit: None,
                         },
                     ],
                 },
@@ -1123,18 +1418,21 @@ mod tests {
                     end: Endpoint::parse("b.u"),
                     factor: 2.0,
                     offset: -1.5,
+                    suppress_unit_conversion: false,
                 },
                 Connection {
                     start: Endpoint::parse("b.y"),
                     end: Endpoint::parse("a.u"),
                     factor: 1.0,
                     offset: 0.0,
+                    suppress_unit_conversion: false,
                 },
                 Connection {
                     start: Endpoint::parse("a.y"),
                     end: Endpoint::parse("y"),
                     factor: 1.0,
                     offset: 0.0,
+                    suppress_unit_conversion: false,
                 },
             ],
             parameters: vec![
@@ -1573,5 +1871,286 @@ mod tests {
         let e = write(&out, &sys, &[]).unwrap_err().to_string();
         assert!(e.contains("unit `degC` has two definitions"), "{e}");
         assert!(!out.exists());
+    }
+
+    /// Two components' FMU: `y`, `u` without a unit, `tk` (out) in K, `tc` (in) in degC, `dk`
+    /// (out) and `dc` (in) differences in K and degC, `l` (in) in a unit without BaseUnit,
+    /// `p` (in) in bar.
+    fn connection_md() -> ModelDescription {
+        let v = |name: &str, vr: u32, causality: &str, real: &str| {
+            format!(
+                r#"<ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}"><Real {real}/></ScalarVariable>"#
+            )
+        };
+        let vars = [
+            v("y", 0, "output", ""),
+            v("u", 1, "input", r#"start="0""#),
+            v("tk", 2, "output", r#"unit="K""#),
+            v("tc", 3, "input", r#"unit="degC" start="0""#),
+            v("dk", 4, "output", r#"unit="K" relativeQuantity="true""#),
+            v(
+                "dc",
+                5,
+                "input",
+                r#"unit="degC" relativeQuantity="true" start="0""#,
+            ),
+            v("l", 6, "input", r#"unit="label" start="0""#),
+            v("p", 7, "input", r#"unit="bar" start="0""#),
+        ]
+        .concat();
+        ModelDescription::parse(&format!(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="M" guid="{{1}}">
+  <CoSimulation modelIdentifier="M"/>
+  <UnitDefinitions>
+    <Unit name="K"><BaseUnit K="1"/></Unit>
+    <Unit name="degC"><BaseUnit K="1" offset="273.15"/></Unit>
+    <Unit name="bar"><BaseUnit kg="1" m="-1" s="-2" factor="100000"/></Unit>
+    <Unit name="label"/>
+  </UnitDefinitions>
+  <ModelVariables>{vars}</ModelVariables>
+  <ModelStructure><Outputs><Unknown index="1"/><Unknown index="3"/><Unknown index="5"/></Outputs></ModelStructure>
+</fmiModelDescription>"#
+        ))
+        .unwrap()
+    }
+
+    const CONNECTION_UNITS: &str = r#"<ssc:Unit name="K"><ssc:BaseUnit K="1"/></ssc:Unit><ssc:Unit name="degC"><ssc:BaseUnit K="1" offset="273.15"/></ssc:Unit><ssc:Unit name="degF"><ssc:BaseUnit K="1" factor="0.5555555555555556" offset="255.3722222222222"/></ssc:Unit><ssc:Unit name="Pa"><ssc:BaseUnit kg="1" m="-1" s="-2"/></ssc:Unit><ssc:Unit name="mbar"><ssc:BaseUnit kg="1" m="-1" s="-2" factor="100"/></ssc:Unit>"#;
+
+    /// The connection `a.{from}` -> `b.{to}` (connector units `from_unit`, `to_unit`: "" for
+    /// none; `inner` inside the connection, `attrs` on it) in the units of its FMUs
+    /// ([`connection_md`]), the SSD's Units [`CONNECTION_UNITS`].
+    fn connected(
+        from: (&str, &str),
+        to: (&str, &str),
+        attrs: &str,
+        inner: &str,
+    ) -> Result<Connection, String> {
+        let connector = |name: &str, kind: &str, unit: &str| {
+            let unit = if unit.is_empty() {
+                String::new()
+            } else {
+                format!(r#" unit="{unit}""#)
+            };
+            format!(
+                r#"<ssd:Connectors><ssd:Connector name="{name}" kind="{kind}"><ssc:Real{unit}/></ssd:Connector></ssd:Connectors>"#
+            )
+        };
+        let ssd = format!(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="{NS_SSD}" xmlns:ssc="{NS_SSC}" version="1.0" name="C">
+  <ssd:System name="C">
+    <ssd:Elements>
+      <ssd:Component name="a" source="resources/m.fmu">{}</ssd:Component>
+      <ssd:Component name="b" source="resources/m.fmu">{}</ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections><ssd:Connection startElement="a" startConnector="{}" endElement="b" endConnector="{}"{attrs}>{inner}</ssd:Connection></ssd:Connections>
+  </ssd:System>
+  <ssd:Units>{CONNECTION_UNITS}</ssd:Units>
+</ssd:SystemStructureDescription>"#,
+            connector(from.0, "output", from.1),
+            connector(to.0, "input", to.1),
+            from.0,
+            to.0,
+        );
+        let sys = parse_ssd(&ssd, |_| Err("no files".into()))?;
+        sys.check()?;
+        let md = connection_md();
+        let mut cs = sys.connections_in_variable_units(|_| Some(&md))?;
+        Ok(cs.remove(0))
+    }
+
+    /// SSP 1.0: the ends' units are converted first, through SI base units (FMI 2.0 §2.2.2:
+    /// SI = factor * v + offset), then the LinearTransformation acts on the value in the end's
+    /// unit. Hand values: x K = x - 273.15 degC; x degC = x + 273.15 K, so with factor 2 and
+    /// offset 1 the connection is 2 x + 547.3; x degF = (x + 459.67) 5/9 K; 1 mbar = 0.001 bar;
+    /// a difference of x K is x degC.
+    #[test]
+    fn a_connection_between_units_converts_then_transforms() {
+        let lin =
+            |f: f64, o: f64| format!(r#"<ssc:LinearTransformation factor="{f}" offset="{o}"/>"#);
+        for (from, to, inner, want) in [
+            // connectors' units over FMU variables without one
+            (("y", "K"), ("u", "degC"), String::new(), (1.0, -273.15)),
+            (("y", "degC"), ("u", "K"), lin(2.0, 1.0), (2.0, 547.3)),
+            (
+                ("y", "degF"),
+                ("u", "K"),
+                String::new(),
+                (5.0 / 9.0, 459.67 * 5.0 / 9.0),
+            ),
+            // the FMU variable's unit where the connector gives none
+            (("tk", ""), ("tc", ""), String::new(), (1.0, -273.15)),
+            (("y", "mbar"), ("p", ""), lin(1.0, 2.0), (0.001, 2.0)),
+            // a connector in its variable's unit
+            (("tk", "K"), ("u", "degC"), String::new(), (1.0, -273.15)),
+            // differences: no offsets
+            (("dk", ""), ("dc", ""), String::new(), (1.0, 0.0)),
+            // one unit is no conversion: the transformation only
+            (("y", "K"), ("u", ""), lin(3.0, 4.0), (3.0, 4.0)),
+            (("y", ""), ("tc", ""), String::new(), (1.0, 0.0)),
+            // the same unit
+            (("tk", ""), ("u", "K"), lin(3.0, 4.0), (3.0, 4.0)),
+        ] {
+            let c = connected(from, to, "", &inner).unwrap();
+            assert!(
+                (c.factor - want.0).abs() < 1e-12 && (c.offset - want.1).abs() < 1e-9,
+                "{from:?} -> {to:?} {inner}: {} v + {}, want {want:?}",
+                c.factor,
+                c.offset
+            );
+        }
+        // suppressUnitConversion="true": the values as they are, through the transformation
+        for attrs in [
+            r#" suppressUnitConversion="true""#,
+            r#" suppressUnitConversion="1""#,
+        ] {
+            for to in [("u", "degC"), ("u", "Pa")] {
+                let c = connected(("y", "K"), to, attrs, &lin(0.5, 0.0)).unwrap();
+                assert_eq!((c.factor, c.offset), (0.5, 0.0), "{to:?}");
+                assert!(c.suppress_unit_conversion);
+            }
+        }
+        let c = connected(
+            ("y", "K"),
+            ("u", "degC"),
+            r#" suppressUnitConversion="false""#,
+            "",
+        )
+        .unwrap();
+        assert_eq!((c.factor, c.offset), (1.0, -273.15));
+    }
+
+    #[test]
+    fn a_connection_between_units_that_cannot_be_converted_is_refused_naming_both_ends() {
+        for (from, to, attrs, needles) in [
+            (
+                ("y", "K"),
+                ("u", "Pa"),
+                "",
+                &[
+                    "connection a.y -> b.u: `a.y` is in `K` and `b.u` in `Pa`",
+                    "units of different dimensions (K and kg.m-1.s-2)",
+                    "suppressUnitConversion=\"true\"",
+                ][..],
+            ),
+            (
+                ("tk", ""),
+                ("p", ""),
+                "",
+                &["`a.tk` is in `K` and `b.p` in `bar`", "(K and kg.m-1.s-2)"],
+            ),
+            // a unit the SSD does not define
+            (
+                ("y", "degR"),
+                ("u", "K"),
+                "",
+                &[
+                    "connection a.y -> b.u: the connector `a.y`'s unit `degR` is not defined in \
+                   the Units of SystemStructure.ssd",
+                ],
+            ),
+            // a connector that says another unit than its variable
+            (
+                ("tk", "degC"),
+                ("u", "K"),
+                "",
+                &["the connector `a.tk` is in `degC` and its FMU variable in `K`"],
+            ),
+            (
+                ("y", "K"),
+                ("l", "degC"),
+                "",
+                &["the connector `b.l` is in `degC` and its FMU variable in `label`"],
+            ),
+            // nothing to convert by
+            (
+                ("tk", ""),
+                ("l", ""),
+                "",
+                &[
+                    "`a.tk` is in `K` and `b.l` in `label`",
+                    "`label` of `b.l` has no BaseUnit",
+                ],
+            ),
+            // a difference for a temperature
+            (
+                ("dk", ""),
+                ("tc", ""),
+                "",
+                &["`a.dk` is a relativeQuantity (a difference) and `b.tc` is not"],
+            ),
+            (
+                ("y", "K"),
+                ("u", "degC"),
+                r#" suppressUnitConversion="yes""#,
+                &["suppressUnitConversion `yes` is not a boolean"],
+            ),
+        ] {
+            let e = connected(from, to, attrs, "").unwrap_err();
+            for n in needles {
+                assert!(e.contains(n), "`{n}` not in: {e}");
+            }
+        }
+        // a connector's unit the SSD does not define is refused under suppressUnitConversion
+        // too: the file is wrong
+        let e = connected(
+            ("y", "degR"),
+            ("u", "K"),
+            r#" suppressUnitConversion="true""#,
+            "",
+        )
+        .unwrap_err();
+        assert!(e.contains("`degR` is not defined"), "{e}");
+    }
+
+    /// Connector units (with their definitions in ssd:Units) and suppressUnitConversion are
+    /// written and read back as they were, in the SSD and the package; a unit name with two
+    /// definitions is not written.
+    #[test]
+    fn connector_units_and_suppress_unit_conversion_round_trip() {
+        let unit = |name: &str, k: i32, offset: Option<f64>| ValueUnit {
+            name: name.into(),
+            definition: Some(BaseUnit {
+                k: Some(k),
+                offset,
+                ..Default::default()
+            }),
+            file: SSD_FILE.into(),
+        };
+        let mut sys = loop_system();
+        sys.components[0].connectors[1].unit = Some(unit("K", 1, None));
+        sys.components[1].connectors[0].unit = Some(unit("degC", 1, Some(273.15)));
+        sys.connectors[1].unit = Some(unit("K", 1, None));
+        sys.connections[1].suppress_unit_conversion = true;
+        // a unit the file does not define keeps its name
+        sys.components[1].connectors[1].unit = Some(ValueUnit {
+            name: "degR".into(),
+            definition: None,
+            file: SSD_FILE.into(),
+        });
+        let ssd = write_ssd(&sys, None);
+        assert!(ssd.contains(r#"<ssc:Real unit="degC"/>"#), "{ssd}");
+        assert!(ssd.contains(r#"suppressUnitConversion="true""#), "{ssd}");
+        assert_eq!(ssd.matches("<ssc:Unit name=").count(), 2, "{ssd}");
+        let back = parse_ssd(&ssd, |_| Err("no files".into())).unwrap();
+        assert_eq!(back, sys);
+        // the package
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("A.fmu"), dir.path().join("B.fmu"));
+        std::fs::write(&a, b"a").unwrap();
+        std::fs::write(&b, b"b").unwrap();
+        let out = dir.path().join("units.ssp");
+        write(&out, &sys, &[a.clone(), b.clone()]).unwrap();
+        assert_eq!(Ssp::open(&out).unwrap().system, sys);
+        // one name, two definitions
+        sys.components[1].connectors[1].unit = Some(unit("K", 2, None));
+        let two = dir.path().join("two.ssp");
+        let e = write(&two, &sys, &[a, b]).unwrap_err().to_string();
+        assert!(e.contains("unit `K` has two definitions"), "{e}");
+        assert!(!two.exists());
+        // a system without units is written as before: no ssd:Units, no attribute
+        let plain = write_ssd(&loop_system(), None);
+        assert!(!plain.contains("Units") && !plain.contains("suppressUnitConversion"));
     }
 }

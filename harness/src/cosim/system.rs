@@ -291,10 +291,19 @@ pub fn load_ssp(path: &Path, scenario: Option<Scenario>) -> Result<Loaded, Maste
         units.push(unit(&fmu, &c.name)?);
         fmus.push(fmu);
     }
+    // each connection's factor and offset with its ends' unit conversion (or refused)
+    let connections = sys
+        .connections_in_variable_units(|name| {
+            sys.components
+                .iter()
+                .position(|c| c.name == name)
+                .map(|i| fmus[i].model_description())
+        })
+        .map_err(|e| MasterError::Config(format!("{}: {e}", path.display())))?;
     let mut links = Vec::new();
     let mut routes = all_input_routes(&units);
     routes.retain(|r| r.column.contains('.'));
-    for c in &sys.connections {
+    for c in &connections {
         match (&c.start.element, &c.end.element) {
             (Some(_), Some(_)) => links.push(Link {
                 from: c.start.clone(),
