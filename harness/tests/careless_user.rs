@@ -1379,3 +1379,58 @@ fn the_scoring_commands_compare_an_ssps_bindings_in_the_variables_units() {
         assert!(last.contains(n), "`{n}` not in: {err}");
     }
 }
+
+/// The PID2018 commands run the loop with the SSP's FMUs and their values as they are: an SSP
+/// whose connector units convert a connection (the system input TSH_ref in mK for the
+/// controller's TSH_ref in K: 0.001 v) is refused, where `simulate` would convert; a connector
+/// in its variable's own unit converts nothing and passes.
+#[test]
+fn the_scoring_commands_refuse_an_ssp_whose_connector_units_convert() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = fmus();
+    let ssp = dir.path().join("mk.ssp");
+    let plain = r#"<ssd:Connector name="TSH_ref" kind="input"><ssc:Real/></ssd:Connector>"#;
+    for (unit, def, refused) in [
+        ("mK", r#"<ssc:BaseUnit K="1" factor="0.001"/>"#, true),
+        ("K", r#"<ssc:BaseUnit K="1"/>"#, false),
+    ] {
+        let (ok, _, err) = common::harness(&[
+            "ssp-pack".as_ref(),
+            "--pid2018".as_ref(),
+            "-o".as_ref(),
+            ssp.as_os_str(),
+            "--plant".as_ref(),
+            f.plant.as_os_str(),
+            "--controller".as_ref(),
+            f.controller.as_os_str(),
+        ]);
+        assert!(ok, "{err}");
+        rewrite_entry(&ssp, "SystemStructure.ssd", |ssd| {
+            // the first is the system's connector, the second the controller's
+            assert_eq!(ssd.matches(plain).count(), 2, "{ssd}");
+            ssd.replacen(
+                plain,
+                &plain.replace("<ssc:Real/>", &format!(r#"<ssc:Real unit="{unit}"/>"#)),
+                1,
+            )
+            .replace(
+                "  </ssd:System>\n",
+                &format!(
+                    "  </ssd:System>\n  <ssd:Units><ssc:Unit name=\"{unit}\">{def}</ssc:Unit></ssd:Units>\n"
+                ),
+            )
+        });
+        let (ok, _, err) =
+            common::harness(&["learn", "--system", ssp.to_str().unwrap(), "-n", "1"]);
+        if refused {
+            assert!(
+                !ok && last_line(&err)
+                    .contains("make the connection TSH_ref -> controller.TSH_ref 0.001 * v + 0")
+                    && last_line(&err).contains("harness simulate"),
+                "{err}"
+            );
+        } else {
+            assert!(ok, "{err}");
+        }
+    }
+}

@@ -75,8 +75,15 @@ impl Inputs {
             controller: path(pid2018::CONTROLLER)?,
         };
         // the bindings in their variables' units, as `simulate` would apply them, against the
-        // defaults (the FMUs' descriptions are read only when a binding names a unit)
-        let mds = if s.system.parameters.iter().any(|p| p.unit.is_some()) {
+        // defaults; the connections likewise (the FMUs' descriptions are read only when a
+        // binding or a connector names a unit)
+        let connector_units = s
+            .system
+            .connectors
+            .iter()
+            .chain(s.system.components.iter().flat_map(|c| &c.connectors))
+            .any(|k| k.unit.is_some());
+        let mds = if connector_units || s.system.parameters.iter().any(|p| p.unit.is_some()) {
             vec![
                 (pid2018::PLANT, system::open_fmu(&f.plant)?),
                 (pid2018::CONTROLLER, system::open_fmu(&f.controller)?),
@@ -92,6 +99,34 @@ impl Inputs {
                     .map(|(_, fmu)| fmu.model_description())
             })
             .map_err(|e| anyhow!("--system {}: {e}", sys.display()))?;
+        // the loop these commands run connects the FMUs' values as they are: a connection
+        // that converts between its connectors' units would be run unconverted
+        if connector_units {
+            let converted = s
+                .system
+                .connections_in_variable_units(|name| {
+                    mds.iter()
+                        .find(|(n, _)| *n == name)
+                        .map(|(_, fmu)| fmu.model_description())
+                })
+                .map_err(|e| anyhow!("--system {}: {e}", sys.display()))?;
+            if let Some(c) = converted
+                .iter()
+                .find(|c| c.factor != 1.0 || c.offset != 0.0)
+            {
+                bail!(
+                    "--system {}: its connectors' units make the connection {} -> {} \
+                     {} * v + {}, which this command does not apply (it runs the PID2018 loop \
+                     with the FMUs' values as they are); run the SSP with `harness simulate`, \
+                     which converts",
+                    sys.display(),
+                    c.start,
+                    c.end,
+                    c.factor,
+                    c.offset
+                );
+            }
+        }
         let defaults = pid2018::default_parameters();
         if let Some((given, b)) = s
             .system
