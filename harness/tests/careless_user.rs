@@ -1155,27 +1155,48 @@ fn an_ssp_binding_the_scoring_commands_would_not_apply_is_refused_and_a_driven_i
     let loop_links = [
         "Tsec_evap_out_ref=controller.Tsec_evap_out_ref",
         "TSH_ref=controller.TSH_ref",
-        "Tc_sec_in=plant.Tc_sec_in",
-        "Te_sec_in=plant.Te_sec_in",
         "plant.Tsec_evap_out=controller.Tsec_evap_out",
     ];
+    // the condenser's and the evaporator's inlet temperatures swapped (both in degC)
     let swapped = [
-        "controller.Av=plant.N",
-        "controller.N=plant.Av",
+        "Tc_sec_in=plant.Te_sec_in",
+        "Te_sec_in=plant.Tc_sec_in",
+        "controller.Av=plant.Av",
+        "controller.N=plant.N",
         "plant.TSH=controller.TSH",
     ];
     let sensed = [
+        "Tc_sec_in=plant.Tc_sec_in",
+        "Te_sec_in=plant.Te_sec_in",
         "controller.Av=plant.Av",
         "controller.N=plant.N",
         "plant.TSH=sensor.u",
         "sensor.y=controller.TSH",
     ];
+    // the valve opening (%) into the compressor speed (Hz) is not even written: simulate would
+    // refuse units of different dimensions
+    let mut args = vec!["ssp-pack".to_string(), "-o".into()];
+    args.push(dir.path().join("crossed.ssp").display().to_string());
+    for f in [&p, &c] {
+        args.extend(["--fmu".to_string(), f.clone()]);
+    }
+    for link in ["controller.Av=plant.N", "controller.N=plant.Av"] {
+        args.extend(["--connect".to_string(), link.to_string()]);
+    }
+    let (ok, _, err) = common::harness(&args);
+    assert!(
+        !ok && last_line(&err).contains(
+            "connection controller.Av -> plant.N: `controller.Av` is in `%` and `plant.N` in `Hz`"
+        ),
+        "{err}"
+    );
+    assert!(!dir.path().join("crossed.ssp").exists());
     for (name, fmus, links, why) in [
         (
             "swapped.ssp",
             vec![&p, &c],
             &swapped[..],
-            "connects controller.Av -> plant.N",
+            "connects Tc_sec_in -> plant.Te_sec_in",
         ),
         (
             "sensed.ssp",
@@ -1356,5 +1377,60 @@ fn the_scoring_commands_compare_an_ssps_bindings_in_the_variables_units() {
         "`mm` (m) and the variable's unit `s` (s) are of different dimensions",
     ] {
         assert!(last.contains(n), "`{n}` not in: {err}");
+    }
+}
+
+/// The PID2018 commands run the loop with the SSP's FMUs and their values as they are: an SSP
+/// whose connector units convert a connection (the system input TSH_ref in mK for the
+/// controller's TSH_ref in K: 0.001 v) is refused, where `simulate` would convert; a connector
+/// in its variable's own unit converts nothing and passes.
+#[test]
+fn the_scoring_commands_refuse_an_ssp_whose_connector_units_convert() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = fmus();
+    let ssp = dir.path().join("mk.ssp");
+    let plain = r#"<ssd:Connector name="TSH_ref" kind="input"><ssc:Real/></ssd:Connector>"#;
+    for (unit, def, refused) in [
+        ("mK", r#"<ssc:BaseUnit K="1" factor="0.001"/>"#, true),
+        ("K", r#"<ssc:BaseUnit K="1"/>"#, false),
+    ] {
+        let (ok, _, err) = common::harness(&[
+            "ssp-pack".as_ref(),
+            "--pid2018".as_ref(),
+            "-o".as_ref(),
+            ssp.as_os_str(),
+            "--plant".as_ref(),
+            f.plant.as_os_str(),
+            "--controller".as_ref(),
+            f.controller.as_os_str(),
+        ]);
+        assert!(ok, "{err}");
+        rewrite_entry(&ssp, "SystemStructure.ssd", |ssd| {
+            // the first is the system's connector, the second the controller's
+            assert_eq!(ssd.matches(plain).count(), 2, "{ssd}");
+            ssd.replacen(
+                plain,
+                &plain.replace("<ssc:Real/>", &format!(r#"<ssc:Real unit="{unit}"/>"#)),
+                1,
+            )
+            .replace(
+                "  </ssd:System>\n",
+                &format!(
+                    "  </ssd:System>\n  <ssd:Units><ssc:Unit name=\"{unit}\">{def}</ssc:Unit></ssd:Units>\n"
+                ),
+            )
+        });
+        let (ok, _, err) =
+            common::harness(&["learn", "--system", ssp.to_str().unwrap(), "-n", "1"]);
+        if refused {
+            assert!(
+                !ok && last_line(&err)
+                    .contains("make the connection TSH_ref -> controller.TSH_ref 0.001 * v + 0")
+                    && last_line(&err).contains("harness simulate"),
+                "{err}"
+            );
+        } else {
+            assert!(ok, "{err}");
+        }
     }
 }
