@@ -301,8 +301,8 @@ impl Parameters {
         // which no error status could report.
         if n > MAX_TRIAL_SAMPLES as f64 {
             return Err(format!(
-                "trial_length {} s is {n:e} samples of Ts = {} s; a learning trial has at most \
-                 {MAX_TRIAL_SAMPLES} (about {} MB of learning memory)",
+                "trial_length {:?} s is {n:e} samples of Ts = {} s; a learning trial has at \
+                 most {MAX_TRIAL_SAMPLES} (about {} MB of learning memory)",
                 self.trial_length,
                 self.ts,
                 MAX_TRIAL_SAMPLES * BYTES_PER_SAMPLE / 1_000_000
@@ -918,8 +918,8 @@ impl Model for PidLffcController {
         let estimate = ((end - start) / ts).ceil() - run.k as f64;
         if estimate.is_nan() || estimate > MAX_SAMPLES_PER_STEP as f64 {
             return StepOutcome::Error(format!(
-                "communicationStepSize {h} s covers about {estimate:e} samples of Ts = {ts} s; at \
-                 most {MAX_SAMPLES_PER_STEP} per step"
+                "communicationStepSize {h:?} s covers about {estimate:e} samples of Ts = {ts} s; \
+                 at most {MAX_SAMPLES_PER_STEP} per step"
             ));
         }
         let mut samples: u64 = 0;
@@ -1245,7 +1245,13 @@ mod tests {
         let t0 = std::time::Instant::now();
         for h in [1e308, 2e6] {
             match m.do_step(0.0, h, &mut Captured::default()) {
-                StepOutcome::Error(e) => assert!(e.contains("at most 1000000 per step"), "{e}"),
+                // the step size in its shortest form (1e308, not 309 digits)
+                StepOutcome::Error(e) => assert!(
+                    e.contains("at most 1000000 per step")
+                        && e.contains(&format!("communicationStepSize {h:?} s"))
+                        && e.len() < 150,
+                    "{e}"
+                ),
                 other => panic!("h = {h}: {other:?}"),
             }
         }

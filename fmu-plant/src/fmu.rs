@@ -211,6 +211,21 @@ impl Model for RefrigerationPlant {
     }
 
     fn exit_initialization_mode(&mut self, log: &mut dyn Log) -> Result<(), String> {
+        // Tools that write every parameter (at its start value) would lose the experiment's
+        // tolerance without a word.
+        if let (Some(t), true) = (self.setup_tolerance, self.tol_set)
+            && t != self.plant.params.numerics.tol
+        {
+            log.log(
+                Level::Warning,
+                "logStatusWarning",
+                &format!(
+                    "the experiment's tolerance {t:e} is not used: the parameter tol was set \
+                     ({:e}), and it decides",
+                    self.plant.params.numerics.tol
+                ),
+            );
+        }
         self.ensure_initialized()?;
         self.started = true;
         let o = self.plant.outputs().map_err(|e| e.to_string())?;
@@ -492,6 +507,19 @@ mod tests {
         assert_eq!(later, m.plant.outputs().unwrap().tsh);
     }
 
+    /// A step of the smallest double (an importer's sliver) completes and moves nothing
+    /// measurably; it had ended with Error (\"step size fell below 1e-7 s\").
+    #[test]
+    fn a_step_of_the_smallest_double_completes() {
+        let mut m = initialised();
+        let tsh = m.get_real(vr::TSH).unwrap();
+        assert_eq!(
+            m.do_step(0.0, 5e-324, &mut Messages::default()),
+            StepOutcome::Ok
+        );
+        assert!((m.get_real(vr::TSH).unwrap() - tsh).abs() < 1e-12);
+    }
+
     #[test]
     fn outputs_in_fmi_units() {
         let mut m = initialised();
@@ -600,6 +628,25 @@ mod tests {
                 "{:?}",
                 log.0
             );
+        }
+    }
+
+    /// A set `tol` decides over the experiment's tolerance; when the two differ the warning
+    /// says the experiment's is not used (tools writing every start value set `tol` always).
+    #[test]
+    fn an_experiment_tolerance_under_a_set_tol_is_named_in_a_warning() {
+        for (given, warned) in [(1e-3, true), (1e-6, false)] {
+            let mut m = RefrigerationPlant::instantiate(&ctx()).unwrap();
+            m.setup_experiment(0.0, None, Some(given), &mut Messages::default())
+                .unwrap();
+            m.set_real(vr::TOL, 1e-6).unwrap();
+            let mut log = Messages::default();
+            m.exit_initialization_mode(&mut log).unwrap();
+            assert_eq!(m.plant.params.numerics.tol, 1e-6);
+            let named = log.0.iter().any(|(l, msg)| {
+                *l == Level::Warning && msg.contains(&format!("tolerance {given:e} is not used"))
+            });
+            assert_eq!(named, warned, "{:?}", log.0);
         }
     }
 

@@ -480,6 +480,18 @@ where
     let mut t = 0.0;
     let mut f0 = f(x).map_err(|e| fail(0.0, Some(e), "at the step's initial state".into()))?;
     stats.rhs += 1;
+    if span < tol.h_min {
+        // A sliver below the smallest step (a master's rounding remainder): one explicit Euler
+        // step, whose error h² |x''| / 2 is far below any tolerance there, where the W-method's
+        // (1/(hγ)) I - A overflows as h nears the smallest double (5e-324).
+        let xn = *x + f0 * span;
+        if !xn.iter().all(|v| v.is_finite()) {
+            return Err(fail(0.0, None, "non-finite state".into()));
+        }
+        *x = xn;
+        stats.steps += 1;
+        return Ok(span);
+    }
     // The inputs changed at the start of the call: the first step starts from the size the
     // previous call's first step proposed.
     let mut hh = mem.h.min(mem.h_first).max(tol.h_min);
@@ -1068,6 +1080,35 @@ mod tests {
         // Not evaluable: never due, the whole span.
         let (t, _, st) = run(&|_: &V| f64::NAN, 0.0);
         assert!(t == 3.0 && st.located == 0, "{t} {st:?}");
+    }
+
+    /// Spans below the smallest step, down to the smallest double, are taken as one explicit
+    /// Euler step: x0' = 2 - x0 moves by 2 span.
+    #[test]
+    fn a_span_below_the_smallest_step_is_one_euler_step() {
+        let f = |x: &V| -> Result<V, ()> { Ok(V::new(2.0 - x[0], -x[1])) };
+        let tol = Tolerance {
+            rtol: 1e-6,
+            atol: V::new(1e-9, 1e-9),
+            h_min: 1e-7,
+        };
+        for span in [5e-324, 1e-300, 5e-8] {
+            let (mut x, mut mem, mut st) = (V::new(0.0, 1.0), Memory::new(0.5), Stats::default());
+            let t = ros34pw2(
+                f,
+                |_| -1.0,
+                &mut x,
+                span,
+                &mut mem,
+                &tol,
+                &V::new(1.0, 1.0),
+                &mut st,
+            )
+            .unwrap();
+            assert_eq!(t, span);
+            assert_eq!(x, V::new(2.0 * span, 1.0 - span), "span {span:e}");
+            assert_eq!((st.steps, st.rhs, mem.h), (1, 1, 0.5));
+        }
     }
 
     /// Stiff and nonlinear (Robertson's chemistry), for the Jacobian policy.
