@@ -6,8 +6,9 @@
 //! per-function mask of allowed states, as the Modelica Reference FMUs do), pointer and length
 //! checks, GUID and fmuType checks, value-reference and NaN checks against the parsed
 //! modelDescription, communication-time checks, logging by category, FMU state by `Clone`,
-//! versioned serialization, and `catch_unwind` around every entry point. There is no global
-//! mutable state: each instance owns everything it uses.
+//! versioned serialization, and `catch_unwind` around every entry point. Each instance owns
+//! everything it uses; the only global state is the count of live instances, which decides
+//! whether the library's unload may free the model's process-wide memory ([`Model::unload`]).
 
 use crate::abi::{self, *};
 use crate::model_description::{BaseType, Causality, Initial, ModelDescription, Variability};
@@ -111,8 +112,10 @@ pub trait Model: Clone + Serialize + serde::de::DeserializeOwned + Send + 'stati
     /// keeps for the whole process (tables parsed into statics): the heap keeps it after the
     /// library is gone, and tools that load and unload an FMU's library for every run (fmpy's
     /// `simulate_fmu`) would lose it each time. Not called at a process exit with instances
-    /// alive, whose threads may still use it. A panic in it is ignored. Linux and macOS (the
-    /// library's `fini` hook, [`export_fmu!`]).
+    /// alive, whose threads may still use it, nor in a program that links the model's crate
+    /// and never instantiated it through FMI (its own tests). A panic in it is ignored. Linux
+    /// only (the library's `.fini_array`, [`export_fmu!`]; the FMUs ship linux64 binaries):
+    /// elsewhere the memory stays, as before.
     fn unload() {}
 }
 
@@ -758,10 +761,14 @@ pub mod ffi {
     /// Instances of this library's model being made or alive: the unload hook frees the
     /// model's process-wide memory only at zero ([`Model::unload`]).
     static LIVE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    /// Whether fmi2Instantiate ever ran: a program that links the model's crate and uses the
+    /// model directly (its tests) has LIVE at 0 while its threads may still use it at exit.
+    static INSTANTIATED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
     /// The library's unload hook ([`export_fmu!`] registers it).
     pub fn unload<M: Model>() {
-        if LIVE.load(std::sync::atomic::Ordering::SeqCst) == 0 {
+        use std::sync::atomic::Ordering::SeqCst;
+        if INSTANTIATED.load(SeqCst) && LIVE.load(SeqCst) == 0 {
             let _ = catch_unwind(M::unload);
         }
     }
@@ -793,6 +800,7 @@ pub mod ffi {
         // SAFETY: non-NULL; valid for this call. The struct is copied, as required.
         let functions = unsafe { *functions };
         // counted from here: the model may load its tables below
+        INSTANTIATED.store(true, std::sync::atomic::Ordering::SeqCst);
         LIVE.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         let r = catch_unwind(AssertUnwindSafe(|| {
             let name = cstr(instance_name, "instanceName").unwrap_or("");
@@ -1721,16 +1729,13 @@ macro_rules! export_fmu {
             use $crate::export::ffi;
 
             // Run at dlclose (and at process exit): see `Model::unload`.
+            #[cfg(target_os = "linux")]
             extern "C" fn fmi2_model_unload() {
                 ffi::unload::<$model>();
             }
             #[cfg(target_os = "linux")]
             #[used]
             #[unsafe(link_section = ".fini_array")]
-            static FMI2_MODEL_UNLOAD: extern "C" fn() = fmi2_model_unload;
-            #[cfg(target_os = "macos")]
-            #[used]
-            #[unsafe(link_section = "__DATA,__mod_term_func")]
             static FMI2_MODEL_UNLOAD: extern "C" fn() = fmi2_model_unload;
 
             #[unsafe(no_mangle)]

@@ -640,10 +640,13 @@ where
             proposal
         };
         if let Some((h_over, g_over)) = overshoot {
-            if g1 < 0.0 && event_tries < EVENT_TRIES {
+            let rest = h_over - hs;
+            // (These aims count as tries too: a path that grazes the surface and turns back
+            // would otherwise aim at a far end that never comes, at h_min.)
+            if g1 < 0.0 && event_tries < EVENT_TRIES && rest > tol.h_min {
                 // Short of the surface: the bracket's far end is still ahead, so the next
                 // step aims at it by regula falsi.
-                let rest = h_over - hs;
+                event_tries += 1;
                 let h = rest * (0.5 - g1) / (g_over - g1);
                 overshoot = Some((rest, g_over));
                 hh = h.max(tol.h_min).min(hh);

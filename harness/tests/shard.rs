@@ -313,3 +313,53 @@ fn a_merge_into_the_folder_that_holds_its_parts_is_refused_and_the_parts_kept() 
     );
     assert!(a.exists() && b.exists());
 }
+
+/// A shard's part file may not be the SSP the sweep reads (`--system` unpacks the FMUs to a
+/// temporary folder, so the check must see the file as given), in the run and in the dry run.
+#[test]
+fn a_part_file_that_is_the_swept_ssp_is_refused_and_the_ssp_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = dir.path().join("loop.ssp");
+    let f = fmus();
+    let (ok, _, err) = common::harness(&[
+        "ssp-pack".as_ref(),
+        "--pid2018".as_ref(),
+        "-o".as_ref(),
+        ssp.as_os_str(),
+        "--plant".as_ref(),
+        f.plant.as_os_str(),
+        "--controller".as_ref(),
+        f.controller.as_os_str(),
+    ]);
+    assert!(ok, "{err}");
+    let packed = std::fs::read(&ssp).unwrap();
+    let s = ssp.to_str().unwrap();
+    for dry in [false, true] {
+        let mut a = vec![
+            "sweep",
+            "--system",
+            s,
+            "--lffc",
+            "2",
+            "-n",
+            "2",
+            "--grid",
+            "gamma=0.1,0.2",
+            "--shard",
+            "1/2",
+            "--out",
+            s,
+        ];
+        if dry {
+            a.push("--dry-run");
+        }
+        let (ok, _, err) = common::harness(&a);
+        assert!(!ok, "dry run {dry}: accepted");
+        assert!(err.contains("--out") && err.contains("loop.ssp"), "{err}");
+        assert_eq!(
+            std::fs::read(&ssp).unwrap(),
+            packed,
+            "dry run {dry}: the SSP changed"
+        );
+    }
+}

@@ -79,6 +79,8 @@ pub unsafe fn release() {
 pub(crate) struct Loaded<T> {
     once: std::sync::Once,
     ptr: std::sync::atomic::AtomicPtr<T>,
+    /// Shared and dropped like a `T` (`AtomicPtr` alone would be `Sync` for any `T`).
+    _owns: std::marker::PhantomData<T>,
 }
 
 impl<T> Loaded<T> {
@@ -86,6 +88,7 @@ impl<T> Loaded<T> {
         Self {
             once: std::sync::Once::new(),
             ptr: std::sync::atomic::AtomicPtr::new(std::ptr::null_mut()),
+            _owns: std::marker::PhantomData,
         }
     }
 

@@ -331,7 +331,13 @@ pub fn cli_plan(inputs: Inputs, req: Request, shard: Option<Shard>) -> Result<()
             let out =
                 out.ok_or_else(|| anyhow!("--shard {s}: give --out FILE for the part file"))?;
             if !made_by_the_run(out) {
-                part_target(out, &[&fmus.plant, &fmus.controller, inputs.scenario])?;
+                let given: Vec<&Path> = req.keep.iter().map(|(p, _)| *p).collect();
+                let opened = [
+                    fmus.plant.as_path(),
+                    fmus.controller.as_path(),
+                    inputs.scenario,
+                ];
+                part_target(out, &[&opened[..], &given[..]].concat())?;
             }
         }
         (None, Some(dir)) if made_by_the_run(dir) => {}
@@ -392,10 +398,14 @@ pub fn cli_shard(
     let (grid, setup) = sweep::prepare(&lp, &req)?;
     let arms = sweep::arms(&grid, &setup);
     check_count(shard, arms.len(), grid.count())?;
-    part_target(
-        out,
-        &[&inputs.fmus.plant, &inputs.fmus.controller, inputs.scenario],
-    )?;
+    // the FMUs as opened and the files as given (an SSP is unpacked to a temporary folder)
+    let given: Vec<&Path> = req.keep.iter().map(|(p, _)| *p).collect();
+    let opened = [
+        inputs.fmus.plant.as_path(),
+        inputs.fmus.controller.as_path(),
+        inputs.scenario,
+    ];
+    part_target(out, &[&opened[..], &given[..]].concat())?;
     let trials: usize = (0..arms.len())
         .filter(|i| shard.holds(*i))
         .map(|i| arms[i].iterations)
