@@ -1108,18 +1108,7 @@ fn an_ssp_binding_the_scoring_commands_would_not_apply_is_refused_and_a_driven_i
     let f = fmus();
     let pack = |name: &str, param: &str| {
         let ssp = dir.path().join(name);
-        let (ok, _, err) = common::harness(&[
-            "ssp-pack".as_ref(),
-            "--pid2018".as_ref(),
-            "-o".as_ref(),
-            ssp.as_os_str(),
-            "--plant".as_ref(),
-            f.plant.as_os_str(),
-            "--controller".as_ref(),
-            f.controller.as_os_str(),
-            "--param".as_ref(),
-            param.as_ref(),
-        ]);
+        let (ok, _, err) = common::pack_pid2018(&ssp, &[param]);
         (ssp, ok, err)
     };
     // a perturbed plant packed into the SSP: learn took only its FMUs and ran the nominal plant
@@ -1306,19 +1295,9 @@ fn rewrite_entry(ssp: &Path, name: &str, edit: impl Fn(&str) -> String) {
 #[test]
 fn the_scoring_commands_compare_an_ssps_bindings_in_the_variables_units() {
     let dir = tempfile::tempdir().unwrap();
-    let f = fmus();
     let ssp = dir.path().join("units.ssp");
     let pack = || {
-        let (ok, _, err) = common::harness(&[
-            "ssp-pack".as_ref(),
-            "--pid2018".as_ref(),
-            "-o".as_ref(),
-            ssp.as_os_str(),
-            "--plant".as_ref(),
-            f.plant.as_os_str(),
-            "--controller".as_ref(),
-            f.controller.as_os_str(),
-        ]);
+        let (ok, _, err) = common::pack_pid2018(&ssp, &[]);
         assert!(ok, "{err}");
     };
     let with_units = |ts: &str, ts_unit: &str| {

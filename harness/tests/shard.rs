@@ -320,17 +320,7 @@ fn a_merge_into_the_folder_that_holds_its_parts_is_refused_and_the_parts_kept() 
 fn a_part_file_that_is_the_swept_ssp_is_refused_and_the_ssp_kept() {
     let dir = tempfile::tempdir().unwrap();
     let ssp = dir.path().join("loop.ssp");
-    let f = fmus();
-    let (ok, _, err) = common::harness(&[
-        "ssp-pack".as_ref(),
-        "--pid2018".as_ref(),
-        "-o".as_ref(),
-        ssp.as_os_str(),
-        "--plant".as_ref(),
-        f.plant.as_os_str(),
-        "--controller".as_ref(),
-        f.controller.as_os_str(),
-    ]);
+    let (ok, _, err) = common::pack_pid2018(&ssp, &[]);
     assert!(ok, "{err}");
     let packed = std::fs::read(&ssp).unwrap();
     let s = ssp.to_str().unwrap();

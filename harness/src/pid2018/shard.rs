@@ -331,13 +331,7 @@ pub fn cli_plan(inputs: Inputs, req: Request, shard: Option<Shard>) -> Result<()
             let out =
                 out.ok_or_else(|| anyhow!("--shard {s}: give --out FILE for the part file"))?;
             if !made_by_the_run(out) {
-                let given: Vec<&Path> = req.keep.iter().map(|(p, _)| *p).collect();
-                let opened = [
-                    fmus.plant.as_path(),
-                    fmus.controller.as_path(),
-                    inputs.scenario,
-                ];
-                part_target(out, &[&opened[..], &given[..]].concat())?;
+                part_target(out, &inputs, req.keep)?;
             }
         }
         (None, Some(dir)) if made_by_the_run(dir) => {}
@@ -367,8 +361,17 @@ fn check_count(s: Shard, arms: usize, combinations: usize) -> Result<()> {
     Ok(())
 }
 
-/// The part file `--out` names: not a folder, none of `inputs`, its folder made.
-fn part_target(out: &Path, inputs: &[&Path]) -> Result<()> {
+/// The part file `--out` names: not a folder, none of the FMUs as opened nor the files the
+/// command was given (`keep`; an SSP is unpacked to a temporary folder), its folder made.
+fn part_target(out: &Path, opened: &Inputs, keep: &[(&Path, &str)]) -> Result<()> {
+    let inputs: Vec<&Path> = [
+        opened.fmus.plant.as_path(),
+        opened.fmus.controller.as_path(),
+        opened.scenario,
+    ]
+    .into_iter()
+    .chain(keep.iter().map(|(p, _)| *p))
+    .collect();
     if out.is_dir() {
         bail!(
             "--out {}: is a folder; with --shard, --out names the part file",
@@ -378,7 +381,7 @@ fn part_target(out: &Path, inputs: &[&Path]) -> Result<()> {
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).map_err(|e| anyhow!("--out {}: {e}", d.display()))?;
     }
-    crate::cosim::util::check_output_file(out, "--out", inputs)
+    crate::cosim::util::check_output_file(out, "--out", &inputs)
 }
 
 /// `harness sweep --shard K/N --out FILE`: run the shard's arms and write the part file.
@@ -398,14 +401,7 @@ pub fn cli_shard(
     let (grid, setup) = sweep::prepare(&lp, &req)?;
     let arms = sweep::arms(&grid, &setup);
     check_count(shard, arms.len(), grid.count())?;
-    // the FMUs as opened and the files as given (an SSP is unpacked to a temporary folder)
-    let given: Vec<&Path> = req.keep.iter().map(|(p, _)| *p).collect();
-    let opened = [
-        inputs.fmus.plant.as_path(),
-        inputs.fmus.controller.as_path(),
-        inputs.scenario,
-    ];
-    part_target(out, &[&opened[..], &given[..]].concat())?;
+    part_target(out, &inputs, req.keep)?;
     let trials: usize = (0..arms.len())
         .filter(|i| shard.holds(*i))
         .map(|i| arms[i].iterations)

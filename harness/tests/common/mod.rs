@@ -44,3 +44,25 @@ pub fn harness<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> (bool, String, String) 
         String::from_utf8_lossy(&out.stderr).to_string(),
     )
 }
+
+/// `harness ssp-pack --pid2018 -o ssp` on the packaged FMUs, with `--param` for each of
+/// `params`: (success, stdout, stderr).
+#[allow(dead_code)]
+pub fn pack_pid2018(ssp: &std::path::Path, params: &[&str]) -> (bool, String, String) {
+    let f = fmus();
+    let mut a: Vec<&std::ffi::OsStr> = vec![
+        "ssp-pack".as_ref(),
+        "--pid2018".as_ref(),
+        "-o".as_ref(),
+        ssp.as_os_str(),
+        "--plant".as_ref(),
+        f.plant.as_os_str(),
+        "--controller".as_ref(),
+        f.controller.as_os_str(),
+    ];
+    for p in params {
+        a.push("--param".as_ref());
+        a.push(p.as_ref());
+    }
+    harness(&a)
+}
